@@ -1,0 +1,43 @@
+# lodglobe — the two commands of the README, plus the pieces they are made of.
+#   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it
+#   make test   install dependencies, build, run every test
+BUILD    ?= build
+JOBS     ?= $(shell nproc)
+CMAKE_FLAGS ?=
+ETOPO    ?= /usr/share/ferret-vis/data/etopo5.cdf
+DEMO_LEVEL ?= 8
+DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
+WERROR   := $(if $(CI),ON,OFF)
+
+.PHONY: all deps configure build test demo bench clean
+
+all: build
+
+deps:
+	@bash deploy/install-deps.sh all
+
+$(BUILD)/build.ninja:
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)
+
+configure: deps $(BUILD)/build.ninja
+
+build: configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
+
+$(DEMO_LOD): build
+	@mkdir -p $(dir $(DEMO_LOD))
+	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
+	  --locks tiered --out $(DEMO_LOD)
+
+demo: $(DEMO_LOD)
+	$(BUILD)/server/lodglobe info $(DEMO_LOD)
+	@echo "demo: hierarchy built at $(DEMO_LOD); the server (issue 4) will serve it."
+
+bench: build
+	bash tests/bench/run-all.sh $(BUILD)
+
+clean:
+	rm -rf $(BUILD)

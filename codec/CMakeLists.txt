@@ -1,0 +1,28 @@
+# lodglobe_core: the mathematics and the refiner — Eigen and the standard library only, so the
+# same sources compile to WebAssembly for the browser.
+add_library(lodglobe_core STATIC
+  src/local_analysis.cpp
+  src/refiner.cpp
+)
+target_include_directories(lodglobe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen PRIVATE lodglobe_warnings)
+
+# lodglobe_codec: inputs, exact predicates, the hierarchy builder and the file format.
+add_library(lodglobe_codec STATIC
+  src/predicates.cpp
+  src/retriangulate.cpp
+  src/builder.cpp
+  src/mesh_check.cpp
+  src/icosphere.cpp
+  src/grid_netcdf.cpp
+  src/planar_random.cpp
+  src/ply.cpp
+)
+target_link_libraries(lodglobe_codec PUBLIC lodglobe_core OpenMeshCore netCDF::netcdf
+  nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL lodglobe_warnings)
+# OpenMesh's headers trip -Wpedantic / -Wshadow; keep our warnings on our code.
+get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
+if(_om_inc)
+  target_include_directories(lodglobe_codec SYSTEM PUBLIC ${_om_inc})
+endif()
+target_compile_definitions(lodglobe_codec PUBLIC _USE_MATH_DEFINES)

@@ -1,0 +1,107 @@
+// The multiresolution hierarchy: the ordered vertex removals of the greedy builder, each with the
+// data its reversal needs (the vertex, its polygon of influence, the coarse triangles that filled
+// it, the detail coefficient), and the base mesh that remains.
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "lodglobe/mesh.hpp"
+#include "lodglobe/retriangulate.hpp"
+
+namespace lodglobe {
+
+enum class CostKind : uint8_t {
+  paper = 0,   // formula (1): distance-weighted neighbour average against the vertex value
+  detail = 1,  // |b|, the detail coefficient the removal would produce
+  l2 = 2,      // ||F^f - F^c||, the exact L2 error of the removal
+};
+const char* to_string(CostKind c);
+CostKind parse_cost(const std::string& s);  // throws InputError
+
+enum class LockMode : uint8_t {
+  strict = 0,  // locked vertices are never removed (the paper)
+  tiered = 1,  // locked vertices are removed only after every unlocked one
+};
+const char* to_string(LockMode m);
+LockMode parse_lock_mode(const std::string& s);
+
+struct BuildOptions {
+  int k = 2;                          // localization: K-ring of the local problem
+  CostKind cost = CostKind::paper;
+  std::vector<double> keep_isovalues;  // lock vertices whose closed 1-ring crosses one of these
+  LockMode lock_mode = LockMode::strict;
+  size_t base_vertices = 0;           // stop at this many vertices (0: as few as allowed)
+  // Run the synthesis after every analysis and record the worst round-trip error (diagnostic;
+  // doubles the cost of a removal).
+  bool verify_roundtrip = false;
+  // Numerical stability: a removal whose synthesis would amplify coarse-coefficient errors by more
+  // than this (LocalOperator::synthesis_gain) waits. 0 disables the guard.
+  double max_synthesis_gain = 8;
+  // Called about every 0.25 s with (removed so far, removals planned at most).
+  std::function<void(size_t, size_t)> progress;
+};
+
+struct Hierarchy {
+  Domain domain = Domain::sphere;
+  double radius = 1.0;
+  int k = 2;
+  CostKind cost = CostKind::paper;
+  LockMode lock_mode = LockMode::strict;
+  std::vector<double> keep_isovalues;
+
+  // Of the input, by original vertex id.
+  std::vector<Vec3> positions;
+  std::vector<double> original_values;
+  std::vector<uint8_t> locked;  // 1 = feature-locked (isovalue, mask) or boundary
+
+  // What remains after the last removal (ids are original ids).
+  std::vector<uint32_t> base_vertices;
+  std::vector<double> base_values;  // the coarse coefficients, in base_vertices order
+  std::vector<Triangle> base_triangles;
+
+  // Removals in the order they happened (finest first). Removal r takes vertex removed[r] whose CCW
+  // ring (in T_f) is ring[ring_offset[r] .. ring_offset[r+1]) and fills the hole with the coarse
+  // triangles coarse[coarse_offset[r] .. coarse_offset[r+1]) (0-based ring positions).
+  std::vector<uint32_t> removed;
+  std::vector<double> detail;
+  std::vector<uint32_t> ring_offset{0};
+  std::vector<uint32_t> ring;
+  std::vector<uint32_t> coarse_offset{0};
+  std::vector<RingTriangle> coarse;
+
+  size_t n() const { return positions.size(); }
+  size_t m() const { return base_vertices.size(); }
+  size_t removal_count() const { return removed.size(); }
+  std::span<const uint32_t> ring_of(size_t r) const {
+    return {ring.data() + ring_offset[r], ring.data() + ring_offset[r + 1]};
+  }
+  std::span<const RingTriangle> coarse_of(size_t r) const {
+    return {coarse.data() + coarse_offset[r], coarse.data() + coarse_offset[r + 1]};
+  }
+};
+
+struct BuildStats {
+  double seconds = 0;
+  size_t removals = 0;
+  size_t rejected_attempts = 0;  // pops whose hole could not be filled validly (vertex waited)
+  size_t locked = 0;
+  double max_roundtrip_error = 0;  // with verify_roundtrip: max |synthesise(analyse(a)) - a|
+  size_t max_roundtrip_removal = 0;
+};
+
+// Runs the greedy removal on `mesh` (values must be finite). Deterministic: the same input and
+// options give the same hierarchy, bit for bit.
+Hierarchy build_hierarchy(const ScalarMesh& mesh, const BuildOptions& options,
+                          BuildStats* stats = nullptr);
+
+// The paper's cost (1) for a vertex with value `value` at `p` and 1-neighbours `q` / `values`.
+double paper_cost(Domain domain, const Vec3& p, double value, std::span<const Vec3> q,
+                  std::span<const double> values);
+
+// Vertices whose closed 1-ring crosses one of the isovalues (a value <= iso and a value > iso).
+std::vector<uint8_t> isovalue_locks(const ScalarMesh& mesh, std::span<const double> isovalues);
+
+}  // namespace lodglobe

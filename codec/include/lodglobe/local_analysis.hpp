@@ -1,0 +1,90 @@
+// The local decomposition / reconstruction of Bonneau & Gerussi (1998), section 4 — the one place
+// where the method's mathematics lives. The builder (analysis) and the refiner (synthesis) both call
+// it with a LocalStencil gathered by the same code (stencil.hpp), so they compute identical matrices.
+//
+// Notation (codec/README.md, "The method"): local vertex 0 is the removed vertex M, 1..l its
+// 1-neighbours in counter-clockwise order, l+1..k the further vertices of its K-ring in T_f.
+// Fine hats phi^f_0..phi^f_k live on T_f, coarse hats phi^c_1..phi^c_k on T_c; only the hats of
+// 0..l differ. With the Gram matrices
+//     Gf  = (<phi^f_i, phi^f_j>)  (k+1)x(k+1),   Gc = (<phi^c_i, phi^c_j>)  k x k,
+//     Ucf = (<phi^c_i, phi^f_j>)  k x (k+1),     A  = Gc^-1 Ucf,
+// the analysis is  a^c = A a^f  (the L2 projection with all coefficients outside the K-ring frozen)
+// and  b = B a^f  with  B^T = Gf w / sqrt(w^T Gf w),  A w = 0,  w_0 > 0;  the synthesis inverts
+// [A; B] exactly.
+#pragma once
+#include <Eigen/Dense>
+#include <array>
+#include <vector>
+
+#include "lodglobe/mesh.hpp"
+
+namespace lodglobe {
+
+// Everything the local problem needs, in the 2-D coordinates of the analysis plane (the plane itself
+// for planar data, the gnomonic projection about M for the sphere: see stencil.hpp).
+struct LocalStencil {
+  int l = 0;  // number of 1-neighbours of M (the polygon of influence has l corners)
+  int k = 0;  // local vertices are 0..k
+  // Coordinates: entries 0..k are the local vertices, entries k+1.. the extra vertices that only
+  // appear as corners of outer triangles.
+  std::vector<Vec2> xy;
+  // Triangles of T_f (equally of T_c) not incident to M with at least one local corner, CCW.
+  std::vector<std::array<int, 3>> outer;
+  // The re-triangulated polygon of influence in T_c, corners in 1..l, CCW. (The fan of T_f is
+  // implicit: (0, i, i % l + 1) for i = 1..l.)
+  std::vector<std::array<int, 3>> coarse;
+};
+
+enum class AssembleStatus { ok, degenerate_triangle, singular };
+
+class LocalOperator {
+ public:
+  // Computes Gf, Gc, Ucf, the null vector w and B. Fails (and must not be used) when a triangle has
+  // non-positive area in the analysis plane or a matrix is singular.
+  AssembleStatus assemble(const LocalStencil& stencil);
+
+  int k() const { return k_; }
+
+  // a_f: k+1 fine coefficients (local order); a_c: k coarse coefficients for local 1..k.
+  void analyse(const double* a_f, double* a_c, double& detail) const;
+  // Inverse of analyse: a_f from a_c (k values) and the detail coefficient.
+  void synthesise(const double* a_c, double detail, double* a_f) const;
+  // How much the synthesis can amplify an error in the coarse coefficients: the infinity norm of
+  // the map a_c -> a_f at b = 0. Errors compound over the levels a vertex takes part in, so the
+  // builder refuses removals whose synthesis would amplify strongly (see builder.cpp).
+  double synthesis_gain() const;
+  // ||F^f - F^c||^2 for the projection of a_f: the exact L2 error of the removal.
+  double removal_error2(const double* a_f) const;
+
+  // For tests and inspection.
+  const Eigen::MatrixXd& gram_fine() const { return gf_; }
+  const Eigen::MatrixXd& gram_coarse() const { return gc_; }
+  const Eigen::MatrixXd& mixed() const { return ucf_; }
+  const Eigen::VectorXd& dual_wavelet() const { return bt_; }  // B^T
+  // Coefficients of the unit wavelet psi = sum_j w_j phi^f_j / ||.|| (orthogonal to the local
+  // coarse hats, unit L2 norm); b = <psi, F^f>.
+  Eigen::VectorXd wavelet() const { return w_ / std::sqrt(w_.dot(gf_ * w_)); }
+
+ private:
+  int k_ = 0;
+  Eigen::MatrixXd gf_, gc_, ucf_;
+  Eigen::VectorXd w_, bt_;
+  Eigen::LLT<Eigen::MatrixXd> gc_llt_;
+};
+
+// Exact integrals of products of hat functions used by the assembly; exposed for the tests, which
+// check them against an independent quadrature.
+namespace hat_products {
+// Signed area of (a, b, c).
+double signed_area(const Vec2& a, const Vec2& b, const Vec2& c);
+// Intersection of two counter-clockwise triangles: a convex polygon of at most 9 corners, returned
+// in counter-clockwise order (empty when they do not overlap with positive area).
+int intersect_triangles(const std::array<Vec2, 3>& t, const std::array<Vec2, 3>& clip,
+                        std::array<Vec2, 9>& out);
+// m[a][b] = integral over the intersection of tf and tc of lambda^c_a * lambda^f_b, where lambda are
+// the barycentric coordinates (the hats) of tc and tf.
+void mixed_products(const std::array<Vec2, 3>& tf, const std::array<Vec2, 3>& tc,
+                    double m[3][3]);
+}  // namespace hat_products
+
+}  // namespace lodglobe

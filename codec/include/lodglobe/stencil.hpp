@@ -1,0 +1,183 @@
+// Gathering the local problem of one vertex removal from a mesh: the K-ring numbering, the outer
+// triangles and the analysis-plane coordinates. A template over the mesh so that the builder
+// (OpenMesh) and the refiner (its own light mesh) run the very same code and therefore hand
+// LocalOperator identical input — the condition for exact reconstruction.
+//
+// A Mesh provides:
+//   const Vec3& position(uint32_t v) const;
+//   template <class F> void for_each_neighbour(uint32_t v, F f) const;   // f(uint32_t), any order
+//   template <class F> void for_each_face(uint32_t v, F f) const;        // f(const Triangle&), CCW
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "lodglobe/local_analysis.hpp"
+#include "lodglobe/mesh.hpp"
+
+namespace lodglobe {
+
+// The analysis plane. Plane data: the (x, y) plane itself, translated to M. Sphere data: the
+// gnomonic projection onto the plane tangent at M, p -> p / <p, m> (central projection), in which
+// every chord triangle with corners on the sphere is a straight-sided triangle; the hats are taken
+// linear in these coordinates and the planar measure is used (codec/README.md says why).
+struct AnalysisFrame {
+  Domain domain = Domain::sphere;
+  Vec3 centre{0, 0, 1}, e1{1, 0, 0}, e2{0, 1, 0};
+
+  // Points farther than ~78 degrees from M are refused: the gnomonic map degenerates toward the
+  // horizon. Only stencils spanning a large part of a very coarse mesh ever reach it.
+  static constexpr double kMinCosine = 0.2;
+
+  AnalysisFrame(Domain d, const Vec3& m) : domain(d), centre(m) {
+    if (d == Domain::sphere) {
+      // Tangent basis from the coordinate axis least aligned with m; (e1, e2, m) right-handed so
+      // that counter-clockwise seen from outside stays counter-clockwise in the plane.
+      const double ax = std::abs(m[0]), ay = std::abs(m[1]), az = std::abs(m[2]);
+      Vec3 axis = (ax <= ay && ax <= az) ? Vec3{1, 0, 0} : (ay <= az ? Vec3{0, 1, 0} : Vec3{0, 0, 1});
+      Vec3 t = cross(axis, m);
+      const double n = std::sqrt(dot(t, t));
+      e1 = Vec3{t[0] / n, t[1] / n, t[2] / n};
+      e2 = cross(m, e1);
+    }
+  }
+  bool visible(const Vec3& p) const {
+    return domain == Domain::plane || dot(p, centre) >= kMinCosine * std::sqrt(dot(p, p));
+  }
+  Vec2 project(const Vec3& p) const {
+    if (domain == Domain::plane) return Vec2{p[0] - centre[0], p[1] - centre[1]};
+    const double s = 1.0 / dot(p, centre);
+    return Vec2{dot(p, e1) * s, dot(p, e2) * s};
+  }
+  static double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  static Vec3 cross(const Vec3& a, const Vec3& b) {
+    return Vec3{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  }
+};
+
+// Reusable scratch space (no allocation per removal once warmed up).
+class StencilGatherer {
+ public:
+  explicit StencilGatherer(size_t vertex_capacity = 0) { reserve(vertex_capacity); }
+  void reserve(size_t n) {
+    if (local_of_.size() < n) local_of_.resize(n, -1);
+  }
+
+  // Fills `st` and `ids` (ids[i] = mesh vertex of local index i; extra vertices follow the local
+  // ones) for the removal of `m` whose CCW ring is `ring`, re-triangulated by `coarse` (triples of
+  // 0-based ring positions). The mesh must currently be T_f (m present with its fan).
+  // Returns false when a needed vertex is not visible in the analysis frame.
+  template <class Mesh>
+  bool gather(const Mesh& mesh, Domain domain, uint32_t m, std::span<const uint32_t> ring,
+              std::span<const std::array<uint8_t, 3>> coarse, int K, LocalStencil& st,
+              std::vector<uint32_t>& ids) {
+    reserve_for(m, ring);
+    ids.clear();
+    touched_.clear();
+    auto mark = [&](uint32_t v, int idx) {
+      reserve(size_t(v) + 1);
+      local_of_[v] = idx;
+      touched_.push_back(v);
+    };
+    mark(m, 0);
+    ids.push_back(m);
+    for (uint32_t v : ring) {
+      mark(v, int(ids.size()));
+      ids.push_back(v);
+    }
+    // Rings 2..K in breadth-first order, each ring sorted by vertex id (a canonical numbering that
+    // does not depend on how a mesh stores its adjacency).
+    size_t ring_begin = 1, ring_end = ids.size();
+    for (int depth = 2; depth <= K; ++depth) {
+      next_.clear();
+      for (size_t i = ring_begin; i < ring_end; ++i) {
+        mesh.for_each_neighbour(ids[i], [&](uint32_t u) {
+          reserve(size_t(u) + 1);
+          if (local_of_[u] == -1) {
+            local_of_[u] = -2;  // provisional, de-duplicates
+            touched_.push_back(u);
+            next_.push_back(u);
+          }
+        });
+      }
+      std::sort(next_.begin(), next_.end());
+      for (uint32_t u : next_) {
+        local_of_[u] = int(ids.size());
+        ids.push_back(u);
+      }
+      ring_begin = ring_end;
+      ring_end = ids.size();
+      if (next_.empty()) break;
+    }
+    const int k = int(ids.size()) - 1;
+
+    // Outer triangles: every face around a local vertex (other than M) not incident to M, taken once
+    // (from its lowest local corner), rotated to start at its smallest vertex id and sorted, so the
+    // summation order is canonical too.
+    faces_.clear();
+    extra_.clear();
+    for (int i = 1; i <= k; ++i) {
+      mesh.for_each_face(ids[i], [&](const Triangle& t) {
+        int lowest = k + 1;
+        for (uint32_t v : t) {
+          if (v == m) return;
+          if (v >= local_of_.size()) reserve(size_t(v) + 1);
+          const int li = local_of_[v];
+          if (li >= 0 && li < lowest) lowest = li;
+        }
+        if (lowest != i) return;
+        int r = 0;
+        if (t[1] < t[r]) r = 1;
+        if (t[2] < t[r]) r = 2;
+        faces_.push_back(Triangle{t[r], t[(r + 1) % 3], t[(r + 2) % 3]});
+      });
+    }
+    std::sort(faces_.begin(), faces_.end());
+    for (const Triangle& t : faces_)
+      for (uint32_t v : t)
+        if (local_of_[v] == -1) {
+          local_of_[v] = -3;
+          touched_.push_back(v);
+          extra_.push_back(v);
+        }
+    std::sort(extra_.begin(), extra_.end());
+    for (uint32_t v : extra_) {
+      local_of_[v] = int(ids.size());
+      ids.push_back(v);
+    }
+
+    const AnalysisFrame frame(domain, mesh.position(m));
+    st.l = int(ring.size());
+    st.k = k;
+    st.xy.resize(ids.size());
+    bool ok = true;
+    for (size_t i = 0; i < ids.size(); ++i) {
+      const Vec3& p = mesh.position(ids[i]);
+      if (!frame.visible(p)) ok = false;
+      st.xy[i] = frame.project(p);
+    }
+    st.outer.resize(faces_.size());
+    for (size_t f = 0; f < faces_.size(); ++f)
+      for (int c = 0; c < 3; ++c) st.outer[f][c] = local_of_[faces_[f][c]];
+    st.coarse.resize(coarse.size());
+    for (size_t f = 0; f < coarse.size(); ++f)
+      for (int c = 0; c < 3; ++c) st.coarse[f][c] = int(coarse[f][c]) + 1;
+
+    for (uint32_t v : touched_) local_of_[v] = -1;
+    return ok;
+  }
+
+ private:
+  void reserve_for(uint32_t m, std::span<const uint32_t> ring) {
+    uint32_t hi = m;
+    for (uint32_t v : ring) hi = std::max(hi, v);
+    reserve(size_t(hi) + 1);
+  }
+  std::vector<int> local_of_;
+  std::vector<uint32_t> touched_, next_, extra_;
+  std::vector<Triangle> faces_;
+};
+
+}  // namespace lodglobe

@@ -1,0 +1,414 @@
+// The global greedy algorithm (paper, section 2) on an OpenMesh dynamic mesh: pop the cheapest
+// vertex, fill its hole validly, run the local analysis, write the coarse coefficients, record the
+// removal, refresh every cost whose inputs changed.
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <queue>
+
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/local_analysis.hpp"
+#include "lodglobe/stencil.hpp"
+
+namespace lodglobe {
+
+const char* to_string(CostKind c) {
+  switch (c) {
+    case CostKind::paper: return "paper";
+    case CostKind::detail: return "detail";
+    case CostKind::l2: return "l2";
+  }
+  return "?";
+}
+CostKind parse_cost(const std::string& s) {
+  if (s == "paper") return CostKind::paper;
+  if (s == "detail") return CostKind::detail;
+  if (s == "l2") return CostKind::l2;
+  throw InputError("unknown cost '" + s + "'; expected paper, detail or l2");
+}
+const char* to_string(LockMode m) { return m == LockMode::strict ? "strict" : "tiered"; }
+LockMode parse_lock_mode(const std::string& s) {
+  if (s == "strict") return LockMode::strict;
+  if (s == "tiered") return LockMode::tiered;
+  throw InputError("unknown lock mode '" + s + "'; expected strict or tiered");
+}
+
+double paper_cost(Domain domain, const Vec3& p, double value, std::span<const Vec3> q,
+                  std::span<const double> values) {
+  // w_i = 1 + dmax - d(M, M_i): geodesic distance on the unit sphere, Euclidean in the plane.
+  double d[kMaxRingSize + 8];
+  const size_t n = std::min(q.size(), size_t(kMaxRingSize + 8));
+  double dmax = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double dx = q[i][0] - p[0], dy = q[i][1] - p[1];
+    if (domain == Domain::plane) {
+      d[i] = std::sqrt(dx * dx + dy * dy);
+    } else {
+      const Vec3 c = AnalysisFrame::cross(p, q[i]);
+      d[i] = std::atan2(std::sqrt(AnalysisFrame::dot(c, c)), AnalysisFrame::dot(p, q[i]));
+    }
+    dmax = std::max(dmax, d[i]);
+  }
+  double sw = 0, swv = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double w = 1.0 + dmax - d[i];
+    sw += w;
+    swv += w * values[i];
+  }
+  return std::abs(swv / sw - value);
+}
+
+std::vector<uint8_t> isovalue_locks(const ScalarMesh& mesh, std::span<const double> isovalues) {
+  const size_t n = mesh.vertex_count();
+  std::vector<uint8_t> locked(n, 0);
+  if (isovalues.empty()) return locked;
+  // Per vertex, the min and max over its closed 1-ring; the ring crosses iso when min <= iso < max.
+  std::vector<double> lo(mesh.values), hi(mesh.values);
+  for (const Triangle& t : mesh.triangles)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        lo[t[a]] = std::min(lo[t[a]], mesh.values[t[b]]);
+        hi[t[a]] = std::max(hi[t[a]], mesh.values[t[b]]);
+      }
+  for (size_t v = 0; v < n; ++v)
+    for (double iso : isovalues)
+      if (lo[v] <= iso && iso < hi[v]) locked[v] = 1;
+  return locked;
+}
+
+namespace {
+
+struct Traits : OpenMesh::DefaultTraits {
+  using Point = OpenMesh::Vec3d;
+  using Normal = OpenMesh::Vec3d;
+};
+using OMesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
+using VH = OpenMesh::VertexHandle;
+
+// The view of the OpenMesh mesh that StencilGatherer reads.
+struct OMeshView {
+  const OMesh& mesh;
+  const std::vector<Vec3>& pos;
+  const Vec3& position(uint32_t v) const { return pos[v]; }
+  template <class F>
+  void for_each_neighbour(uint32_t v, F f) const {
+    for (auto u : mesh.vv_range(VH(int(v)))) f(uint32_t(u.idx()));
+  }
+  template <class F>
+  void for_each_face(uint32_t v, F f) const {
+    for (auto fh : mesh.vf_range(VH(int(v)))) {
+      auto h = mesh.halfedge_handle(fh);
+      const auto a = mesh.to_vertex_handle(h);
+      h = mesh.next_halfedge_handle(h);
+      const auto b = mesh.to_vertex_handle(h);
+      const auto c = mesh.to_vertex_handle(mesh.next_halfedge_handle(h));
+      f(Triangle{uint32_t(a.idx()), uint32_t(b.idx()), uint32_t(c.idx())});
+    }
+  }
+};
+
+struct HeapEntry {
+  uint32_t tier;
+  double cost;
+  uint32_t vertex;
+  uint32_t stamp;
+  // The priority queue pops the largest: invert so the lowest (tier, cost, vertex) comes first.
+  bool operator<(const HeapEntry& o) const {
+    if (tier != o.tier) return tier > o.tier;
+    if (cost != o.cost) return cost > o.cost;
+    return vertex > o.vertex;
+  }
+};
+
+class Builder {
+ public:
+  Builder(const ScalarMesh& in, const BuildOptions& opt) : in_(in), opt_(opt), gather_(in.vertex_count()) {
+    if (opt.k < 1 || opt.k > 8) throw InputError("--k must be between 1 and 8 (got " + std::to_string(opt.k) + ")");
+    const size_t n = in.vertex_count();
+    if (in.values.size() != n) throw InputError("mesh has " + std::to_string(n) + " vertices but " + std::to_string(in.values.size()) + " values");
+    for (size_t v = 0; v < n; ++v)
+      if (!std::isfinite(in.values[v])) throw InputError("value of vertex " + std::to_string(v) + " is not finite");
+    mesh_.request_vertex_status();
+    mesh_.request_edge_status();
+    mesh_.request_face_status();
+    mesh_.request_halfedge_status();
+    mesh_.reserve(n, 3 * n, 2 * n);
+    for (const Vec3& p : in.positions) mesh_.add_vertex(OMesh::Point(p[0], p[1], p[2]));
+    for (size_t f = 0; f < in.triangles.size(); ++f) {
+      const Triangle& t = in.triangles[f];
+      for (uint32_t v : t)
+        if (v >= n) throw InputError("triangle " + std::to_string(f) + " names vertex " + std::to_string(v) + " of " + std::to_string(n));
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) throw InputError("triangle " + std::to_string(f) + " is degenerate (repeated vertex)");
+      auto fh = mesh_.add_face(VH(int(t[0])), VH(int(t[1])), VH(int(t[2])));
+      if (!fh.is_valid()) throw InputError("triangle " + std::to_string(f) + " makes the mesh non-manifold or inconsistently oriented");
+    }
+    values_ = in.values;
+    pos_ = in.positions;
+    locked_ = isovalue_locks(in, opt.keep_isovalues);
+    for (size_t v = 0; v < n; ++v) {
+      if (!in.keep.empty() && in.keep[v]) locked_[v] = 1;
+      if (mesh_.is_boundary(VH(int(v)))) locked_[v] = 2;  // boundary: always kept (domain never shrinks)
+      if (mesh_.valence(VH(int(v))) == 0) locked_[v] = 2;  // isolated vertex: nothing to remove
+    }
+    stamp_.assign(n, 0);
+    visit_.assign(n, 0);
+  }
+
+  Hierarchy run(BuildStats* stats) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const size_t n = in_.vertex_count();
+    Hierarchy h;
+    h.domain = in_.domain;
+    h.radius = in_.radius;
+    h.k = opt_.k;
+    h.cost = opt_.cost;
+    h.lock_mode = opt_.lock_mode;
+    h.keep_isovalues = opt_.keep_isovalues;
+    h.positions = in_.positions;
+    h.original_values = in_.values;
+    h.locked.resize(n);
+    size_t locked_count = 0;
+    for (size_t v = 0; v < n; ++v) {
+      h.locked[v] = locked_[v] ? 1 : 0;
+      locked_count += locked_[v] ? 1 : 0;
+    }
+
+    for (uint32_t v = 0; v < n; ++v) refresh(v);
+    size_t alive = n;
+    const size_t floor_count = std::max<size_t>(opt_.base_vertices, in_.domain == Domain::sphere ? 4 : 3);
+    const size_t planned = n > floor_count ? n - floor_count : 0;
+    auto last_report = t0;
+    size_t rejected = 0;
+    while (alive > floor_count && !heap_.empty()) {
+      const HeapEntry e = heap_.top();
+      heap_.pop();
+      if (e.stamp != stamp_[e.vertex] || mesh_.status(VH(int(e.vertex))).deleted()) continue;
+      if (!attempt(e.vertex)) {
+        ++rejected;  // waits until a neighbour's removal refreshes it
+        continue;
+      }
+      if (opt_.verify_roundtrip) {
+        back_.resize(af_.size());
+        op_.synthesise(ac_.data(), detail_, back_.data());
+        for (size_t i = 0; i < af_.size(); ++i)
+          if (std::abs(back_[i] - af_[i]) > max_roundtrip_) {
+            max_roundtrip_ = std::abs(back_[i] - af_[i]);
+            max_roundtrip_at_ = h.removed.size();
+          }
+      }
+      commit(e.vertex, h);
+      --alive;
+      if (opt_.progress && (h.removed.size() & 4095) == 0) {
+        const auto now = std::chrono::steady_clock::now();
+        if (now - last_report > std::chrono::milliseconds(250)) {
+          opt_.progress(h.removed.size(), planned);
+          last_report = now;
+        }
+      }
+    }
+    if (opt_.progress) opt_.progress(h.removed.size(), h.removed.size());
+
+    // The base mesh, canonical: vertices by id, triangles rotated to their smallest id and sorted.
+    for (uint32_t v = 0; v < n; ++v)
+      if (!mesh_.status(VH(int(v))).deleted()) {
+        h.base_vertices.push_back(v);
+        h.base_values.push_back(values_[v]);
+      }
+    for (auto fh : mesh_.faces()) {
+      Triangle t{};
+      int c = 0;
+      for (auto v : mesh_.fv_range(fh)) t[c++] = uint32_t(v.idx());
+      int r = 0;
+      if (t[1] < t[r]) r = 1;
+      if (t[2] < t[r]) r = 2;
+      h.base_triangles.push_back(Triangle{t[r], t[(r + 1) % 3], t[(r + 2) % 3]});
+    }
+    std::sort(h.base_triangles.begin(), h.base_triangles.end());
+    if (stats) {
+      stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      stats->removals = h.removed.size();
+      stats->rejected_attempts = rejected;
+      stats->locked = locked_count;
+      stats->max_roundtrip_error = max_roundtrip_;
+      stats->max_roundtrip_removal = max_roundtrip_at_;
+    }
+    return h;
+  }
+
+ private:
+  // The CCW 1-ring of an interior vertex, starting at its smallest neighbour id.
+  bool ring_of(uint32_t v, std::vector<uint32_t>& ring) {
+    ring.clear();
+    const VH vh{int(v)};
+    if (mesh_.is_boundary(vh)) return false;
+    succ_.clear();
+    for (auto hh : mesh_.voh_range(vh)) {
+      const auto a = mesh_.to_vertex_handle(hh);
+      const auto b = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(hh));
+      succ_.emplace_back(uint32_t(a.idx()), uint32_t(b.idx()));
+    }
+    if (succ_.size() < 3) return false;
+    std::sort(succ_.begin(), succ_.end());
+    uint32_t cur = succ_.front().first;
+    for (size_t i = 0; i < succ_.size(); ++i) {
+      ring.push_back(cur);
+      auto it = std::lower_bound(succ_.begin(), succ_.end(), std::make_pair(cur, uint32_t(0)));
+      if (it == succ_.end() || it->first != cur) return false;
+      cur = it->second;
+    }
+    return cur == ring.front();
+  }
+
+  // Tries the removal of v without changing anything: ring, hole filling, local problem.
+  bool attempt(uint32_t v) {
+    if (!ring_of(v, ring_)) return false;
+    if (int(ring_.size()) > kMaxRingSize) return false;
+    ring_pos_.resize(ring_.size());
+    for (size_t i = 0; i < ring_.size(); ++i) ring_pos_[i] = pos_[ring_[i]];
+    auto edge_exists = [this](int i, int j) {
+      return mesh_.find_halfedge(VH(int(ring_[i])), VH(int(ring_[j]))).is_valid();
+    };
+    if (!retriangulate(in_.domain, ring_pos_, edge_exists, tris_)) return false;
+    const OMeshView view{mesh_, pos_};
+    if (!gather_.gather(view, in_.domain, v, ring_, tris_, opt_.k, stencil_, ids_)) return false;
+    if (op_.assemble(stencil_) != AssembleStatus::ok) return false;
+    if (opt_.max_synthesis_gain > 0 && !(op_.synthesis_gain() <= opt_.max_synthesis_gain)) return false;
+    af_.resize(size_t(stencil_.k) + 1);
+    for (int i = 0; i <= stencil_.k; ++i) af_[i] = values_[ids_[i]];
+    ac_.resize(size_t(stencil_.k));
+    op_.analyse(af_.data(), ac_.data(), detail_);
+    return true;
+  }
+
+  // Applies the removal prepared by attempt(v).
+  void commit(uint32_t v, Hierarchy& h) {
+    h.removed.push_back(v);
+    h.detail.push_back(detail_);
+    h.ring.insert(h.ring.end(), ring_.begin(), ring_.end());
+    h.ring_offset.push_back(uint32_t(h.ring.size()));
+    h.coarse.insert(h.coarse.end(), tris_.begin(), tris_.end());
+    h.coarse_offset.push_back(uint32_t(h.coarse.size()));
+    for (int i = 1; i <= stencil_.k; ++i) values_[ids_[i]] = ac_[i - 1];
+    const int k = stencil_.k;
+    changed_.assign(ids_.begin() + 1, ids_.begin() + 1 + k);
+
+    mesh_.delete_vertex(VH(int(v)), false);
+    add_faces_in_ear_order();
+
+    // Refresh every vertex whose cost inputs changed. Paper cost: own value and 1-ring, so the
+    // closed 1-ring of the changed set. |b| and L2: the whole local problem, so its K-ring.
+    const int reach = opt_.cost == CostKind::paper ? 1 : opt_.k;
+    ++generation_;
+    std::vector<uint32_t>& frontier = frontier_;
+    frontier.clear();
+    for (uint32_t u : changed_) {
+      visit_[u] = generation_;
+      frontier.push_back(u);
+    }
+    size_t begin = 0;
+    for (int d = 0; d < reach; ++d) {
+      const size_t end = frontier.size();
+      for (size_t i = begin; i < end; ++i)
+        for (auto w : mesh_.vv_range(VH(int(frontier[i])))) {
+          const uint32_t wi = uint32_t(w.idx());
+          if (visit_[wi] != generation_) {
+            visit_[wi] = generation_;
+            frontier.push_back(wi);
+          }
+        }
+      begin = end;
+    }
+    for (uint32_t u : frontier) refresh(u);
+  }
+
+  void add_faces_in_ear_order() {
+    // OpenMesh fills a hole safely when every added triangle shares two edges with the hole's
+    // current boundary (an ear): order the triangulation accordingly.
+    needed_.clear();
+    const size_t l = ring_.size();
+    for (size_t i = 0; i < l; ++i) needed_.emplace_back(ring_[i], ring_[(i + 1) % l]);
+    std::vector<bool> done(tris_.size(), false);
+    for (size_t added = 0; added < tris_.size(); ++added) {
+      size_t pick = tris_.size();
+      for (size_t t = 0; t < tris_.size() && pick == tris_.size(); ++t) {
+        if (done[t]) continue;
+        int on_boundary = 0;
+        for (int e = 0; e < 3; ++e) {
+          const auto edge = std::make_pair(ring_[tris_[t][e]], ring_[tris_[t][(e + 1) % 3]]);
+          if (std::find(needed_.begin(), needed_.end(), edge) != needed_.end()) ++on_boundary;
+        }
+        if (on_boundary >= 2 || (on_boundary >= 1 && added + 1 == tris_.size())) pick = t;
+      }
+      if (pick == tris_.size()) pick = std::find(done.begin(), done.end(), false) - done.begin();
+      done[pick] = true;
+      const uint32_t a = ring_[tris_[pick][0]], b = ring_[tris_[pick][1]], c = ring_[tris_[pick][2]];
+      for (auto edge : {std::make_pair(a, b), std::make_pair(b, c), std::make_pair(c, a)}) {
+        auto it = std::find(needed_.begin(), needed_.end(), edge);
+        if (it != needed_.end()) needed_.erase(it);
+        else needed_.emplace_back(edge.second, edge.first);
+      }
+      auto fh = mesh_.add_face(VH(int(a)), VH(int(b)), VH(int(c)));
+      if (!fh.is_valid()) throw std::logic_error("builder: OpenMesh refused a hole triangle");
+    }
+  }
+
+  void refresh(uint32_t v) {
+    ++stamp_[v];
+    if (locked_[v] == 2) return;
+    if (locked_[v] && opt_.lock_mode == LockMode::strict) return;
+    const VH vh{int(v)};
+    if (mesh_.status(vh).deleted()) return;
+    double cost;
+    if (opt_.cost == CostKind::paper) {
+      if (!ring_of(v, ring_)) return;
+      ring_pos_.resize(ring_.size());
+      ring_val_.resize(ring_.size());
+      for (size_t i = 0; i < ring_.size(); ++i) {
+        ring_pos_[i] = pos_[ring_[i]];
+        ring_val_[i] = values_[ring_[i]];
+      }
+      cost = paper_cost(in_.domain, pos_[v], values_[v], ring_pos_, ring_val_);
+    } else {
+      if (!attempt(v)) return;  // not removable now: waits for a change around it
+      cost = opt_.cost == CostKind::detail ? std::abs(detail_)
+                                           : std::sqrt(op_.removal_error2(af_.data()));
+    }
+    heap_.push(HeapEntry{locked_[v] ? 1u : 0u, cost, v, stamp_[v]});
+  }
+
+  const ScalarMesh& in_;
+  const BuildOptions& opt_;
+  OMesh mesh_;
+  std::vector<Vec3> pos_;
+  std::vector<double> values_;
+  std::vector<uint8_t> locked_;
+  std::vector<uint32_t> stamp_, visit_;
+  uint32_t generation_ = 0;
+  std::priority_queue<HeapEntry> heap_;
+
+  // Scratch, reused across removals.
+  StencilGatherer gather_;
+  LocalStencil stencil_;
+  LocalOperator op_;
+  std::vector<uint32_t> ring_, ids_, changed_, frontier_;
+  std::vector<Vec3> ring_pos_;
+  std::vector<double> ring_val_, af_, ac_;
+  double detail_ = 0;
+  std::vector<double> back_;
+  double max_roundtrip_ = 0;
+  size_t max_roundtrip_at_ = 0;
+  std::vector<RingTriangle> tris_;
+  std::vector<std::pair<uint32_t, uint32_t>> succ_, needed_;
+};
+
+}  // namespace
+
+Hierarchy build_hierarchy(const ScalarMesh& mesh, const BuildOptions& options, BuildStats* stats) {
+  Builder b(mesh, options);
+  return b.run(stats);
+}
+
+}  // namespace lodglobe

@@ -1,0 +1,762 @@
+// netCDF lat/lon grid input (CF conventions) and bilinear sampling of the resulting grid.
+//
+// The reader normalises every orientation the wild produces (descending latitudes, -180..180 or
+// shifted longitudes, a duplicated wrap column) into one layout, so sampling has a single code path.
+#include "lodglobe/grid.hpp"
+
+#include <netcdf.h>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <numeric>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace lodglobe {
+namespace {
+
+// A slice larger than this would need > 8 GB as float; such data should be coarsened first.
+constexpr size_t kMaxCells = size_t{1} << 31;
+// Rows are read in blocks of about this many values to bound the double-precision staging buffer.
+constexpr size_t kBlockValues = size_t{1} << 22;
+constexpr size_t kMaxAttrLen = size_t{1} << 20;
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string out;
+  for (size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
+  return out;
+}
+
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+double mod360(double a) {
+  double d = std::fmod(a, 360.0);
+  if (d < 0) d += 360.0;
+  if (d >= 360.0) d -= 360.0;  // -tiny + 360 can round up to exactly 360
+  return d;
+}
+
+// Owns an open netCDF id; every library failure becomes an InputError naming the file.
+class NcFile {
+ public:
+  explicit NcFile(const std::string& path) : path_(path) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
+      throw InputError("no such file '" + path + "'; give the path of a netCDF file (.nc, .cdf)");
+    if (std::filesystem::is_directory(path, ec))
+      throw InputError("'" + path + "' is a directory; give the path of a netCDF file (.nc, .cdf)");
+    const int st = nc_open(path.c_str(), NC_NOWRITE, &id_);
+    if (st != NC_NOERR)
+      throw InputError("cannot open '" + path + "' as netCDF: " + nc_strerror(st) +
+                       "; check that it is a complete netCDF-3 or netCDF-4 file");
+  }
+  ~NcFile() { nc_close(id_); }
+  NcFile(const NcFile&) = delete;
+  NcFile& operator=(const NcFile&) = delete;
+
+  int id() const { return id_; }
+  const std::string& path() const { return path_; }
+
+  void check(int status, const std::string& what) const {
+    if (status != NC_NOERR)
+      throw InputError("netCDF error in '" + path_ + "' while " + what + ": " + nc_strerror(status) +
+                       "; the file may be truncated or corrupt");
+  }
+
+ private:
+  std::string path_;
+  int id_ = -1;
+};
+
+struct VarInfo {
+  int id = -1;
+  std::string name;
+  nc_type type = NC_NAT;
+  std::vector<int> dims;
+};
+
+struct DimInfo {
+  std::string name;
+  size_t len = 0;
+};
+
+DimInfo dim_info(const NcFile& f, int dimid) {
+  char name[NC_MAX_NAME + 1] = {};
+  DimInfo d;
+  f.check(nc_inq_dim(f.id(), dimid, name, &d.len), "reading dimension " + std::to_string(dimid));
+  d.name = name;
+  return d;
+}
+
+VarInfo var_info(const NcFile& f, int varid) {
+  char name[NC_MAX_NAME + 1] = {};
+  int ndims = 0;
+  VarInfo v;
+  v.id = varid;
+  f.check(nc_inq_var(f.id(), varid, name, &v.type, &ndims, nullptr, nullptr),
+          "reading variable " + std::to_string(varid));
+  if (ndims < 0 || ndims > NC_MAX_VAR_DIMS)
+    throw InputError("variable '" + std::string(name) + "' in '" + f.path() + "' has an invalid rank");
+  v.dims.resize(static_cast<size_t>(ndims));
+  if (ndims > 0) f.check(nc_inq_vardimid(f.id(), varid, v.dims.data()), "reading variable dimensions");
+  v.name = name;
+  return v;
+}
+
+std::vector<VarInfo> all_vars(const NcFile& f) {
+  int n = 0;
+  f.check(nc_inq_nvars(f.id(), &n), "listing variables");
+  std::vector<VarInfo> out;
+  for (int i = 0; i < n; ++i) out.push_back(var_info(f, i));
+  return out;
+}
+
+// A coordinate variable is 1-D and named like its dimension (NUG/CF).
+bool is_coordinate(const NcFile& f, const VarInfo& v) {
+  return v.dims.size() == 1 && dim_info(f, v.dims[0]).name == v.name;
+}
+
+bool is_candidate(const NcFile& f, const VarInfo& v) {
+  return v.dims.size() >= 2 && !is_coordinate(f, v) && v.type != NC_CHAR && v.type != NC_STRING;
+}
+
+std::optional<std::string> text_att(const NcFile& f, int varid, const char* name) {
+  nc_type type = NC_NAT;
+  size_t len = 0;
+  if (nc_inq_att(f.id(), varid, name, &type, &len) != NC_NOERR) return std::nullopt;
+  if (type == NC_CHAR && len <= kMaxAttrLen) {
+    std::string s(len, '\0');
+    if (len && nc_get_att_text(f.id(), varid, name, s.data()) != NC_NOERR) return std::nullopt;
+    while (!s.empty() && (s.back() == '\0' || s.back() == ' ')) s.pop_back();
+    return s;
+  }
+  if (type == NC_STRING && len == 1) {
+    char* p = nullptr;
+    if (nc_get_att_string(f.id(), varid, name, &p) != NC_NOERR) return std::nullopt;
+    std::string s = p ? p : "";
+    nc_free_string(1, &p);
+    return s;
+  }
+  return std::nullopt;
+}
+
+bool is_numeric(nc_type t) { return t >= NC_BYTE && t <= NC_UINT64 && t != NC_CHAR; }
+
+// A numeric attribute converted to double, with its stored type (NC_NAT when absent).
+struct NumAtt {
+  std::vector<double> values;
+  nc_type type = NC_NAT;
+};
+
+NumAtt num_att(const NcFile& f, int varid, const char* name) {
+  NumAtt a;
+  size_t len = 0;
+  if (nc_inq_att(f.id(), varid, name, &a.type, &len) != NC_NOERR) return {};
+  if (!is_numeric(a.type) || len == 0 || len > 1024) return {};
+  a.values.resize(len);
+  if (nc_get_att_double(f.id(), varid, name, a.values.data()) != NC_NOERR) return {};
+  return a;
+}
+
+enum class Axis { none, lat, lon };
+
+// CF: standard_name first, then the degree units, then the axis attribute, then the usual names.
+Axis classify(const NcFile& f, const VarInfo& coord) {
+  if (auto sn = text_att(f, coord.id, "standard_name")) {
+    const std::string s = lower(*sn);
+    if (s == "latitude") return Axis::lat;
+    if (s == "longitude") return Axis::lon;
+  }
+  if (auto u = text_att(f, coord.id, "units")) {
+    const std::string s = lower(*u);
+    for (const char* n : {"degrees_north", "degree_north", "degree_n", "degrees_n", "degreen", "degreesn"})
+      if (s == n) return Axis::lat;
+    for (const char* e : {"degrees_east", "degree_east", "degree_e", "degrees_e", "degreee", "degreese"})
+      if (s == e) return Axis::lon;
+  }
+  if (auto ax = text_att(f, coord.id, "axis")) {
+    const std::string s = lower(*ax);
+    if (s == "y") return Axis::lat;
+    if (s == "x") return Axis::lon;
+  }
+  const std::string n = lower(coord.name);
+  if (n == "lat" || n == "latitude") return Axis::lat;
+  if (n == "lon" || n == "longitude") return Axis::lon;
+  return Axis::none;
+}
+
+std::vector<double> read_coord(const NcFile& f, const VarInfo& coord, size_t len) {
+  if (!is_numeric(coord.type))
+    throw InputError("coordinate variable '" + coord.name + "' in '" + f.path() + "' is not numeric");
+  std::vector<double> v(len);
+  f.check(nc_get_var_double(f.id(), coord.id, v.data()), "reading coordinate variable '" + coord.name + "'");
+  for (size_t i = 0; i < len; ++i)
+    if (!std::isfinite(v[i]))
+      throw InputError("coordinate variable '" + coord.name + "' in '" + f.path() + "' has a non-finite value at index " +
+                       std::to_string(i) + "; coordinates must be finite");
+  return v;
+}
+
+// Returns the source order (ascending) or throws when the values are not strictly monotonic.
+std::vector<size_t> ascending_order(const std::vector<double>& v, const std::string& where) {
+  std::vector<size_t> idx(v.size());
+  std::iota(idx.begin(), idx.end(), size_t{0});
+  if (v.size() >= 2 && v[1] < v[0]) std::reverse(idx.begin(), idx.end());
+  for (size_t j = 1; j < idx.size(); ++j)
+    if (!(v[idx[j]] > v[idx[j - 1]]))
+      throw InputError(where + " is not strictly monotonic (values " + fmt(v[idx[j - 1]]) + " and " + fmt(v[idx[j]]) +
+                       "); lodglobe needs a regular lat/lon grid");
+  return idx;
+}
+
+struct LonLayout {
+  std::vector<double> lon;  // normalised values
+  std::vector<size_t> src;  // source column of each output column
+  bool global = false;
+};
+
+LonLayout arrange_lon(const std::vector<double>& raw, const std::string& where) {
+  if (raw.size() < 2) throw InputError(where + " has " + std::to_string(raw.size()) + " value(s); at least 2 are needed");
+  const std::vector<size_t> idx = ascending_order(raw, where);
+  std::vector<double> v(idx.size());
+  for (size_t j = 0; j < idx.size(); ++j) v[j] = raw[idx[j]];
+  size_t n = v.size();
+  // A last column repeating the first one a full turn later (etopo20: 20.17 .. 380.17) is redundant.
+  if (n >= 3) {
+    const double sp = (v[n - 1] - v[0]) / static_cast<double>(n - 1);
+    if (std::abs(v[n - 1] - v[0] - 360.0) <= 0.1 * sp) --n;
+  }
+  const double span = v[n - 1] - v[0];
+  if (span >= 360.0)
+    throw InputError(where + " spans " + fmt(span) + " degrees, more than a full circle; lodglobe needs each longitude once");
+  const double sp = span / static_cast<double>(n - 1);
+  LonLayout out;
+  out.global = std::abs(sp * static_cast<double>(n) - 360.0) <= sp / 2;
+  out.lon.resize(n);
+  out.src.resize(n);
+  if (out.global) {
+    // Rotate so the columns start at the smallest longitude in [0, 360): -180..180 becomes 0..360.
+    std::vector<double> m(n);
+    for (size_t j = 0; j < n; ++j) m[j] = mod360(v[j]);
+    const size_t k = static_cast<size_t>(std::min_element(m.begin(), m.end()) - m.begin());
+    for (size_t j = 0; j < n; ++j) {
+      out.lon[j] = m[(k + j) % n];
+      out.src[j] = idx[(k + j) % n];
+    }
+    for (size_t j = 1; j < n; ++j)
+      if (!(out.lon[j] > out.lon[j - 1]))
+        throw InputError(where + " has two columns at the same longitude (" + fmt(out.lon[j]) + " after wrapping to [0, 360))");
+  } else {
+    // A regional grid keeps its contiguous order, shifted by whole turns so it starts in [0, 360).
+    const double shift = 360.0 * std::floor(v[0] / 360.0);
+    for (size_t j = 0; j < n; ++j) {
+      out.lon[j] = v[j] - shift;
+      out.src[j] = idx[j];
+    }
+  }
+  return out;
+}
+
+// Fills NaN cells ring by ring from their valid 4-neighbours (Jacobi style: a ring only sees values
+// of earlier rings, so the result does not depend on any traversal order). Returns the count filled.
+size_t fill_missing(std::vector<float>& d, size_t rows, size_t cols, bool wrap) {
+  enum : uint8_t { kValid = 0, kMissing = 1, kQueued = 2 };
+  const size_t n = d.size();
+  std::vector<uint8_t> state(n, kValid);
+  size_t missing = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (std::isnan(d[i])) state[i] = kMissing, ++missing;
+  if (missing == 0) return 0;
+
+  auto for_neighbours = [&](size_t i, auto&& fn) {
+    const size_t r = i / cols, c = i % cols;
+    if (r > 0) fn(i - cols);
+    if (r + 1 < rows) fn(i + cols);
+    if (c > 0) fn(i - 1);
+    else if (wrap && cols > 1) fn(i + cols - 1);
+    if (c + 1 < cols) fn(i + 1);
+    else if (wrap && cols > 1) fn(i + 1 - cols);
+  };
+
+  std::vector<size_t> front, next;
+  for (size_t i = 0; i < n; ++i) {
+    if (state[i] != kMissing) continue;
+    bool touches = false;
+    for_neighbours(i, [&](size_t j) { touches |= state[j] == kValid; });
+    if (touches) front.push_back(i);
+  }
+  for (size_t i : front) state[i] = kQueued;
+  std::vector<float> value;
+  while (!front.empty()) {
+    value.resize(front.size());
+    for (size_t k = 0; k < front.size(); ++k) {
+      double sum = 0;
+      int count = 0;
+      for_neighbours(front[k], [&](size_t j) {
+        if (state[j] == kValid) sum += d[j], ++count;
+      });
+      value[k] = static_cast<float>(sum / count);  // count >= 1: queued next to a filled cell
+    }
+    for (size_t k = 0; k < front.size(); ++k) d[front[k]] = value[k], state[front[k]] = kValid;
+    next.clear();
+    for (size_t i : front)
+      for_neighbours(i, [&](size_t j) {
+        if (state[j] == kMissing) state[j] = kQueued, next.push_back(j);
+      });
+    std::swap(front, next);
+  }
+  return missing;
+}
+
+double default_fill(nc_type t) {
+  switch (t) {
+    case NC_SHORT: return NC_FILL_SHORT;
+    case NC_INT: return NC_FILL_INT;
+    case NC_FLOAT: return NC_FILL_FLOAT;
+    case NC_DOUBLE: return NC_FILL_DOUBLE;
+    case NC_USHORT: return NC_FILL_USHORT;
+    case NC_UINT: return NC_FILL_UINT;
+    case NC_INT64: return static_cast<double>(NC_FILL_INT64);
+    case NC_UINT64: return static_cast<double>(NC_FILL_UINT64);
+    default: return std::numeric_limits<double>::quiet_NaN();  // bytes have no default fill (NUG)
+  }
+}
+
+// Decides which raw values are missing. Fill and missing values compare in the stored type;
+// valid_* compare in the stored type when the attribute has that type, unpacked otherwise (NUG).
+struct MissingRule {
+  std::vector<double> sentinels;
+  bool as_float = false;
+  double raw_min = -INFINITY, raw_max = INFINITY;
+  double unpacked_min = -INFINITY, unpacked_max = INFINITY;
+
+  bool raw_missing(double raw) const {
+    if (std::isnan(raw)) return true;
+    for (double s : sentinels)
+      if (as_float ? static_cast<float>(raw) == static_cast<float>(s) : raw == s) return true;
+    return raw < raw_min || raw > raw_max;
+  }
+  bool unpacked_missing(double u) const { return u < unpacked_min || u > unpacked_max; }
+};
+
+MissingRule missing_rule(const NcFile& f, const VarInfo& v) {
+  MissingRule rule;
+  rule.as_float = v.type == NC_FLOAT;
+  const NumAtt fill = num_att(f, v.id, "_FillValue");
+  if (!fill.values.empty()) rule.sentinels.push_back(fill.values[0]);
+  else if (!std::isnan(default_fill(v.type))) rule.sentinels.push_back(default_fill(v.type));
+  const NumAtt mv = num_att(f, v.id, "missing_value");
+  rule.sentinels.insert(rule.sentinels.end(), mv.values.begin(), mv.values.end());
+  auto bound = [&](const NumAtt& a, size_t k, bool is_min) {
+    if (a.values.size() <= k) return;
+    double& target = a.type == v.type ? (is_min ? rule.raw_min : rule.raw_max)
+                                      : (is_min ? rule.unpacked_min : rule.unpacked_max);
+    target = a.values[k];
+  };
+  const NumAtt range = num_att(f, v.id, "valid_range");
+  if (range.values.size() >= 2) bound(range, 0, true), bound(range, 1, false);
+  bound(num_att(f, v.id, "valid_min"), 0, true);
+  bound(num_att(f, v.id, "valid_max"), 0, false);
+  return rule;
+}
+
+// A lower bound on the size of a netCDF-3 file (CDF-1, CDF-2, CDF-5), rebuilt from what the library
+// reports: the header's exact encoding plus every variable's unpadded data. netCDF-3 reads past the
+// end of a truncated file as zeros without an error, so this is the only way to notice truncation.
+uint64_t classic_min_bytes(const NcFile& f, int format) {
+  const bool cdf5 = format == NC_FORMAT_CDF5;
+  const uint64_t count_bytes = cdf5 ? 8 : 4;  // element counts, dimension lengths, vsize
+  auto pad4 = [](uint64_t n) { return (n + 3) / 4 * 4; };
+  auto name_bytes = [&](const std::string& n) { return count_bytes + pad4(n.size()); };
+  auto type_bytes = [&](nc_type t) {
+    size_t size = 0;
+    f.check(nc_inq_type(f.id(), t, nullptr, &size), "reading a type");
+    return static_cast<uint64_t>(size);
+  };
+  auto att_list_bytes = [&](int varid, int natts) {
+    uint64_t b = 4 + count_bytes;  // tag (or ABSENT) and count
+    for (int a = 0; a < natts; ++a) {
+      char name[NC_MAX_NAME + 1] = {};
+      nc_type t = NC_NAT;
+      size_t len = 0;
+      f.check(nc_inq_attname(f.id(), varid, a, name), "reading an attribute name");
+      f.check(nc_inq_att(f.id(), varid, name, &t, &len), "reading an attribute");
+      b += name_bytes(name) + 4 + count_bytes + pad4(len * type_bytes(t));
+    }
+    return b;
+  };
+  int ndims = 0, nvars = 0, ngatts = 0, unlim = -1;
+  f.check(nc_inq(f.id(), &ndims, &nvars, &ngatts, &unlim), "reading the header");
+  size_t numrecs = 0;
+  if (unlim >= 0) f.check(nc_inq_dimlen(f.id(), unlim, &numrecs), "reading the record count");
+  uint64_t bytes = 4 + count_bytes;  // magic, numrecs
+  bytes += 4 + count_bytes;          // dimension list tag and count
+  for (int d = 0; d < ndims; ++d) bytes += name_bytes(dim_info(f, d).name) + count_bytes;
+  bytes += att_list_bytes(NC_GLOBAL, ngatts);
+  bytes += 4 + count_bytes;  // variable list tag and count
+  for (int v = 0; v < nvars; ++v) {
+    const VarInfo var = var_info(f, v);
+    int natts = 0;
+    f.check(nc_inq_varnatts(f.id(), v, &natts), "reading variable attributes");
+    bytes += name_bytes(var.name) + count_bytes + count_bytes * var.dims.size() + att_list_bytes(v, natts) + 4 +
+             count_bytes + (format == NC_FORMAT_CLASSIC ? 4 : 8);
+    uint64_t values = 1;
+    for (int d : var.dims) values *= d == unlim ? numrecs : dim_info(f, d).len;
+    bytes += values * type_bytes(var.type);
+  }
+  return bytes;
+}
+
+// Chooses the variable named in the spec, or the only candidate when none is named.
+VarInfo choose_variable(const NcFile& f, const std::string& name) {
+  const std::vector<VarInfo> vars = all_vars(f);
+  std::vector<std::string> candidates;
+  for (const VarInfo& v : vars)
+    if (is_candidate(f, v)) candidates.push_back(v.name);
+  const std::string avail = candidates.empty() ? "none (no variable has 2 or more dimensions)" : join(candidates, ", ");
+  if (name.empty()) {
+    if (candidates.size() == 1)
+      for (const VarInfo& v : vars)
+        if (v.name == candidates[0]) return v;
+    throw InputError("'" + f.path() + "' has " + std::to_string(candidates.size()) +
+                     " grid variables; choose one with FILE:VAR; available: " + avail);
+  }
+  for (const VarInfo& v : vars)
+    if (v.name == name) {
+      if (!is_numeric(v.type))
+        throw InputError("variable '" + name + "' in '" + f.path() + "' is not numeric; available: " + avail);
+      if (v.dims.size() < 2)
+        throw InputError("variable '" + name + "' in '" + f.path() + "' has " + std::to_string(v.dims.size()) +
+                         " dimension(s), a grid needs latitude and longitude; available: " + avail);
+      return v;
+    }
+  throw InputError("unknown variable '" + name + "' in '" + f.path() + "'; available: " + avail);
+}
+
+}  // namespace
+
+GridSpec parse_grid_spec(const std::string& spec) {
+  const std::string form = "; expected FILE[:VAR[:I[,J...]]], e.g. data.nc:SST:0";
+  if (spec.empty()) throw InputError("empty grid spec" + form);
+  std::vector<std::string> parts;
+  for (size_t b = 0;;) {
+    const size_t e = spec.find(':', b);
+    parts.push_back(spec.substr(b, e == std::string::npos ? std::string::npos : e - b));
+    if (e == std::string::npos) break;
+    b = e + 1;
+  }
+  // Prefer the longest prefix that names an existing file, so paths containing ':' still work.
+  size_t take = 1;
+  for (size_t k = parts.size(); k >= 2; --k) {
+    std::error_code ec;
+    const std::string prefix = join(std::vector<std::string>(parts.begin(), parts.begin() + static_cast<long>(k)), ":");
+    if (std::filesystem::is_regular_file(prefix, ec)) {
+      take = k;
+      break;
+    }
+  }
+  GridSpec g;
+  g.path = join(std::vector<std::string>(parts.begin(), parts.begin() + static_cast<long>(take)), ":");
+  if (g.path.empty()) throw InputError("grid spec '" + spec + "' has no file name" + form);
+  const size_t rest = parts.size() - take;
+  if (rest > 2) throw InputError("grid spec '" + spec + "' has too many ':' fields" + form);
+  if (rest >= 1) g.variable = parts[take];
+  if (rest == 2 && !parts[take + 1].empty()) {
+    const std::string& list = parts[take + 1];
+    for (size_t b = 0;;) {
+      const size_t e = list.find(',', b);
+      const std::string tok = list.substr(b, e == std::string::npos ? std::string::npos : e - b);
+      long v = -1;
+      const auto [p, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+      if (tok.empty() || ec != std::errc() || p != tok.data() + tok.size() || v < 0)
+        throw InputError("grid spec '" + spec + "': index '" + tok + "' is not a non-negative integer" + form);
+      g.index.push_back(v);
+      if (e == std::string::npos) break;
+      b = e + 1;
+    }
+  }
+  return g;
+}
+
+std::vector<std::string> list_variables(const std::string& path) {
+  NcFile f(path);
+  std::vector<std::string> out;
+  for (const VarInfo& v : all_vars(f))
+    if (is_candidate(f, v)) out.push_back(v.name);
+  return out;
+}
+
+LatLonGrid read_netcdf_grid(const GridSpec& spec, const MissingPolicy& policy) {
+  NcFile f(spec.path);
+  const VarInfo var = choose_variable(f, spec.variable);
+  const std::string where = "variable '" + var.name + "' in '" + f.path() + "'";
+
+  // Find the latitude and longitude dimensions through their coordinate variables.
+  int lat_pos = -1, lon_pos = -1;
+  std::vector<int> extra;  // positions of the other dimensions, in file order
+  std::vector<std::string> dim_desc;
+  std::vector<DimInfo> dims;
+  for (size_t k = 0; k < var.dims.size(); ++k) {
+    dims.push_back(dim_info(f, var.dims[k]));
+    dim_desc.push_back(dims.back().name + "(" + std::to_string(dims.back().len) + ")");
+  }
+  VarInfo lat_var, lon_var;
+  for (size_t k = 0; k < var.dims.size(); ++k) {
+    Axis axis = Axis::none;
+    int cid = -1;
+    if (nc_inq_varid(f.id(), dims[k].name.c_str(), &cid) == NC_NOERR) {
+      const VarInfo c = var_info(f, cid);
+      if (c.dims.size() == 1 && c.dims[0] == var.dims[k]) {
+        axis = classify(f, c);
+        if (axis == Axis::lat) lat_var = c;
+        if (axis == Axis::lon) lon_var = c;
+      }
+    }
+    const std::string lname = lower(dims[k].name);
+    if (axis == Axis::none && cid < 0 && (lname == "lat" || lname == "latitude" || lname == "lon" || lname == "longitude"))
+      throw InputError(where + ": dimension '" + dims[k].name + "' has no coordinate variable, so its " +
+                       "values are unknown; add a 1-D variable '" + dims[k].name + "' holding them");
+    const int pos = static_cast<int>(k);
+    if (axis == Axis::lat && lat_pos < 0) lat_pos = pos;
+    else if (axis == Axis::lon && lon_pos < 0) lon_pos = pos;
+    else if (axis != Axis::none)
+      throw InputError(where + " has two " + (axis == Axis::lat ? "latitude" : "longitude") + " dimensions (" +
+                       join(dim_desc, ", ") + "); lodglobe needs exactly one of each");
+    else extra.push_back(pos);
+  }
+  if (lat_pos < 0 || lon_pos < 0)
+    throw InputError(where + " has no " + std::string(lat_pos < 0 ? "latitude" : "longitude") + " dimension (dimensions: " +
+                     join(dim_desc, ", ") + "); lodglobe needs a regular grid whose lat/lon dimensions have CF " +
+                     "coordinate variables (units degrees_north/degrees_east, standard_name or axis)");
+
+  // Indices for the other dimensions (time, depth...): default 0, each within its range.
+  if (spec.index.size() > extra.size()) {
+    std::vector<std::string> ex;
+    for (int p : extra) ex.push_back(dim_desc[static_cast<size_t>(p)]);
+    throw InputError(where + " has " + std::to_string(extra.size()) + " non-lat/lon dimension(s)" +
+                     (ex.empty() ? std::string() : " (" + join(ex, ", ") + ")") + " but " +
+                     std::to_string(spec.index.size()) + " indices were given");
+  }
+  std::vector<size_t> start(var.dims.size(), 0), count(var.dims.size(), 1);
+  for (size_t k = 0; k < extra.size(); ++k) {
+    const DimInfo& d = dims[static_cast<size_t>(extra[k])];
+    const long i = k < spec.index.size() ? spec.index[k] : 0;
+    if (d.len == 0) throw InputError(where + ": dimension '" + d.name + "' is empty; there is no data to read");
+    if (i < 0 || static_cast<size_t>(i) >= d.len)
+      throw InputError(where + ": index " + std::to_string(i) + " for dimension '" + d.name + "' is out of range; valid: 0.." +
+                       std::to_string(d.len - 1));
+    start[static_cast<size_t>(extra[k])] = static_cast<size_t>(i);
+  }
+
+  const size_t nlat = dims[static_cast<size_t>(lat_pos)].len, nlon = dims[static_cast<size_t>(lon_pos)].len;
+  if (nlat < 2) throw InputError(where + ": latitude dimension has " + std::to_string(nlat) + " value(s); at least 2 are needed");
+  if (nlon < 2) throw InputError(where + ": longitude dimension has " + std::to_string(nlon) + " value(s); at least 2 are needed");
+  if (nlat > kMaxCells / nlon)
+    throw InputError(where + ": a " + std::to_string(nlat) + " x " + std::to_string(nlon) + " slice is too large (limit " +
+                     std::to_string(kMaxCells) + " cells); coarsen the data first");
+  // netCDF-3 stores the slice uncompressed, so a header promising more than the file holds is corrupt.
+  int format = 0;
+  size_t type_size = 0;
+  f.check(nc_inq_format(f.id(), &format), "reading the format");
+  f.check(nc_inq_type(f.id(), var.type, nullptr, &type_size), "reading the variable type");
+  if (format == NC_FORMAT_CLASSIC || format == NC_FORMAT_64BIT_OFFSET || format == NC_FORMAT_CDF5) {
+    std::error_code ec;
+    const auto fsize = std::filesystem::file_size(f.path(), ec);
+    const uint64_t need = std::max<uint64_t>(nlat * nlon * type_size, classic_min_bytes(f, format));
+    if (!ec && need > fsize)
+      throw InputError("'" + f.path() + "': the header describes at least " + std::to_string(need) +
+                       " bytes but the file has " + std::to_string(fsize) + "; the file is truncated, copy it again");
+  }
+
+  // Coordinates, normalised.
+  std::vector<double> lat_raw = read_coord(f, lat_var, nlat);
+  const std::string lat_where = "latitude coordinate '" + lat_var.name + "' in '" + f.path() + "'";
+  const std::vector<size_t> lat_order = ascending_order(lat_raw, lat_where);
+  LatLonGrid g;
+  g.lat.resize(nlat);
+  for (size_t i = 0; i < nlat; ++i) {
+    double la = lat_raw[lat_order[i]];
+    if (la < -90.0 - 1e-6 || la > 90.0 + 1e-6)
+      throw InputError(lat_where + " has the value " + fmt(la) + ", outside [-90, 90]; is it really latitude?");
+    g.lat[i] = std::clamp(la, -90.0, 90.0);
+  }
+  const bool lat_descending = lat_order.front() != 0;
+  LonLayout lon = arrange_lon(read_coord(f, lon_var, nlon), "longitude coordinate '" + lon_var.name + "' in '" + f.path() + "'");
+  g.lon = lon.lon;
+  g.global_lon = lon.global;
+  g.path = f.path();
+  g.variable = var.name;
+  g.units = text_att(f, var.id, "units").value_or("");
+  g.long_name = text_att(f, var.id, "long_name").value_or("");
+
+  const NumAtt scale_att = num_att(f, var.id, "scale_factor");
+  const NumAtt offset_att = num_att(f, var.id, "add_offset");
+  const double scale = scale_att.values.empty() ? 1.0 : scale_att.values[0];
+  const double offset = offset_att.values.empty() ? 0.0 : offset_att.values[0];
+  const MissingRule rule = missing_rule(f, var);
+
+  // Read blocks of source rows; the staging buffer's layout follows the order of lat/lon in the file.
+  const size_t rows = nlat, cols = g.lon.size();
+  g.data.assign(rows * cols, 0.0f);
+  const size_t block = std::max<size_t>(1, kBlockValues / nlon);
+  std::vector<double> buf;
+  size_t missing = 0;
+  const bool lat_first = lat_pos < lon_pos;
+  for (size_t r0 = 0; r0 < nlat; r0 += block) {
+    const size_t k = std::min(block, nlat - r0);
+    start[static_cast<size_t>(lat_pos)] = r0;
+    count[static_cast<size_t>(lat_pos)] = k;
+    start[static_cast<size_t>(lon_pos)] = 0;
+    count[static_cast<size_t>(lon_pos)] = nlon;
+    buf.resize(k * nlon);
+    f.check(nc_get_vara_double(f.id(), var.id, start.data(), count.data(), buf.data()),
+            "reading " + where + " rows " + std::to_string(r0) + ".." + std::to_string(r0 + k - 1));
+    for (size_t i = 0; i < k; ++i) {
+      const size_t src_row = r0 + i;
+      const size_t dst_row = lat_descending ? nlat - 1 - src_row : src_row;
+      float* out = &g.data[dst_row * cols];
+      for (size_t c = 0; c < cols; ++c) {
+        const size_t sc = lon.src[c];
+        const double raw = lat_first ? buf[i * nlon + sc] : buf[sc * k + i];
+        float value = NAN;
+        if (!rule.raw_missing(raw)) {
+          const double u = raw * scale + offset;
+          if (!rule.unpacked_missing(u)) value = static_cast<float>(u);
+        }
+        if (!std::isfinite(value)) value = NAN, ++missing;
+        out[c] = value;
+      }
+    }
+  }
+
+  const size_t total = rows * cols;
+  const double frac = static_cast<double>(missing) / static_cast<double>(total);
+  if (missing == total)
+    throw InputError(where + ": all " + std::to_string(total) + " cells of the slice are missing (fill value, valid range or NaN)" +
+                     (extra.empty() ? std::string() : "; try another index for the non-lat/lon dimensions"));
+  if (frac > policy.max_missing_fraction) {
+    char pct[64];
+    std::snprintf(pct, sizeof pct, "%.1f%% of the %zu cells", 100.0 * frac, total);
+    throw InputError(where + ": " + pct + " are missing (fill value, valid range or NaN), more than the allowed " +
+                     fmt(100.0 * policy.max_missing_fraction) + "%; choose another variable or index, or raise the limit");
+  }
+  g.filled_missing = fill_missing(g.data, rows, cols, g.global_lon);
+  g.update_stats();
+  return g;
+}
+
+void LatLonGrid::update_stats() {
+  if (data.empty()) return;
+  const auto [lo, hi] = std::minmax_element(data.begin(), data.end());
+  min_value = *lo;
+  max_value = *hi;
+  const size_t c = cols();
+  if (c == 0 || data.size() < c) return;
+  south_pole_value = std::accumulate(data.begin(), data.begin() + static_cast<long>(c), 0.0) / static_cast<double>(c);
+  north_pole_value = std::accumulate(data.end() - static_cast<long>(c), data.end(), 0.0) / static_cast<double>(c);
+}
+
+namespace {
+
+// Index c with v[c] <= x < v[c+1] (c = n-2 when x == v[n-1]); x must lie in [v[0], v[n-1]].
+// A guess from the mean spacing plus a short walk makes this O(1) on the usual regular grids.
+size_t locate(const std::vector<double>& v, double x) {
+  const size_t n = v.size();
+  const double guess = (x - v[0]) / (v[n - 1] - v[0]) * static_cast<double>(n - 1);
+  size_t c = guess <= 0 ? 0 : std::min(static_cast<size_t>(guess), n - 2);
+  while (c > 0 && x < v[c]) --c;
+  while (c + 2 < n && x >= v[c + 1]) ++c;
+  return c;
+}
+
+struct Weights {
+  size_t c0 = 0, c1 = 0;
+  double t = 0;
+};
+
+Weights lon_weights(const LatLonGrid& g, double lon_deg) {
+  const std::vector<double>& lon = g.lon;
+  const size_t n = lon.size();
+  if (n < 2) return {};
+  const double x = lon[0] + mod360(lon_deg - lon[0]);  // in [lon[0], lon[0] + 360)
+  if (x >= lon[n - 1]) {
+    if (g.global_lon) return {n - 1, 0, (x - lon[n - 1]) / (lon[0] + 360.0 - lon[n - 1])};
+    // Outside a regional grid: clamp to the edge that is nearer around the circle.
+    return x - lon[n - 1] <= lon[0] + 360.0 - x ? Weights{n - 1, n - 1, 0} : Weights{0, 0, 0};
+  }
+  const size_t c = locate(lon, x);
+  return {c, c + 1, (x - lon[c]) / (lon[c + 1] - lon[c])};
+}
+
+}  // namespace
+
+double LatLonGrid::sample(double lat_deg, double lon_deg) const {
+  const size_t nr = rows(), nc = cols();
+  if (nr == 0 || nc == 0 || data.size() != nr * nc) return std::numeric_limits<double>::quiet_NaN();
+  if (!std::isfinite(lat_deg) || !std::isfinite(lon_deg)) return std::numeric_limits<double>::quiet_NaN();
+  const double south = std::isnan(south_pole_value)
+                           ? std::accumulate(data.begin(), data.begin() + static_cast<long>(nc), 0.0) / static_cast<double>(nc)
+                           : south_pole_value;
+  const double north = std::isnan(north_pole_value)
+                           ? std::accumulate(data.end() - static_cast<long>(nc), data.end(), 0.0) / static_cast<double>(nc)
+                           : north_pole_value;
+  constexpr double kPoleEps = 1e-9;
+  const bool south_row_on_pole = lat.front() <= -90.0 + kPoleEps;
+  const bool north_row_on_pole = lat.back() >= 90.0 - kPoleEps;
+  const Weights w = lon_weights(*this, lon_deg);
+  // A row lying on a pole is one point: its mean stands for all its cells.
+  auto row = [&](size_t r) -> double {
+    if (r == 0 && south_row_on_pole) return south;
+    if (r == nr - 1 && north_row_on_pole) return north;
+    return (1.0 - w.t) * at(r, w.c0) + w.t * at(r, w.c1);
+  };
+  const double la = std::clamp(lat_deg, -90.0, 90.0);
+  if (nr == 1) return row(0);
+  if (la <= lat.front()) {
+    const double gap = lat.front() + 90.0;
+    if (south_row_on_pole || gap > 1.01 * (lat[1] - lat[0])) return row(0);  // at the pole row, or regional: clamp
+    const double t = (la + 90.0) / gap;
+    return (1.0 - t) * south + t * row(0);
+  }
+  if (la >= lat.back()) {
+    const double gap = 90.0 - lat.back();
+    if (north_row_on_pole || gap > 1.01 * (lat[nr - 1] - lat[nr - 2])) return row(nr - 1);
+    const double t = (90.0 - la) / gap;
+    return (1.0 - t) * north + t * row(nr - 1);
+  }
+  const size_t r = locate(lat, la);
+  const double t = (la - lat[r]) / (lat[r + 1] - lat[r]);
+  return (1.0 - t) * row(r) + t * row(r + 1);
+}
+
+std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions) {
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  std::vector<double> out(unit_positions.size());
+  for (size_t i = 0; i < unit_positions.size(); ++i) {
+    const Vec3& p = unit_positions[i];
+    // atan2 of z against the equatorial radius equals asin(z) for unit vectors and tolerates rounding.
+    const double lat = std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg;
+    const double lon = std::atan2(p[1], p[0]) * kDeg;
+    out[i] = grid.sample(lat, lon);
+  }
+  return out;
+}
+
+}  // namespace lodglobe

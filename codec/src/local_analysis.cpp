@@ -1,0 +1,211 @@
+#include "lodglobe/local_analysis.hpp"
+
+#include <cmath>
+
+namespace lodglobe {
+
+namespace hat_products {
+
+double signed_area(const Vec2& a, const Vec2& b, const Vec2& c) {
+  return 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
+}
+
+int intersect_triangles(const std::array<Vec2, 3>& t, const std::array<Vec2, 3>& clip,
+                        std::array<Vec2, 9>& out) {
+  // Sutherland-Hodgman: clip the convex polygon by the three half-planes of `clip`. Both are
+  // convex, so the result is convex; each half-plane adds at most one corner (3 -> 6).
+  std::array<Vec2, 9> buf;
+  int n = 3;
+  for (int i = 0; i < 3; ++i) out[i] = t[i];
+  for (int e = 0; e < 3 && n > 0; ++e) {
+    const Vec2& a = clip[e];
+    const Vec2& b = clip[(e + 1) % 3];
+    const double ex = b[0] - a[0], ey = b[1] - a[1];
+    auto side = [&](const Vec2& p) { return ex * (p[1] - a[1]) - ey * (p[0] - a[0]); };
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+      const Vec2& p = out[i];
+      const Vec2& q = out[(i + 1) % n];
+      const double sp = side(p), sq = side(q);
+      if (sp >= 0) buf[m++] = p;
+      if ((sp > 0 && sq < 0) || (sp < 0 && sq > 0)) {
+        const double s = sp / (sp - sq);
+        buf[m++] = Vec2{p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])};
+      }
+    }
+    n = m;
+    for (int i = 0; i < n; ++i) out[i] = buf[i];
+  }
+  return n >= 3 ? n : 0;
+}
+
+namespace {
+inline void barycentric(const std::array<Vec2, 3>& t, double area, const Vec2& q, double lam[3]) {
+  lam[0] = signed_area(q, t[1], t[2]) / area;
+  lam[1] = signed_area(t[0], q, t[2]) / area;
+  lam[2] = 1.0 - lam[0] - lam[1];
+}
+}  // namespace
+
+void mixed_products(const std::array<Vec2, 3>& tf, const std::array<Vec2, 3>& tc,
+                    double m[3][3]) {
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) m[a][b] = 0.0;
+  std::array<Vec2, 9> poly;
+  const int n = intersect_triangles(tf, tc, poly);
+  if (n == 0) return;
+  const double af = signed_area(tf[0], tf[1], tf[2]);
+  const double ac = signed_area(tc[0], tc[1], tc[2]);
+  double lf[9][3], lc[9][3];
+  for (int i = 0; i < n; ++i) {
+    barycentric(tf, af, poly[i], lf[i]);
+    barycentric(tc, ac, poly[i], lc[i]);
+  }
+  // The product of two functions linear on the piece is quadratic; on a triangle T with corner
+  // values f_v, g_v:  int_T f g = |T|/12 (sum_v f_v g_v + (sum_v f_v)(sum_v g_v)).
+  for (int i = 1; i + 1 < n; ++i) {
+    const int v[3] = {0, i, i + 1};
+    const double s = signed_area(poly[0], poly[i], poly[i + 1]);
+    if (s <= 0) continue;  // a sliver from rounding: contributes nothing
+    for (int a = 0; a < 3; ++a) {
+      const double sc = lc[v[0]][a] + lc[v[1]][a] + lc[v[2]][a];
+      for (int b = 0; b < 3; ++b) {
+        const double sf = lf[v[0]][b] + lf[v[1]][b] + lf[v[2]][b];
+        const double dot =
+            lc[v[0]][a] * lf[v[0]][b] + lc[v[1]][a] * lf[v[1]][b] + lc[v[2]][a] * lf[v[2]][b];
+        m[a][b] += s / 12.0 * (dot + sc * sf);
+      }
+    }
+  }
+}
+
+}  // namespace hat_products
+
+namespace {
+// Adds the Gram contributions of one triangle with corners (p, q, r) to the matrix restricted to
+// local indices [first, last]: S/6 on the diagonal, S/12 off it. `offset` shifts row/column.
+template <class Matrix>
+void add_gram(Matrix& g, const int c[3], double s, int first, int last, int offset) {
+  for (int a = 0; a < 3; ++a) {
+    if (c[a] < first || c[a] > last) continue;
+    for (int b = 0; b < 3; ++b) {
+      if (c[b] < first || c[b] > last) continue;
+      g(c[a] - offset, c[b] - offset) += (a == b) ? s / 6.0 : s / 12.0;
+    }
+  }
+}
+}  // namespace
+
+AssembleStatus LocalOperator::assemble(const LocalStencil& st) {
+  using hat_products::signed_area;
+  const int k = st.k, l = st.l;
+  k_ = k;
+  const auto& xy = st.xy;
+
+  // Outer triangles are the same in T_f and T_c: accumulate them once into a (k+1)x(k+1) block.
+  gf_.setZero(k + 1, k + 1);
+  for (const auto& t : st.outer) {
+    const double s = signed_area(xy[t[0]], xy[t[1]], xy[t[2]]);
+    if (!(s > 0)) return AssembleStatus::degenerate_triangle;
+    add_gram(gf_, t.data(), s, 0, k, 0);
+  }
+  // Coarse Gram = outer part (rows/cols 1..k) + coarse triangles of the polygon of influence.
+  gc_ = gf_.bottomRightCorner(k, k);
+  for (const auto& t : st.coarse) {
+    const double s = signed_area(xy[t[0]], xy[t[1]], xy[t[2]]);
+    if (!(s > 0)) return AssembleStatus::degenerate_triangle;
+    add_gram(gc_, t.data(), s, 1, k, 1);
+  }
+  // Mixed products: outside the polygon of influence phi^c_i = phi^f_i, so the outer part carries
+  // over; inside it, integrate over the pieces fan triangle ∩ coarse triangle.
+  ucf_ = gf_.bottomRows(k);
+  for (int i = 1; i <= l; ++i) {
+    const int f[3] = {0, i, i % l + 1};
+    const std::array<Vec2, 3> tf{xy[f[0]], xy[f[1]], xy[f[2]]};
+    const double s = signed_area(tf[0], tf[1], tf[2]);
+    if (!(s > 0)) return AssembleStatus::degenerate_triangle;
+    add_gram(gf_, f, s, 0, k, 0);
+    for (const auto& c : st.coarse) {
+      const std::array<Vec2, 3> tc{xy[c[0]], xy[c[1]], xy[c[2]]};
+      double m[3][3];
+      hat_products::mixed_products(tf, tc, m);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) ucf_(c[a] - 1, f[b]) += m[a][b];
+    }
+  }
+
+  gc_llt_.compute(gc_);
+  if (gc_llt_.info() != Eigen::Success) return AssembleStatus::singular;
+
+  // w spans ker A = ker Ucf (Gc is invertible). Householder QR of Ucf^T: the last column of Q is
+  // orthogonal to the range of Ucf^T, i.e. it is the null vector of Ucf.
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(ucf_.transpose());
+  if (qr.rank() < k) return AssembleStatus::singular;
+  w_ = qr.householderQ() * Eigen::VectorXd::Unit(k + 1, k);
+  // Fix the sign so that encoder and decoder agree: the wavelet is positive at M.
+  if (w_(0) < 0) w_ = -w_;
+  const double norm2 = w_.dot(gf_ * w_);
+  if (!(norm2 > 0)) return AssembleStatus::singular;
+  bt_ = gf_ * w_ / std::sqrt(norm2);
+  return AssembleStatus::ok;
+}
+
+void LocalOperator::analyse(const double* a_f, double* a_c, double& detail) const {
+  const int k = k_;
+  Eigen::Map<const Eigen::VectorXd> af(a_f, k + 1);
+  Eigen::Map<Eigen::VectorXd> ac(a_c, k);
+  // Constants are reproduced exactly by the projection (A 1 = 1, B 1 = 0); working on a_f - a_f[0]
+  // keeps rounding relative to the local variation instead of the absolute level (sea floor at
+  // -5000 m would otherwise cost digits).
+  const double base = a_f[0];
+  const Eigen::VectorXd d = af.array() - base;
+  ac = gc_llt_.solve(ucf_ * d);
+  ac.array() += base;
+  detail = bt_.dot(d);
+}
+
+void LocalOperator::synthesise(const double* a_c, double detail, double* a_f) const {
+  const int k = k_;
+  Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
+  Eigen::Map<Eigen::VectorXd> af(a_f, k + 1);
+  // Solve [Ucf; B] a_f = [Gc a_c; b]  (the rows of A = Gc^-1 Ucf multiplied by Gc). Rows are
+  // equilibrated: Ucf scales like an area, B like its square root.
+  const double base = ac.sum() / k;
+  Eigen::MatrixXd s(k + 1, k + 1);
+  Eigen::VectorXd rhs(k + 1);
+  s.topRows(k) = ucf_;
+  s.row(k) = bt_.transpose();
+  rhs.head(k) = gc_ * (ac.array() - base).matrix();
+  rhs(k) = detail;
+  for (int r = 0; r <= k; ++r) {
+    const double m = s.row(r).cwiseAbs().maxCoeff();
+    s.row(r) /= m;
+    rhs(r) /= m;
+  }
+  af = Eigen::PartialPivLU<Eigen::MatrixXd>(s).solve(rhs);
+  af.array() += base;
+}
+
+double LocalOperator::synthesis_gain() const {
+  const int k = k_;
+  Eigen::MatrixXd s(k + 1, k + 1);
+  s.topRows(k) = ucf_;
+  s.row(k) = bt_.transpose();
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(k + 1, k);
+  rhs.topRows(k) = gc_;
+  const Eigen::MatrixXd p = Eigen::PartialPivLU<Eigen::MatrixXd>(s).solve(rhs);
+  return p.cwiseAbs().rowwise().sum().maxCoeff();
+}
+
+double LocalOperator::removal_error2(const double* a_f) const {
+  const int k = k_;
+  Eigen::Map<const Eigen::VectorXd> af(a_f, k + 1);
+  const Eigen::VectorXd d = af.array() - a_f[0];
+  const Eigen::VectorXd ucf_d = ucf_ * d;
+  const Eigen::VectorXd dc = gc_llt_.solve(ucf_d);
+  // ||F^f||^2 - 2 <F^c, F^f> + ||F^c||^2 with Gc dc = Ucf d reduces to d'Gf d - dc'Ucf d.
+  const double e2 = d.dot(gf_ * d) - dc.dot(ucf_d);
+  return e2 > 0 ? e2 : 0.0;
+}
+
+}  // namespace lodglobe

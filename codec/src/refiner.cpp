@@ -1,0 +1,152 @@
+#include "lodglobe/refiner.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "lodglobe/hierarchy.hpp"
+
+namespace lodglobe {
+
+Refiner::Refiner(Domain domain, int k, size_t capacity)
+    : domain_(domain), k_(k), positions_(capacity), values_(capacity, 0.0), alive_(capacity, 0),
+      vfaces_(capacity), gather_(capacity) {}
+
+void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
+                       std::span<const double> values, std::span<const Triangle> triangles) {
+  for (size_t i = 0; i < ids.size(); ++i) {
+    const uint32_t v = ids[i];
+    if (v >= alive_.size()) throw RefineError("base vertex id " + std::to_string(v) + " out of range");
+    if (alive_[v]) throw RefineError("base vertex id " + std::to_string(v) + " repeated");
+    positions_[v] = positions[i];
+    values_[v] = values[i];
+    alive_[v] = 1;
+    ++alive_count_;
+  }
+  for (size_t f = 0; f < triangles.size(); ++f) {
+    for (uint32_t v : triangles[f])
+      if (v >= alive_.size() || !alive_[v])
+        throw RefineError("base triangle " + std::to_string(f) + " names a missing vertex");
+    add_face(triangles[f]);
+  }
+}
+
+uint32_t Refiner::add_face(const Triangle& t) {
+  uint32_t f;
+  if (!free_faces_.empty()) {
+    f = free_faces_.back();
+    free_faces_.pop_back();
+    faces_[f] = t;
+  } else {
+    f = uint32_t(faces_.size());
+    faces_.push_back(t);
+  }
+  for (uint32_t v : t) vfaces_[v].push_back(f);
+  return f;
+}
+
+void Refiner::remove_face(uint32_t f) {
+  for (uint32_t v : faces_[f]) {
+    auto& list = vfaces_[v];
+    list.erase(std::find(list.begin(), list.end(), f));
+  }
+  free_faces_.push_back(f);
+}
+
+int Refiner::find_face(const Triangle& t) const {
+  for (uint32_t f : vfaces_[t[0]]) {
+    const Triangle& g = faces_[f];
+    for (int r = 0; r < 3; ++r)
+      if (g[r] == t[0] && g[(r + 1) % 3] == t[1] && g[(r + 2) % 3] == t[2]) return int(f);
+  }
+  return -1;
+}
+
+void Refiner::insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                     std::span<const RingTriangle> coarse, double detail) {
+  const size_t l = ring.size();
+  if (v >= alive_.size()) throw RefineError("record vertex id " + std::to_string(v) + " out of range");
+  if (alive_[v]) throw RefineError("record re-inserts vertex " + std::to_string(v) + " which is present");
+  if (l < 3 || coarse.size() != l - 2)
+    throw RefineError("record for vertex " + std::to_string(v) + " has a ring of " + std::to_string(l) +
+                      " and " + std::to_string(coarse.size()) + " coarse triangles");
+  for (uint32_t u : ring)
+    if (u >= alive_.size() || !alive_[u])
+      throw RefineError("record for vertex " + std::to_string(v) + " names missing vertex " + std::to_string(u));
+  // Take out the coarse triangles of the polygon of influence; put in the fan of v.
+  for (const RingTriangle& c : coarse) {
+    if (c[0] >= l || c[1] >= l || c[2] >= l)
+      throw RefineError("record for vertex " + std::to_string(v) + " has a coarse triangle outside its ring");
+    const int f = find_face(Triangle{ring[c[0]], ring[c[1]], ring[c[2]]});
+    if (f < 0) throw RefineError("record for vertex " + std::to_string(v) + " names a triangle that is not in the mesh");
+    remove_face(uint32_t(f));
+  }
+  positions_[v] = p;
+  alive_[v] = 1;
+  ++alive_count_;
+  for (size_t i = 0; i < l; ++i) add_face(Triangle{v, ring[i], ring[(i + 1) % l]});
+
+  if (!gather_.gather(*this, domain_, v, ring, coarse, k_, stencil_, ids_) ||
+      op_.assemble(stencil_) != AssembleStatus::ok)
+    throw RefineError("record for vertex " + std::to_string(v) + " gives a degenerate local problem");
+  const int k = stencil_.k;
+  ac_.resize(size_t(k));
+  af_.resize(size_t(k) + 1);
+  for (int i = 1; i <= k; ++i) ac_[i - 1] = values_[ids_[i]];
+  op_.synthesise(ac_.data(), detail, af_.data());
+  for (int i = 0; i <= k; ++i) values_[ids_[i]] = af_[i];
+}
+
+ScalarMesh Refiner::mesh(std::vector<uint32_t>* ids) const {
+  ScalarMesh out;
+  out.domain = domain_;
+  std::vector<uint32_t> index(alive_.size(), UINT32_MAX);
+  std::vector<uint32_t> local_ids;
+  for (uint32_t v = 0; v < alive_.size(); ++v)
+    if (alive_[v]) {
+      index[v] = uint32_t(out.positions.size());
+      out.positions.push_back(positions_[v]);
+      out.values.push_back(values_[v]);
+      local_ids.push_back(v);
+    }
+  std::vector<bool> is_free(faces_.size(), false);
+  for (uint32_t f : free_faces_) is_free[f] = true;
+  for (size_t f = 0; f < faces_.size(); ++f)
+    if (!is_free[f]) out.triangles.push_back(Triangle{index[faces_[f][0]], index[faces_[f][1]], index[faces_[f][2]]});
+  if (ids) *ids = std::move(local_ids);
+  return out;
+}
+
+namespace {
+Refiner refine_to(const Hierarchy& h, size_t vertices) {
+  if (vertices < h.m() || vertices > h.n())
+    throw InputError("vertex count " + std::to_string(vertices) + " is outside the hierarchy's range [" +
+                     std::to_string(h.m()) + ", " + std::to_string(h.n()) + "]");
+  Refiner r(h.domain, h.k, h.n());
+  std::vector<Vec3> base_pos;
+  for (uint32_t v : h.base_vertices) base_pos.push_back(h.positions[v]);
+  r.add_base(h.base_vertices, base_pos, h.base_values, h.base_triangles);
+  const size_t count = vertices - h.m();
+  for (size_t i = 0; i < count; ++i) {
+    const size_t rec = h.removal_count() - 1 - i;
+    const uint32_t v = h.removed[rec];
+    r.insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
+  }
+  return r;
+}
+}  // namespace
+
+ScalarMesh reconstruct(const Hierarchy& h, size_t vertices, std::vector<uint32_t>* ids) {
+  ScalarMesh out = refine_to(h, vertices).mesh(ids);
+  out.radius = h.radius;
+  return out;
+}
+
+ScalarMesh subsample(const Hierarchy& h, size_t vertices, std::vector<uint32_t>* ids) {
+  std::vector<uint32_t> local;
+  ScalarMesh out = reconstruct(h, vertices, &local);
+  for (size_t i = 0; i < local.size(); ++i) out.values[i] = h.original_values[local[i]];
+  if (ids) *ids = std::move(local);
+  return out;
+}
+
+}  // namespace lodglobe

@@ -1,0 +1,1 @@
+# server/CMakeLists.txt is filled in with the lodglobe executable below.

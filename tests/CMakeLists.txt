@@ -1,0 +1,10 @@
+include(Catch)
+add_executable(lodglobe_unit_tests
+  unit/main.cpp
+  unit/test_local_analysis.cpp
+  unit/test_retriangulate.cpp
+  unit/test_hierarchy.cpp
+)
+target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_codec Catch2::Catch2 lodglobe_warnings)
+target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)

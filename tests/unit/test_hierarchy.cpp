@@ -1,0 +1,167 @@
+// The builder and the reconstruction together: exactness, validity after every removal, locks,
+// determinism, the paper's cost.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/mesh_check.hpp"
+#include "lodglobe/refiner.hpp"
+#include "../support/small_meshes.hpp"
+
+using namespace lodglobe;
+
+namespace {
+
+// A smooth field with a "coastline" on the unit sphere.
+ScalarMesh test_sphere(int level) {
+  ScalarMesh m = make_icosphere(level);
+  for (const auto& p : m.positions)
+    m.values.push_back(3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 1500 * p[2] - 400 +
+                       200 * std::sin(17 * p[0] * p[1]));
+  m.values.resize(m.positions.size());
+  // make_icosphere leaves values at 0: replace.
+  for (size_t i = 0; i < m.positions.size(); ++i) {
+    const auto& p = m.positions[i];
+    m.values[i] = 3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 1500 * p[2] - 400 + 200 * std::sin(17 * p[0] * p[1]);
+  }
+  return m;
+}
+
+double range_of(const std::vector<double>& v) {
+  return *std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end());
+}
+
+// Applies every record of h to its base mesh, validating the mesh after each insertion; returns
+// the final values by original id.
+std::vector<double> refine_all_checked(const Hierarchy& h, size_t check_every) {
+  Refiner r(h.domain, h.k, h.n());
+  std::vector<Vec3> bp;
+  for (uint32_t v : h.base_vertices) bp.push_back(h.positions[v]);
+  r.add_base(h.base_vertices, bp, h.base_values, h.base_triangles);
+  REQUIRE(validate_mesh(r.mesh()) == "");
+  for (size_t i = 0; i < h.removal_count(); ++i) {
+    const size_t rec = h.removal_count() - 1 - i;
+    const uint32_t v = h.removed[rec];
+    r.insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
+    if (i % check_every == 0 || i + 1 == h.removal_count()) {
+      const std::string err = validate_mesh(r.mesh());
+      INFO("after re-inserting record " << rec);
+      REQUIRE(err == "");
+    }
+  }
+  std::vector<double> out(h.n());
+  for (uint32_t v = 0; v < h.n(); ++v) out[v] = r.value(v);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("planar hierarchy: all the way down and back up is exact, every mesh valid") {
+  const ScalarMesh mesh = testing::jittered_grid(24, 1);
+  for (int K : {1, 2, 3}) {
+    BuildOptions opt;
+    opt.k = K;
+    const Hierarchy h = build_hierarchy(mesh, opt);
+    INFO("K = " << K);
+    CHECK(h.removal_count() + h.m() == mesh.vertex_count());
+    // The 92 boundary vertices are kept (the domain never shrinks); of the interior only the few
+    // whose removal would be numerically unstable remain.
+    CHECK(h.m() >= 92);
+    CHECK(h.m() <= 92 + 20);
+    const auto back = refine_all_checked(h, 1);
+    double err = 0;
+    for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+    CHECK(err <= 1e-9 * range_of(mesh.values));
+  }
+}
+
+TEST_CASE("sphere hierarchy: exact reconstruction, Euler characteristic 2 throughout") {
+  const ScalarMesh mesh = test_sphere(4);  // 2562 vertices
+  for (CostKind cost : {CostKind::paper, CostKind::detail, CostKind::l2}) {
+    BuildOptions opt;
+    opt.cost = cost;
+    opt.base_vertices = 150;
+    const Hierarchy h = build_hierarchy(mesh, opt);
+    INFO("cost = " << to_string(cost));
+    CHECK(h.m() == 150);
+    const auto back = refine_all_checked(h, 97);
+    double err = 0;
+    for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+    CHECK(err <= 1e-9 * range_of(mesh.values));
+  }
+}
+
+TEST_CASE("reconstruction at N has N vertices and approximates better than sub-sampling values") {
+  const ScalarMesh mesh = test_sphere(4);
+  BuildOptions opt;
+  opt.base_vertices = 200;
+  const Hierarchy h = build_hierarchy(mesh, opt);
+  for (size_t N : {size_t(200), size_t(500), size_t(1500), mesh.vertex_count()}) {
+    std::vector<uint32_t> ids;
+    const ScalarMesh r = reconstruct(h, N, &ids);
+    CHECK(r.vertex_count() == N);
+    CHECK(validate_mesh(r) == "");
+    const ScalarMesh s = subsample(h, N);
+    CHECK(s.triangles == r.triangles);
+    for (size_t i = 0; i < ids.size(); ++i) CHECK(s.values[i] == mesh.values[ids[i]]);
+  }
+  CHECK_THROWS_AS(reconstruct(h, 199), InputError);
+  CHECK_THROWS_AS(reconstruct(h, mesh.vertex_count() + 1), InputError);
+}
+
+TEST_CASE("locked vertices: strict never removes them, tiered removes them last") {
+  const ScalarMesh mesh = test_sphere(3);
+  BuildOptions opt;
+  opt.keep_isovalues = {0.0};
+  const auto locks = isovalue_locks(mesh, opt.keep_isovalues);
+  size_t locked = 0;
+  for (auto l : locks) locked += l;
+  REQUIRE(locked > 20);
+  REQUIRE(locked < mesh.vertex_count() / 2);
+  const Hierarchy strict = build_hierarchy(mesh, opt);
+  for (uint32_t v : strict.removed) CHECK(locks[v] == 0);
+  CHECK(strict.m() >= locked);
+
+  opt.lock_mode = LockMode::tiered;
+  opt.base_vertices = 150;
+  const Hierarchy tiered = build_hierarchy(mesh, opt);
+  CHECK(tiered.m() == 150);
+  CHECK(tiered.m() < locked);  // tiered goes below the locked count
+  // Once the first locked vertex is removed, no unlocked vertex may follow except those that
+  // could not be removed before (they wait for their neighbourhood to change): at least the
+  // first removals are all unlocked, and most removals after the switch are locked.
+  size_t first_locked = tiered.removal_count();
+  for (size_t r = 0; r < tiered.removal_count(); ++r)
+    if (locks[tiered.removed[r]]) { first_locked = r; break; }
+  CHECK(first_locked >= strict.removal_count() * 9 / 10);
+  size_t unlocked_after = 0;
+  for (size_t r = first_locked; r < tiered.removal_count(); ++r) unlocked_after += locks[tiered.removed[r]] ? 0 : 1;
+  CHECK(unlocked_after * 4 < tiered.removal_count() - first_locked);
+}
+
+TEST_CASE("the paper's cost on a hand-computed example") {
+  // M at the origin with value 10; neighbours at distances 1, 2, 2, 3 with values 0, 4, 8, 20.
+  // dmax = 3, weights 1+3-d = 3, 2, 2, 1 (sum 8): average = (0*3 + 4*2 + 8*2 + 20*1)/8 = 5.5.
+  const std::vector<Vec3> q{{1, 0, 0}, {0, 2, 0}, {-2, 0, 0}, {0, -3, 0}};
+  const std::vector<double> vals{0, 4, 8, 20};
+  CHECK(paper_cost(Domain::plane, {0, 0, 0}, 10, q, vals) == Approx(4.5).epsilon(1e-15));
+  // On the sphere, distances are great-circle angles: neighbours at 0.1 and 0.3 rad.
+  const std::vector<Vec3> s{{std::cos(0.1), std::sin(0.1), 0}, {std::cos(0.3), -std::sin(0.3), 0}};
+  const std::vector<double> sv{1, 2};
+  // weights 1 + 0.3 - 0.1 = 1.2 and 1.0: average (1.2 + 2)/2.2.
+  CHECK(paper_cost(Domain::sphere, {1, 0, 0}, 0, s, sv) == Approx(3.2 / 2.2).epsilon(1e-14));
+}
+
+TEST_CASE("the same input gives a bit-identical hierarchy") {
+  const ScalarMesh mesh = test_sphere(3);
+  BuildOptions opt;
+  opt.keep_isovalues = {0.0};
+  const Hierarchy a = build_hierarchy(mesh, opt), b = build_hierarchy(mesh, opt);
+  CHECK(a.removed == b.removed);
+  CHECK(a.ring == b.ring);
+  CHECK(a.coarse == b.coarse);
+  CHECK(std::memcmp(a.detail.data(), b.detail.data(), a.detail.size() * sizeof(double)) == 0);
+  CHECK(std::memcmp(a.base_values.data(), b.base_values.data(), a.base_values.size() * sizeof(double)) == 0);
+}

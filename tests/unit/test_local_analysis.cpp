@@ -1,0 +1,220 @@
+// The local analysis against independent computations: an exact scanline integrator for the
+// scalar products, a global L2 projection solved from scratch for optimality.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "lodglobe/local_analysis.hpp"
+#include "lodglobe/refiner.hpp"
+#include "lodglobe/retriangulate.hpp"
+#include "lodglobe/stencil.hpp"
+#include "../support/scanline_integral.hpp"
+#include "../support/small_meshes.hpp"
+
+using namespace lodglobe;
+using lodglobe::testing::PlanarPL;
+
+namespace {
+
+std::vector<uint32_t> ring_of(const ScalarMesh& m, uint32_t v) {
+  std::vector<std::pair<uint32_t, uint32_t>> succ;
+  for (const auto& t : m.triangles)
+    for (int r = 0; r < 3; ++r)
+      if (t[r] == v) succ.emplace_back(t[(r + 1) % 3], t[(r + 2) % 3]);
+  std::sort(succ.begin(), succ.end());
+  std::vector<uint32_t> ring{succ.front().first};
+  while (ring.size() < succ.size())
+    ring.push_back(std::lower_bound(succ.begin(), succ.end(), std::make_pair(ring.back(), 0u))->second);
+  return ring;
+}
+
+PlanarPL to_pl(const ScalarMesh& m) {
+  PlanarPL p;
+  for (const auto& q : m.positions) p.xy.push_back({q[0], q[1]});
+  for (const auto& t : m.triangles) p.tris.push_back({int(t[0]), int(t[1]), int(t[2])});
+  p.values = m.values;
+  return p;
+}
+
+// Removes v from m with the codec's re-triangulation; returns the coarse mesh (v left in place as
+// an unused vertex so ids stay) and the ring / coarse triangles.
+ScalarMesh remove_vertex(const ScalarMesh& m, uint32_t v, std::vector<uint32_t>& ring,
+                         std::vector<RingTriangle>& coarse) {
+  ring = ring_of(m, v);
+  std::vector<Vec3> rp;
+  for (uint32_t u : ring) rp.push_back(m.positions[u]);
+  auto edge_exists = [&](int i, int j) {
+    for (const auto& t : m.triangles)
+      for (int r = 0; r < 3; ++r)
+        if ((t[r] == ring[i] && t[(r + 1) % 3] == ring[j]) || (t[r] == ring[j] && t[(r + 1) % 3] == ring[i])) return true;
+    return false;
+  };
+  REQUIRE(retriangulate(Domain::plane, rp, edge_exists, coarse));
+  ScalarMesh c = m;
+  c.triangles.clear();
+  for (const auto& t : m.triangles)
+    if (t[0] != v && t[1] != v && t[2] != v) c.triangles.push_back(t);
+  for (const auto& t : coarse) c.triangles.push_back({ring[t[0]], ring[t[1]], ring[t[2]]});
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("mixed hat products equal an independent exact quadrature on random star polygons") {
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int l = 4 + int(rng() % 7);
+    std::vector<double> ang(l);
+    for (int i = 0; i < l; ++i) ang[i] = (i + 0.8 * lodglobe::testing::uniform01(rng)) * 2 * M_PI / l;
+    std::vector<Vec3> ring;
+    for (int i = 0; i < l; ++i) {
+      const double r = 0.4 + 1.2 * lodglobe::testing::uniform01(rng);
+      ring.push_back({r * std::cos(ang[i]), r * std::sin(ang[i]), 0});
+    }
+    std::vector<RingTriangle> coarse;
+    REQUIRE(retriangulate(Domain::plane, ring, [](int, int) { return false; }, coarse));
+    REQUIRE(int(coarse.size()) == l - 2);
+    double fan_area_total = 0;
+    for (int i = 0; i < l; ++i) {
+      const std::array<Vec2, 3> tf{Vec2{0, 0}, Vec2{ring[i][0], ring[i][1]},
+                                   Vec2{ring[(i + 1) % l][0], ring[(i + 1) % l][1]}};
+      const double sf = hat_products::signed_area(tf[0], tf[1], tf[2]);
+      fan_area_total += sf;
+      double row_sum[3] = {0, 0, 0};
+      for (const auto& c : coarse) {
+        const std::array<Vec2, 3> tc{Vec2{ring[c[0]][0], ring[c[0]][1]}, Vec2{ring[c[1]][0], ring[c[1]][1]},
+                                     Vec2{ring[c[2]][0], ring[c[2]][1]}};
+        double m[3][3];
+        hat_products::mixed_products(tf, tc, m);
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) {
+            PlanarPL hf{{tf[0], tf[1], tf[2]}, {{0, 1, 2}}, {0, 0, 0}};
+            PlanarPL hc{{tc[0], tc[1], tc[2]}, {{0, 1, 2}}, {0, 0, 0}};
+            hf.values[b] = 1;
+            hc.values[a] = 1;
+            const double ref = lodglobe::testing::integrate_product(hc, hf);
+            REQUIRE(m[a][b] == Approx(ref).margin(1e-12));
+            row_sum[b] += m[a][b];
+          }
+      }
+      // Partition of unity: the coarse hats sum to 1 on the polygon, so summing over them gives the
+      // integral of the fine hat over its triangle, |T|/3.
+      for (int b = 0; b < 3; ++b) REQUIRE(row_sum[b] == Approx(sf / 3).epsilon(1e-12));
+    }
+    REQUIRE(fan_area_total > 0);
+  }
+}
+
+TEST_CASE("with K covering the mesh, one removal is the global L2 projection") {
+  const ScalarMesh fine = lodglobe::testing::jittered_grid(5, 11, true);
+  const uint32_t v = 12;  // the centre vertex
+  std::vector<uint32_t> ring;
+  std::vector<RingTriangle> coarse;
+  const ScalarMesh coarse_mesh = remove_vertex(fine, v, ring, coarse);
+
+  Refiner mesh(Domain::plane, 8, fine.vertex_count());
+  std::vector<uint32_t> all(fine.vertex_count());
+  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  mesh.add_base(all, fine.positions, fine.values, fine.triangles);
+  StencilGatherer g;
+  LocalStencil st;
+  std::vector<uint32_t> ids;
+  REQUIRE(g.gather(mesh, Domain::plane, v, ring, coarse, 8, st, ids));
+  REQUIRE(st.k + 1 == int(fine.vertex_count()));  // every vertex is local
+  LocalOperator op;
+  REQUIRE(op.assemble(st) == AssembleStatus::ok);
+
+  // Independent global matrices from the scanline integrator.
+  const PlanarPL pf = to_pl(fine), pc = to_pl(coarse_mesh);
+  const int k = st.k;
+  Eigen::MatrixXd Gf(k + 1, k + 1), Gc(k, k), U(k, k + 1);
+  for (int i = 0; i <= k; ++i)
+    for (int j = 0; j <= k; ++j) {
+      Gf(i, j) = lodglobe::testing::integrate_product(lodglobe::testing::hat(pf, ids[i]), lodglobe::testing::hat(pf, ids[j]));
+      if (i >= 1) U(i - 1, j) = lodglobe::testing::integrate_product(lodglobe::testing::hat(pc, ids[i]), lodglobe::testing::hat(pf, ids[j]));
+      if (i >= 1 && j >= 1) Gc(i - 1, j - 1) = lodglobe::testing::integrate_product(lodglobe::testing::hat(pc, ids[i]), lodglobe::testing::hat(pc, ids[j]));
+    }
+  CHECK((op.gram_fine() - Gf).cwiseAbs().maxCoeff() < 1e-13);
+  CHECK((op.gram_coarse() - Gc).cwiseAbs().maxCoeff() < 1e-13);
+  CHECK((op.mixed() - U).cwiseAbs().maxCoeff() < 1e-13);
+
+  // The global L2 projection of F^f onto V^c, from the normal equations.
+  Eigen::VectorXd af(k + 1);
+  for (int i = 0; i <= k; ++i) af(i) = fine.values[ids[i]];
+  const Eigen::VectorXd proj = Gc.ldlt().solve(U * af);
+  Eigen::VectorXd ac(k);
+  double b = 0;
+  op.analyse(af.data(), ac.data(), b);
+  CHECK((ac - proj).cwiseAbs().maxCoeff() < 1e-8);
+
+  // The wavelet: orthogonal to every coarse hat, unit norm, and b = <psi, F^f>.
+  const Eigen::VectorXd w = op.wavelet();
+  PlanarPL psi = pf;
+  std::fill(psi.values.begin(), psi.values.end(), 0.0);
+  for (int j = 0; j <= k; ++j) psi.values[ids[j]] = w(j);
+  for (int i = 1; i <= k; ++i)
+    CHECK(std::abs(lodglobe::testing::integrate_product(lodglobe::testing::hat(pc, ids[i]), psi)) < 1e-12);
+  CHECK(lodglobe::testing::integrate_product(psi, psi) == Approx(1.0).epsilon(1e-10));
+  CHECK(b == Approx(lodglobe::testing::integrate_product(psi, pf)).epsilon(1e-9));
+  // The removal error is the distance between the fine function and its projection.
+  PlanarPL fc = pc;
+  for (int i = 1; i <= k; ++i) fc.values[ids[i]] = ac(i - 1);
+  const double e2 = lodglobe::testing::integrate_product(pf, pf) - 2 * lodglobe::testing::integrate_product(fc, pf) +
+                    lodglobe::testing::integrate_product(fc, fc);
+  CHECK(op.removal_error2(af.data()) == Approx(e2).epsilon(1e-8));
+
+  // Synthesis inverts analysis exactly.
+  Eigen::VectorXd back(k + 1);
+  op.synthesise(ac.data(), b, back.data());
+  CHECK((back - af).cwiseAbs().maxCoeff() < 1e-10 * 200);
+}
+
+TEST_CASE("localized analysis reproduces constants and inverts exactly for every K") {
+  const ScalarMesh fine = lodglobe::testing::jittered_grid(9, 5);
+  Refiner mesh(Domain::plane, 3, fine.vertex_count());
+  std::vector<uint32_t> all(fine.vertex_count());
+  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  mesh.add_base(all, fine.positions, fine.values, fine.triangles);
+  for (int K = 1; K <= 3; ++K) {
+    for (uint32_t v : {30u, 40u, 50u}) {
+      std::vector<uint32_t> ring;
+      std::vector<RingTriangle> coarse;
+      remove_vertex(fine, v, ring, coarse);
+      StencilGatherer g;
+      LocalStencil st;
+      std::vector<uint32_t> ids;
+      REQUIRE(g.gather(mesh, Domain::plane, v, ring, coarse, K, st, ids));
+      LocalOperator op;
+      REQUIRE(op.assemble(st) == AssembleStatus::ok);
+      std::vector<double> af(st.k + 1, -4321.0), ac(st.k);
+      double b = 1;
+      op.analyse(af.data(), ac.data(), b);
+      for (double c : ac) CHECK(c == Approx(-4321.0).epsilon(1e-13));
+      CHECK(std::abs(b) < 1e-9);
+      for (int i = 0; i <= st.k; ++i) af[i] = fine.values[ids[i]];
+      op.analyse(af.data(), ac.data(), b);
+      std::vector<double> back(st.k + 1);
+      op.synthesise(ac.data(), b, back.data());
+      for (int i = 0; i <= st.k; ++i) CHECK(back[i] == Approx(af[i]).margin(1e-10));
+    }
+  }
+}
+
+TEST_CASE("the gnomonic analysis frame keeps orientation and maps M to the origin") {
+  std::mt19937_64 rng(3);
+  for (int t = 0; t < 100; ++t) {
+    Vec3 m{2 * lodglobe::testing::uniform01(rng) - 1, 2 * lodglobe::testing::uniform01(rng) - 1,
+           2 * lodglobe::testing::uniform01(rng) - 1};
+    const double n = std::sqrt(AnalysisFrame::dot(m, m));
+    for (auto& c : m) c /= n;
+    const AnalysisFrame f(Domain::sphere, m);
+    const Vec2 o = f.project(m);
+    CHECK(std::abs(o[0]) < 1e-15);
+    CHECK(std::abs(o[1]) < 1e-15);
+    // A small CCW (seen from outside) triangle near m stays CCW in the plane.
+    const Vec3 a{m[0] + 0.01 * f.e1[0], m[1] + 0.01 * f.e1[1], m[2] + 0.01 * f.e1[2]};
+    const Vec3 b{m[0] + 0.01 * f.e2[0], m[1] + 0.01 * f.e2[1], m[2] + 0.01 * f.e2[2]};
+    CHECK(hat_products::signed_area(o, f.project(a), f.project(b)) > 0);
+    CHECK(AnalysisFrame::dot(AnalysisFrame::cross(f.e1, f.e2), m) == Approx(1.0));
+  }
+}
