@@ -13,6 +13,7 @@ add_library(lodglobe_codec STATIC
   src/retriangulate.cpp
   src/builder.cpp
   src/mesh_check.cpp
+  src/hierarchy_file.cpp
   src/icosphere.cpp
   src/grid_netcdf.cpp
   src/planar_random.cpp

@@ -8,8 +8,11 @@
 #include <cmath>
 #include <limits>
 #include <queue>
+#include <cstdio>
+#include <cstdlib>
 
 #include "lodglobe/hierarchy.hpp"
+#include "lodglobe/indexed_heap.hpp"
 #include "lodglobe/local_analysis.hpp"
 #include "lodglobe/stencil.hpp"
 
@@ -47,8 +50,13 @@ double paper_cost(Domain domain, const Vec3& p, double value, std::span<const Ve
     if (domain == Domain::plane) {
       d[i] = std::sqrt(dx * dx + dy * dy);
     } else {
-      const Vec3 c = AnalysisFrame::cross(p, q[i]);
-      d[i] = std::atan2(std::sqrt(AnalysisFrame::dot(c, c)), AnalysisFrame::dot(p, q[i]));
+      // Great-circle angle from the chord c: d = 2 asin(c / 2). For short chords the series
+      // c + c^3/24 + 3c^5/640 + 5c^7/7168 has a relative error below 5e-15 for c < 0.05 (the next
+      // term is 70 c^9 / 589824) and is much cheaper than asin.
+      const double c2 = dx * dx + dy * dy + (q[i][2] - p[2]) * (q[i][2] - p[2]);
+      const double c = std::sqrt(c2);
+      d[i] = c < 0.05 ? c * (1 + c2 * (1.0 / 24 + c2 * (3.0 / 640 + c2 * (5.0 / 7168))))
+                      : 2 * std::asin(std::min(1.0, 0.5 * c));
     }
     dmax = std::max(dmax, d[i]);
   }
@@ -110,22 +118,10 @@ struct OMeshView {
   }
 };
 
-struct HeapEntry {
-  uint32_t tier;
-  double cost;
-  uint32_t vertex;
-  uint32_t stamp;
-  // The priority queue pops the largest: invert so the lowest (tier, cost, vertex) comes first.
-  bool operator<(const HeapEntry& o) const {
-    if (tier != o.tier) return tier > o.tier;
-    if (cost != o.cost) return cost > o.cost;
-    return vertex > o.vertex;
-  }
-};
-
 class Builder {
  public:
-  Builder(const ScalarMesh& in, const BuildOptions& opt) : in_(in), opt_(opt), gather_(in.vertex_count()) {
+  Builder(const ScalarMesh& in, const BuildOptions& opt)
+      : in_(in), opt_(opt), heap_(in.vertex_count()), gather_(in.vertex_count()) {
     if (opt.k < 1 || opt.k > 8) throw InputError("--k must be between 1 and 8 (got " + std::to_string(opt.k) + ")");
     const size_t n = in.vertex_count();
     if (in.values.size() != n) throw InputError("mesh has " + std::to_string(n) + " vertices but " + std::to_string(in.values.size()) + " values");
@@ -153,7 +149,7 @@ class Builder {
       if (mesh_.is_boundary(VH(int(v)))) locked_[v] = 2;  // boundary: always kept (domain never shrinks)
       if (mesh_.valence(VH(int(v))) == 0) locked_[v] = 2;  // isolated vertex: nothing to remove
     }
-    stamp_.assign(n, 0);
+    blocked_.assign(n, 0);
     visit_.assign(n, 0);
   }
 
@@ -183,12 +179,22 @@ class Builder {
     auto last_report = t0;
     size_t rejected = 0;
     while (alive > floor_count && !heap_.empty()) {
-      const HeapEntry e = heap_.top();
-      heap_.pop();
-      if (e.stamp != stamp_[e.vertex] || mesh_.status(VH(int(e.vertex))).deleted()) continue;
+      struct { uint32_t vertex; } e{heap_.pop()};
       if (!attempt(e.vertex)) {
-        ++rejected;  // waits until a neighbour's removal refreshes it
+        // Every refusal is geometric (hole, reach, degeneracy, stability), so the vertex waits until
+        // the connectivity next to it changes, not merely its neighbours' values.
+        ++rejected;
+        blocked_[e.vertex] = 1;
         continue;
+      }
+      if (opt_.verify_roundtrip && std::getenv("LODGLOBE_DEBUG_GAIN")) {
+        const double g = op_.synthesis_gain();
+        if (g > 50) {
+          double amin = 1e300, amax = 0, rmax = 0;
+          for (const auto& t : stencil_.coarse) { double a = hat_products::signed_area(stencil_.xy[t[0]], stencil_.xy[t[1]], stencil_.xy[t[2]]); amin = std::min(amin, a); amax = std::max(amax, a); }
+          for (auto& q : stencil_.xy) rmax = std::max(rmax, std::hypot(q[0], q[1]));
+          std::fprintf(stderr, "removal %zu v %u gain %.3g l %d k %d coarse area min %.3g max %.3g reach %.3g\n", h.removed.size(), e.vertex, g, stencil_.l, stencil_.k, amin, amax, rmax);
+        }
       }
       if (opt_.verify_roundtrip) {
         back_.resize(af_.size());
@@ -231,6 +237,10 @@ class Builder {
       stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       stats->removals = h.removed.size();
       stats->rejected_attempts = rejected;
+      stats->rejected_fill = why_.rejected_fill;
+      stats->rejected_reach = why_.rejected_reach;
+      stats->rejected_degenerate = why_.rejected_degenerate;
+      stats->rejected_gain = why_.rejected_gain;
       stats->locked = locked_count;
       stats->max_roundtrip_error = max_roundtrip_;
       stats->max_roundtrip_removal = max_roundtrip_at_;
@@ -239,27 +249,27 @@ class Builder {
   }
 
  private:
-  // The CCW 1-ring of an interior vertex, starting at its smallest neighbour id.
+  // The CCW 1-ring of an interior vertex, starting at its smallest neighbour id. Walks the
+  // outgoing halfedges: for h = M->a in face (M, a, b), the next one counter-clockwise is M->b,
+  // the opposite of prev(h) = b->M.
   bool ring_of(uint32_t v, std::vector<uint32_t>& ring) {
     ring.clear();
     const VH vh{int(v)};
-    if (mesh_.is_boundary(vh)) return false;
-    succ_.clear();
-    for (auto hh : mesh_.voh_range(vh)) {
-      const auto a = mesh_.to_vertex_handle(hh);
-      const auto b = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(hh));
-      succ_.emplace_back(uint32_t(a.idx()), uint32_t(b.idx()));
-    }
-    if (succ_.size() < 3) return false;
-    std::sort(succ_.begin(), succ_.end());
-    uint32_t cur = succ_.front().first;
-    for (size_t i = 0; i < succ_.size(); ++i) {
-      ring.push_back(cur);
-      auto it = std::lower_bound(succ_.begin(), succ_.end(), std::make_pair(cur, uint32_t(0)));
-      if (it == succ_.end() || it->first != cur) return false;
-      cur = it->second;
-    }
-    return cur == ring.front();
+    const auto h0 = mesh_.halfedge_handle(vh);
+    if (!h0.is_valid()) return false;
+    auto h = h0;
+    size_t start = 0;
+    do {
+      if (mesh_.is_boundary(h)) return false;
+      const uint32_t a = uint32_t(mesh_.to_vertex_handle(h).idx());
+      if (ring.empty() || a < ring[start]) start = ring.size();
+      ring.push_back(a);
+      if (ring.size() > size_t(kMaxRingSize) + 1) return false;
+      h = mesh_.opposite_halfedge_handle(mesh_.prev_halfedge_handle(h));
+    } while (h != h0);
+    if (ring.size() < 3) return false;
+    std::rotate(ring.begin(), ring.begin() + long(start), ring.end());
+    return true;
   }
 
   // Tries the removal of v without changing anything: ring, hole filling, local problem.
@@ -271,11 +281,12 @@ class Builder {
     auto edge_exists = [this](int i, int j) {
       return mesh_.find_halfedge(VH(int(ring_[i])), VH(int(ring_[j]))).is_valid();
     };
-    if (!retriangulate(in_.domain, ring_pos_, edge_exists, tris_)) return false;
+    if (!retriangulate(in_.domain, ring_pos_, edge_exists, tris_)) return ++why_.rejected_fill, false;
     const OMeshView view{mesh_, pos_};
-    if (!gather_.gather(view, in_.domain, v, ring_, tris_, opt_.k, stencil_, ids_)) return false;
-    if (op_.assemble(stencil_) != AssembleStatus::ok) return false;
-    if (opt_.max_synthesis_gain > 0 && !(op_.synthesis_gain() <= opt_.max_synthesis_gain)) return false;
+    if (!gather_.gather(view, in_.domain, v, ring_, tris_, opt_.k, stencil_, ids_)) return ++why_.rejected_reach, false;
+    if (op_.assemble(stencil_) != AssembleStatus::ok) return ++why_.rejected_degenerate, false;
+    if (opt_.max_synthesis_gain > 0 && !(op_.synthesis_gain() <= opt_.max_synthesis_gain))
+      return ++why_.rejected_gain, false;
     af_.resize(size_t(stencil_.k) + 1);
     for (int i = 0; i <= stencil_.k; ++i) af_[i] = values_[ids_[i]];
     ac_.resize(size_t(stencil_.k));
@@ -297,6 +308,12 @@ class Builder {
 
     mesh_.delete_vertex(VH(int(v)), false);
     add_faces_in_ear_order();
+    // The connectivity changed around the ring: its vertices and their neighbours may be
+    // removable now.
+    for (uint32_t r : ring_) {
+      blocked_[r] = 0;
+      for (auto w : mesh_.vv_range(VH(int(r)))) blocked_[w.idx()] = 0;
+    }
 
     // Refresh every vertex whose cost inputs changed. Paper cost: own value and 1-ring, so the
     // closed 1-ring of the changed set. |b| and L2: the whole local problem, so its K-ring.
@@ -356,27 +373,31 @@ class Builder {
   }
 
   void refresh(uint32_t v) {
-    ++stamp_[v];
+    heap_.erase(v);
     if (locked_[v] == 2) return;
     if (locked_[v] && opt_.lock_mode == LockMode::strict) return;
     const VH vh{int(v)};
-    if (mesh_.status(vh).deleted()) return;
+    if (mesh_.status(vh).deleted() || blocked_[v]) return;
     double cost;
     if (opt_.cost == CostKind::paper) {
-      if (!ring_of(v, ring_)) return;
-      ring_pos_.resize(ring_.size());
-      ring_val_.resize(ring_.size());
-      for (size_t i = 0; i < ring_.size(); ++i) {
-        ring_pos_[i] = pos_[ring_[i]];
-        ring_val_[i] = values_[ring_[i]];
+      // Only the neighbours' positions and values matter, in any order.
+      ring_pos_.clear();
+      ring_val_.clear();
+      for (auto u : mesh_.vv_range(vh)) {
+        ring_pos_.push_back(pos_[u.idx()]);
+        ring_val_.push_back(values_[u.idx()]);
       }
+      if (ring_pos_.size() < 3 || ring_pos_.size() > size_t(kMaxRingSize)) return;
       cost = paper_cost(in_.domain, pos_[v], values_[v], ring_pos_, ring_val_);
     } else {
-      if (!attempt(v)) return;  // not removable now: waits for a change around it
+      if (!attempt(v)) {  // not removable now: waits for a change around it
+        blocked_[v] = 1;
+        return;
+      }
       cost = opt_.cost == CostKind::detail ? std::abs(detail_)
                                            : std::sqrt(op_.removal_error2(af_.data()));
     }
-    heap_.push(HeapEntry{locked_[v] ? 1u : 0u, cost, v, stamp_[v]});
+    heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, cost});
   }
 
   const ScalarMesh& in_;
@@ -384,10 +405,10 @@ class Builder {
   OMesh mesh_;
   std::vector<Vec3> pos_;
   std::vector<double> values_;
-  std::vector<uint8_t> locked_;
-  std::vector<uint32_t> stamp_, visit_;
+  std::vector<uint8_t> locked_, blocked_;
+  std::vector<uint32_t> visit_;
   uint32_t generation_ = 0;
-  std::priority_queue<HeapEntry> heap_;
+  IndexedHeap heap_;
 
   // Scratch, reused across removals.
   StencilGatherer gather_;
@@ -397,6 +418,7 @@ class Builder {
   std::vector<Vec3> ring_pos_;
   std::vector<double> ring_val_, af_, ac_;
   double detail_ = 0;
+  BuildStats why_;
   std::vector<double> back_;
   double max_roundtrip_ = 0;
   size_t max_roundtrip_at_ = 0;

@@ -137,13 +137,19 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st) {
   gc_llt_.compute(gc_);
   if (gc_llt_.info() != Eigen::Success) return AssembleStatus::singular;
 
-  // w spans ker A = ker Ucf (Gc is invertible). Householder QR of Ucf^T: the last column of Q is
-  // orthogonal to the range of Ucf^T, i.e. it is the null vector of Ucf.
-  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(ucf_.transpose());
-  if (qr.rank() < k) return AssembleStatus::singular;
-  w_ = qr.householderQ() * Eigen::VectorXd::Unit(k + 1, k);
-  // Fix the sign so that encoder and decoder agree: the wavelet is positive at M.
-  if (w_(0) < 0) w_ = -w_;
+  // w spans ker A = ker Ucf (Gc is invertible). Normalised by w_0 = 1 (so encoder and decoder agree
+  // on its sign): the remaining k entries solve  Ucf[:, 1..k] w' = -Ucf[:, 0].  That block holds the
+  // products of the coarse hats with the fine hats of the same vertices — close to the coarse mass
+  // matrix, hence well conditioned; w_0 = 0 would mean the fine hat of M were not needed at all.
+  {
+    Eigen::PartialPivLU<Eigen::MatrixXd> lu(ucf_.rightCols(k));
+    const double det = lu.determinant();
+    if (!std::isfinite(det) || det == 0) return AssembleStatus::singular;
+    w_.resize(k + 1);
+    w_(0) = 1.0;
+    w_.tail(k) = lu.solve(-ucf_.col(0));
+    if (!w_.allFinite()) return AssembleStatus::singular;
+  }
   const double norm2 = w_.dot(gf_ * w_);
   if (!(norm2 > 0)) return AssembleStatus::singular;
   bt_ = gf_ * w_ / std::sqrt(norm2);

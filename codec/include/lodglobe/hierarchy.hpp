@@ -86,7 +86,10 @@ struct Hierarchy {
 struct BuildStats {
   double seconds = 0;
   size_t removals = 0;
-  size_t rejected_attempts = 0;  // pops whose hole could not be filled validly (vertex waited)
+  size_t rejected_attempts = 0;  // pops whose removal was refused now (the vertex waited)
+  // Why: no valid hole filling (or degree > kMaxRingSize), the stencil reaches too far around the
+  // sphere, a degenerate local problem, the stability guard (max_synthesis_gain).
+  size_t rejected_fill = 0, rejected_reach = 0, rejected_degenerate = 0, rejected_gain = 0;
   size_t locked = 0;
   double max_roundtrip_error = 0;  // with verify_roundtrip: max |synthesise(analyse(a)) - a|
   size_t max_roundtrip_removal = 0;

@@ -1,0 +1,152 @@
+// `lodglobe build`: a data set in, a hierarchy file out.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "commands.hpp"
+#include "lodglobe/grid.hpp"
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/hierarchy_file.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/planar.hpp"
+#include "lodglobe/ply.hpp"
+
+namespace lodglobe::cli {
+
+namespace {
+
+struct BuildArgs {
+  std::string grid, mesh, property = "value", keep_property, domain, window, out, name, cost = "paper",
+                         locks = "strict";
+  int icosphere = -1;
+  long long planar = -1;
+  int k = 2;
+  std::vector<double> isovalues;
+  long long base_vertices = 0;
+  unsigned long long seed = 1;
+  double max_missing = 0.5;
+  bool quiet = false;
+};
+
+double peak_rss_mib() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return double(ru.ru_maxrss) / 1024.0;
+}
+
+int run_build(const BuildArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int inputs = int(!a.mesh.empty()) + int(!a.grid.empty() && a.mesh.empty());
+  if (inputs != 1) throw InputError("give exactly one input: --grid FILE[:VAR[:INDEX]] with --icosphere L or --planar-random N, or --mesh FILE.ply");
+  if (!a.mesh.empty() && !a.grid.empty()) throw InputError("--mesh and --grid cannot be combined (the mesh carries its own values)");
+  if (a.out.empty()) throw InputError("--out FILE.lod is required");
+  if (a.base_vertices < 0) throw InputError("--base-vertices must be >= 0");
+
+  ScalarMesh mesh;
+  nlohmann::json meta;
+  meta["lodglobe_version"] = LODGLOBE_VERSION;
+  meta["command"] = g_command_line;
+  if (!a.grid.empty()) {
+    if ((a.icosphere >= 0) == (a.planar >= 0)) throw InputError("with --grid, give exactly one of --icosphere L or --planar-random N");
+    const GridSpec spec = parse_grid_spec(a.grid);
+    MissingPolicy policy;
+    policy.max_missing_fraction = a.max_missing;
+    const LatLonGrid grid = read_netcdf_grid(spec, policy);
+    meta["source"] = grid.path;
+    meta["variable"] = grid.variable;
+    meta["units"] = grid.units;
+    meta["long_name"] = grid.long_name;
+    meta["grid"] = {{"rows", grid.rows()}, {"cols", grid.cols()}, {"filled_missing", grid.filled_missing}, {"index", spec.index}};
+    if (a.icosphere >= 0) {
+      mesh = make_icosphere(a.icosphere);
+      mesh.values = sample_grid(grid, mesh.positions);
+      meta["mesh"] = {{"kind", "icosphere"}, {"level", a.icosphere}};
+    } else {
+      if (a.planar < 4) throw InputError("--planar-random needs at least 4 points (got " + std::to_string(a.planar) + ")");
+      mesh = make_planar_random(size_t(a.planar), a.seed);
+      const PlanarWindow w = a.window.empty() ? PlanarWindow{} : parse_window(a.window);
+      mesh.values = sample_window(grid, mesh.positions, w);
+      meta["mesh"] = {{"kind", "planar-random"}, {"points", a.planar}, {"seed", a.seed}, {"window", {w.lon0, w.lon1, w.lat0, w.lat1}}};
+    }
+  } else {
+    PlyReadOptions o;
+    o.property = a.property;
+    o.keep_property = a.keep_property;
+    if (a.domain == "sphere") o.domain = Domain::sphere;
+    else if (a.domain == "plane") o.domain = Domain::plane;
+    else if (!a.domain.empty()) throw InputError("--domain must be sphere or plane (got '" + a.domain + "')");
+    mesh = read_ply(a.mesh, o);
+    meta["source"] = a.mesh;
+    meta["variable"] = a.property;
+    meta["units"] = "";
+    meta["mesh"] = {{"kind", "ply"}};
+  }
+  meta["name"] = a.name.empty() ? std::filesystem::path(a.out).stem().string() : a.name;
+  if (!mesh.values.empty()) {
+    const auto [lo, hi] = std::minmax_element(mesh.values.begin(), mesh.values.end());
+    meta["value_range"] = {*lo, *hi};
+  }
+
+  BuildOptions opt;
+  opt.k = a.k;
+  opt.cost = parse_cost(a.cost);
+  opt.lock_mode = parse_lock_mode(a.locks);
+  opt.keep_isovalues = a.isovalues;
+  opt.base_vertices = size_t(a.base_vertices);
+  const bool tty = !a.quiet && isatty(2);
+  const auto tb = std::chrono::steady_clock::now();
+  if (tty)
+    opt.progress = [tb](size_t done, size_t planned) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
+      const double rate = s > 0 ? double(done) / s : 0;
+      const double eta = rate > 0 && planned > done ? double(planned - done) / rate : 0;
+      std::fprintf(stderr, "\r  removed %zu / %zu  %.0f removals/s  ETA %.0f s   ", done, planned, rate, eta);
+    };
+  std::fprintf(stderr, "lodglobe build: %zu vertices, %zu triangles (%s), K = %d, cost %s\n", mesh.vertex_count(),
+               mesh.triangle_count(), to_string(mesh.domain), a.k, a.cost.c_str());
+  BuildStats stats;
+  const Hierarchy h = build_hierarchy(mesh, opt, &stats);
+  if (tty) std::fprintf(stderr, "\n");
+  // No timings in the file: the same input must give the same bytes.
+  meta["build"] = {{"removals", stats.removals}, {"locked", stats.locked},
+                   {"rejected_attempts", stats.rejected_attempts}, {"rejected_fill", stats.rejected_fill},
+                   {"rejected_reach", stats.rejected_reach}, {"rejected_degenerate", stats.rejected_degenerate},
+                   {"rejected_gain", stats.rejected_gain}};
+  write_hierarchy_file(a.out, h, meta);
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("built %s: n = %zu, m = %zu (%zu locked), %zu removals in %.2f s (%.0f removals/s), total %.2f s, peak memory %.0f MiB\n",
+              a.out.c_str(), h.n(), h.m(), stats.locked, stats.removals, stats.seconds,
+              stats.seconds > 0 ? double(stats.removals) / stats.seconds : 0.0, total, peak_rss_mib());
+  return 0;
+}
+
+}  // namespace
+
+Run add_build(CLI::App& app) {
+  auto a = std::make_shared<BuildArgs>();
+  CLI::App* c = app.add_subcommand("build", "Build a hierarchy from a grid sampled on a mesh, or from a PLY mesh");
+  c->add_option("--grid", a->grid, "netCDF lat/lon grid: FILE[:VARIABLE[:INDEX[,INDEX...]]]");
+  c->add_option("--icosphere", a->icosphere, "sample the grid on an icosphere of this level (0..11)");
+  c->add_option("--planar-random", a->planar, "sample the grid on N random points in a square, Delaunay-triangulated");
+  c->add_option("--window", a->window, "lon/lat window for --planar-random: LON0,LON1,LAT0,LAT1 (default the globe)");
+  c->add_option("--seed", a->seed, "random seed for --planar-random");
+  c->add_option("--mesh", a->mesh, "PLY mesh with a per-vertex scalar");
+  c->add_option("--property", a->property, "the PLY vertex property holding the scalar (default value)");
+  c->add_option("--keep-property", a->keep_property, "PLY vertex property; non-zero marks vertices to keep");
+  c->add_option("--domain", a->domain, "sphere or plane (default: detected from the PLY positions)");
+  c->add_option("--out", a->out, "output hierarchy file (.lod)");
+  c->add_option("--name", a->name, "data set name (default: the output file's stem)");
+  c->add_option("--k", a->k, "localization: the K-ring of each local problem (1..8, default 2)");
+  c->add_option("--cost", a->cost, "removal order: paper (formula 1), detail (|b|) or l2 (exact L2 error)");
+  c->add_option("--keep-isovalue", a->isovalues, "keep vertices whose 1-ring crosses this value (repeatable; 0 = coastlines)");
+  c->add_option("--locks", a->locks, "strict (locked vertices are never removed) or tiered (removed after all others)");
+  c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
+  c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
+  c->add_flag("--quiet", a->quiet, "no progress output");
+  return [a] { return run_build(*a); };
+}
+
+}  // namespace lodglobe::cli

@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# End-to-end checks of the `lodglobe` command line on the real ETOPO data: build, info, extract,
+# determinism, and every documented bad input giving one clear line and exit status 2.
+set -uo pipefail
+LODGLOBE="$1"
+DATA=/usr/share/ferret-vis/data
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+failures=0
+pass=0
+check() {  # check NAME CONDITION...
+  local name="$1"; shift
+  if "$@"; then pass=$((pass + 1)); else echo "FAIL: $name"; failures=$((failures + 1)); fi
+}
+expect_exit2() {  # expect_exit2 NAME PATTERN ARGS...: exit 2 and one stderr line matching PATTERN
+  local name="$1" pattern="$2"; shift 2
+  "$LODGLOBE" "$@" >"$WORK/out" 2>"$WORK/err"
+  local rc=$?
+  local lines; lines=$(wc -l <"$WORK/err")
+  if [ "$rc" -eq 2 ] && [ "$lines" -le 2 ] && grep -qiE "$pattern" "$WORK/err"; then
+    pass=$((pass + 1))
+  else
+    echo "FAIL: $name (exit $rc, stderr: $(cat "$WORK/err"))"; failures=$((failures + 1))
+  fi
+}
+
+# Build a small sphere from etopo60 and a planar set from etopo20.
+"$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered \
+  --base-vertices 300 --out "$WORK/a.lod" >"$WORK/build.out" 2>&1
+check "build sphere exits 0" [ $? -eq 0 ]
+check "build prints a summary" grep -q "n = 2562, m = 300" "$WORK/build.out"
+check "summary has rate and memory" grep -qE "removals/s.*peak memory" "$WORK/build.out"
+cp "$WORK/a.lod" "$WORK/first.lod"
+"$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered \
+  --base-vertices 300 --out "$WORK/a.lod" >/dev/null 2>&1
+check "same input gives the same bytes" cmp -s "$WORK/a.lod" "$WORK/first.lod"
+"$LODGLOBE" build --grid "$DATA/etopo20.cdf" --planar-random 2000 --seed 7 --window=-30,30,30,60 \
+  --keep-isovalue 0 --out "$WORK/p.lod" >/dev/null 2>&1
+check "build planar exits 0" [ $? -eq 0 ]
+
+"$LODGLOBE" info "$WORK/a.lod" >"$WORK/info.out"
+check "info names the data" grep -q "ROSE" "$WORK/info.out"
+check "info gives n and m" grep -q "n = 2562 (full), m = 300 (base)" "$WORK/info.out"
+"$LODGLOBE" info --json "$WORK/p.lod" >"$WORK/info.json"
+check "info --json is JSON with the domain" grep -q '"domain": "plane"' "$WORK/info.json"
+
+"$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --out "$WORK/m.ply" >/dev/null
+check "extract writes a PLY" head -c 3 "$WORK/m.ply" | grep -q ply
+check "extract PLY has 1000 vertices" grep -aq "element vertex 1000" "$WORK/m.ply"
+check "extract PLY has the value property" grep -aq "property float value" "$WORK/m.ply"
+"$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --subsample --ascii --out "$WORK/s.ply" >/dev/null
+check "subsample ASCII PLY" grep -q "format ascii" "$WORK/s.ply"
+"$LODGLOBE" extract "$WORK/a.lod" --fraction 1 --out "$WORK/full.ply" >/dev/null
+check "extract full" grep -aq "element vertex 2562" "$WORK/full.ply"
+# A PLY written by extract builds again (mesh input path).
+"$LODGLOBE" build --mesh "$WORK/full.ply" --out "$WORK/again.lod" --base-vertices 500 >/dev/null 2>&1
+check "build from PLY" [ $? -eq 0 ]
+
+expect_exit2 "missing file" "no such file|cannot open" build --grid /nonexistent.cdf --icosphere 3 --out "$WORK/x.lod"
+expect_exit2 "not netCDF" "netcdf|not a" build --grid "$WORK/m.ply" --icosphere 3 --out "$WORK/x.lod"
+expect_exit2 "unknown variable lists the available" "available: ROSE" build --grid "$DATA/etopo60.cdf:FOO" --icosphere 3 --out "$WORK/x.lod"
+expect_exit2 "bad level" "level" build --grid "$DATA/etopo60.cdf" --icosphere 12 --out "$WORK/x.lod"
+expect_exit2 "no input" "exactly one" build --out "$WORK/x.lod"
+expect_exit2 "bad cost" "cost" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost fancy --out "$WORK/x.lod"
+expect_exit2 "bad K" "k" build --grid "$DATA/etopo60.cdf" --icosphere 2 --k 0 --out "$WORK/x.lod"
+expect_exit2 "N out of range says the range" "valid is 300 .*2562" extract "$WORK/a.lod" --vertices 10 --out "$WORK/x.ply"
+expect_exit2 "N too large" "out of range" extract "$WORK/a.lod" --vertices 999999 --out "$WORK/x.ply"
+expect_exit2 "unknown subcommand" "subcommand|extras|not expected" frobnicate
+head -c 1000 "$WORK/a.lod" >"$WORK/trunc.lod"
+expect_exit2 "truncated hierarchy" "truncated|checksum|corrupt" info "$WORK/trunc.lod"
+cp "$WORK/a.lod" "$WORK/flip.lod"; printf '\x55' | dd of="$WORK/flip.lod" bs=1 seek=5000 conv=notrunc 2>/dev/null
+expect_exit2 "corrupted hierarchy" "checksum" extract "$WORK/flip.lod" --vertices 400 --out "$WORK/x.ply"
+expect_exit2 "not a hierarchy" "bad magic|not a lodglobe" info "$DATA/etopo60.cdf"
+check "no partial output file left" [ ! -e "$WORK/x.lod" ]
+
+echo "cli: $pass passed, $failures failed"
+[ "$failures" -eq 0 ]
