@@ -21,7 +21,7 @@ if(CCACHE_PROGRAM)
 endif()
 
 add_library(lodglobe_warnings INTERFACE)
-target_compile_options(lodglobe_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local
+target_compile_options(lodglobe_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
   -Wno-deprecated-copy $<$<BOOL:${LODGLOBE_WERROR}>:-Werror>)
 if(LODGLOBE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

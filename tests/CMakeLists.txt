@@ -4,6 +4,10 @@ add_executable(lodglobe_unit_tests
   unit/test_local_analysis.cpp
   unit/test_retriangulate.cpp
   unit/test_hierarchy.cpp
+  unit/test_icosphere.cpp
+  unit/test_grid.cpp
+  unit/test_planar.cpp
+  unit/test_ply.cpp
 )
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

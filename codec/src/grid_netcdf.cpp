@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <numeric>
 #include <optional>
@@ -53,6 +54,104 @@ double mod360(double a) {
   return d;
 }
 
+// Walks a netCDF-3 header (CDF-1, CDF-2, CDF-5; big-endian counts and names) and checks every count
+// against the bytes left in the file. libnetcdf 4.9 trusts these counts: a corrupt variable count
+// makes it allocate gigabytes and then crash in its own clean-up, so the header is vetted first.
+class ClassicHeaderCheck {
+ public:
+  ClassicHeaderCheck(const std::string& path, uint64_t size) : path_(path), size_(size) {
+    in_.open(path, std::ios::binary);
+  }
+
+  void run() {
+    unsigned char magic[4];
+    if (!in_.read(reinterpret_cast<char*>(magic), 4)) return;  // too short to be classic: let nc_open judge
+    if (magic[0] != 'C' || magic[1] != 'D' || magic[2] != 'F') return;
+    version_ = magic[3];
+    if (version_ != 1 && version_ != 2 && version_ != 5) fail("unknown netCDF-3 version byte " + std::to_string(version_));
+    pos_ = 4;
+    wide_ = version_ == 5;
+    count("the record count", 0);  // numrecs (may be the streaming marker: any value is fine)
+    // Minimum encoded sizes: dimension = name + length; variable = name + rank + empty attribute list +
+    // type + vsize + begin.
+    const uint64_t ndims = list(0x0A, "dimension", wide_ ? 20 : 12);
+    for (uint64_t d = 0; d < ndims; ++d) name("dimension name"), count("a dimension length", 0);
+    attributes("global attribute");
+    const uint64_t nvars = list(0x0B, "variable", wide_ ? 52 : version_ == 2 ? 36 : 32);
+    for (uint64_t v = 0; v < nvars; ++v) {
+      name("variable name");
+      const uint64_t rank = count("a variable rank", wide_ ? 8 : 4);
+      if (rank > NC_MAX_VAR_DIMS) fail("a variable has " + std::to_string(rank) + " dimensions");
+      for (uint64_t k = 0; k < rank; ++k)
+        if (count("a dimension id", 0) >= ndims) fail("a variable refers to a dimension that does not exist");
+      attributes("variable attribute");
+      type();
+      count("a variable size", 0);
+      skip(version_ == 1 ? 4 : 8, "a data offset");
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError("'" + path_ + "' is not a valid netCDF-3 file: " + what + " (header byte " + std::to_string(pos_) +
+                     "); the file is corrupt or truncated");
+  }
+  uint64_t read_be(size_t n, const char* what) {
+    unsigned char b[8] = {};
+    if (pos_ + n > size_ || !in_.read(reinterpret_cast<char*>(b), static_cast<std::streamsize>(n)))
+      fail(std::string("the header ends inside ") + what);
+    pos_ += n;
+    uint64_t v = 0;
+    for (size_t i = 0; i < n; ++i) v = v << 8 | b[i];
+    return v;
+  }
+  void skip(uint64_t n, const char* what) {
+    if (n > size_ - pos_) fail(std::string("the header ends inside ") + what);
+    in_.seekg(static_cast<std::streamoff>(n), std::ios::cur);
+    pos_ += n;
+  }
+  // A count or size field; when min_item > 0, that many items of min_item bytes must fit in the file.
+  uint64_t count(const char* what, uint64_t min_item) {
+    const uint64_t v = read_be(wide_ ? 8 : 4, what);
+    if (min_item && v > (size_ - pos_) / min_item) fail(std::string(what) + " of " + std::to_string(v) + " exceeds the file size");
+    return v;
+  }
+  uint64_t list(uint32_t tag, const char* what, uint64_t min_item) {
+    const uint64_t t = read_be(4, "a list tag");
+    const uint64_t n = count("a list length", 0);
+    if (t == 0 && n == 0) return 0;  // ABSENT
+    if (t != tag) fail(std::string("bad tag for the ") + what + " list");
+    if (n > (size_ - pos_) / min_item) fail(std::string("a ") + what + " count of " + std::to_string(n) + " exceeds the file size");
+    return n;
+  }
+  void name(const char* what) {
+    const uint64_t n = count(what, 0);
+    if (n == 0 || n > NC_MAX_NAME) fail(std::string("a ") + what + " of length " + std::to_string(n));
+    skip((n + 3) / 4 * 4, what);
+  }
+  size_t type() {
+    const uint64_t t = read_be(4, "a type");
+    static const size_t sizes[] = {0, 1, 1, 2, 4, 4, 8, 1, 2, 4, 8, 8};
+    if (t < 1 || t > (version_ == 5 ? 11u : 6u)) fail("unknown type code " + std::to_string(t));
+    return sizes[t];
+  }
+  void attributes(const char* what) {
+    const uint64_t n = list(0x0C, what, wide_ ? 24 : 16);  // name + type + length
+    for (uint64_t a = 0; a < n; ++a) {
+      name("attribute name");
+      const size_t tsize = type();
+      const uint64_t len = count("an attribute length", tsize);
+      skip((len * tsize + 3) / 4 * 4, "an attribute value");
+    }
+  }
+
+  std::string path_;
+  uint64_t size_ = 0, pos_ = 0;
+  std::ifstream in_;
+  int version_ = 0;
+  bool wide_ = false;
+};
+
 // Owns an open netCDF id; every library failure becomes an InputError naming the file.
 class NcFile {
  public:
@@ -62,6 +161,8 @@ class NcFile {
       throw InputError("no such file '" + path + "'; give the path of a netCDF file (.nc, .cdf)");
     if (std::filesystem::is_directory(path, ec))
       throw InputError("'" + path + "' is a directory; give the path of a netCDF file (.nc, .cdf)");
+    const uint64_t size = std::filesystem::file_size(path, ec);
+    if (!ec) ClassicHeaderCheck(path, size).run();
     const int st = nc_open(path.c_str(), NC_NOWRITE, &id_);
     if (st != NC_NOERR)
       throw InputError("cannot open '" + path + "' as netCDF: " + nc_strerror(st) +
@@ -424,6 +525,24 @@ uint64_t classic_min_bytes(const NcFile& f, int format) {
   return bytes;
 }
 
+// The axis of a dimension, judged by its coordinate variable (none without one).
+Axis dim_axis(const NcFile& f, int dimid) {
+  int cid = -1;
+  if (nc_inq_varid(f.id(), dim_info(f, dimid).name.c_str(), &cid) != NC_NOERR) return Axis::none;
+  const VarInfo c = var_info(f, cid);
+  return c.dims.size() == 1 && c.dims[0] == dimid ? classify(f, c) : Axis::none;
+}
+
+bool spans_lat_lon(const NcFile& f, const VarInfo& v) {
+  bool lat = false, lon = false;
+  for (int d : v.dims) {
+    const Axis a = dim_axis(f, d);
+    lat |= a == Axis::lat;
+    lon |= a == Axis::lon;
+  }
+  return lat && lon;
+}
+
 // Chooses the variable named in the spec, or the only candidate when none is named.
 VarInfo choose_variable(const NcFile& f, const std::string& name) {
   const std::vector<VarInfo> vars = all_vars(f);
@@ -432,6 +551,12 @@ VarInfo choose_variable(const NcFile& f, const std::string& name) {
     if (is_candidate(f, v)) candidates.push_back(v.name);
   const std::string avail = candidates.empty() ? "none (no variable has 2 or more dimensions)" : join(candidates, ", ");
   if (name.empty()) {
+    // Prefer the variables that span both a latitude and a longitude dimension, so that bounds
+    // variables (lat_bnds(lat, nv), time_bnds...) do not make a CF file ambiguous.
+    std::vector<const VarInfo*> gridded;
+    for (const VarInfo& v : vars)
+      if (is_candidate(f, v) && spans_lat_lon(f, v)) gridded.push_back(&v);
+    if (gridded.size() == 1) return *gridded.front();
     if (candidates.size() == 1)
       for (const VarInfo& v : vars)
         if (v.name == candidates[0]) return v;

@@ -1,6 +1,7 @@
 // Icosphere generation. The edge -> midpoint lookup uses a compressed adjacency (CSR) keyed by the
 // lower vertex id of each edge instead of a node-based map: at level 10 the map would hold ~16M
-// heap nodes, whereas the CSR costs 16 bytes per edge and a scan of at most 6 neighbours.
+// heap nodes, whereas the CSR costs 8 bytes per edge and a scan of at most 6 neighbours. Triangles
+// are subdivided in place in a buffer reserved at its final size.
 #include "lodglobe/icosphere.hpp"
 
 #include <cmath>
@@ -28,54 +29,57 @@ void check_level(int level) {
   }
 }
 
-// One 4-to-1 split: appends the midpoints to `positions` and returns the new triangle list.
-std::vector<Triangle> split(std::vector<Vec3>& positions, const std::vector<Triangle>& tris) {
-  const size_t nv = positions.size();
+// Scratch arrays reused across levels so that each level does not fault in fresh pages.
+struct Workspace {
+  std::vector<uint32_t> start, cursor, nbr, mid;
+};
+
+// One 4-to-1 split in place: appends the midpoints to `positions` and replaces each triangle by its
+// four children (triangle f becomes 4f .. 4f+3).
+void split(std::vector<Vec3>& positions, std::vector<Triangle>& tris, Workspace& w) {
+  const size_t nv = positions.size(), nf = tris.size();
   // Every undirected edge of a closed, consistently oriented mesh appears exactly once as a directed
   // half-edge a->b with a < b, so counting those gives each vertex's list of higher neighbours.
-  std::vector<uint32_t> start(nv + 1, 0);
+  w.start.assign(nv + 1, 0);
   for (const Triangle& t : tris)
     for (int i = 0; i < 3; ++i)
-      if (t[i] < t[(i + 1) % 3]) ++start[t[i] + 1];
-  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-  const size_t ne = start[nv];
-  std::vector<uint32_t> nbr(ne), mid(ne, kUnset);
-  {
-    std::vector<uint32_t> cursor(start.begin(), start.end() - 1);
-    for (const Triangle& t : tris)
-      for (int i = 0; i < 3; ++i)
-        if (t[i] < t[(i + 1) % 3]) nbr[cursor[t[i]]++] = t[(i + 1) % 3];
-  }
+      if (t[i] < t[(i + 1) % 3]) ++w.start[t[i] + 1];
+  for (size_t v = 0; v < nv; ++v) w.start[v + 1] += w.start[v];
+  const size_t ne = w.start[nv];
+  w.nbr.resize(ne);
+  w.mid.assign(ne, kUnset);
+  w.cursor.assign(w.start.begin(), w.start.end() - 1);
+  for (const Triangle& t : tris)
+    for (int i = 0; i < 3; ++i)
+      if (t[i] < t[(i + 1) % 3]) w.nbr[w.cursor[t[i]]++] = t[(i + 1) % 3];
 
-  // Midpoints are created in face order, edges ab, bc, ca: this fixes the vertex numbering.
-  auto midpoint = [&](uint32_t a, uint32_t b) -> uint32_t {
+  auto slot = [&](uint32_t a, uint32_t b) -> uint32_t& {
     const uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
-    for (uint32_t k = start[lo]; k < start[lo + 1]; ++k) {
-      if (nbr[k] != hi) continue;
-      if (mid[k] == kUnset) {
-        mid[k] = static_cast<uint32_t>(positions.size());
-        const Vec3& p = positions[a];
-        const Vec3& q = positions[b];
-        positions.push_back(normalized({p[0] + q[0], p[1] + q[1], p[2] + q[2]}));
-      }
-      return mid[k];
-    }
+    for (uint32_t k = w.start[lo]; k < w.start[lo + 1]; ++k)
+      if (w.nbr[k] == hi) return w.mid[k];
     throw std::logic_error("icosphere: edge missing from adjacency (mesh not closed)");
   };
-
-  std::vector<Triangle> out;
-  out.reserve(tris.size() * 4);
-  for (const Triangle& t : tris) {
-    const uint32_t ab = midpoint(t[0], t[1]);
-    const uint32_t bc = midpoint(t[1], t[2]);
-    const uint32_t ca = midpoint(t[2], t[0]);
+  // Midpoints are created in face order, edges ab, bc, ca: this fixes the vertex numbering.
+  for (const Triangle& t : tris)
+    for (int i = 0; i < 3; ++i) {
+      uint32_t& m = slot(t[i], t[(i + 1) % 3]);
+      if (m != kUnset) continue;
+      m = static_cast<uint32_t>(positions.size());
+      const Vec3& p = positions[t[i]];
+      const Vec3& q = positions[t[(i + 1) % 3]];
+      positions.push_back(normalized({p[0] + q[0], p[1] + q[1], p[2] + q[2]}));
+    }
+  // Expand back to front: children of f land at 4f.., which only overwrites faces already expanded.
+  tris.resize(4 * nf);
+  for (size_t f = nf; f-- > 0;) {
+    const Triangle t = tris[f];
+    const uint32_t ab = slot(t[0], t[1]), bc = slot(t[1], t[2]), ca = slot(t[2], t[0]);
     // The three corner triangles and the centre one all keep the parent's orientation.
-    out.push_back({t[0], ab, ca});
-    out.push_back({ab, t[1], bc});
-    out.push_back({ca, bc, t[2]});
-    out.push_back({ab, bc, ca});
+    tris[4 * f + 0] = {t[0], ab, ca};
+    tris[4 * f + 1] = {ab, t[1], bc};
+    tris[4 * f + 2] = {ca, bc, t[2]};
+    tris[4 * f + 3] = {ab, bc, ca};
   }
-  return out;
 }
 
 }  // namespace
@@ -101,7 +105,9 @@ ScalarMesh make_icosphere(int level) {
                  {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
                  {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
                  {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (int l = 0; l < level; ++l) m.triangles = split(m.positions, m.triangles);
+  m.triangles.reserve(20 * (size_t{1} << (2 * level)));  // final size: no reallocation between levels
+  Workspace w;
+  for (int l = 0; l < level; ++l) split(m.positions, m.triangles, w);
   m.values.assign(m.positions.size(), 0.0);
   return m;
 }

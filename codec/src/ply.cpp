@@ -374,7 +374,8 @@ void orient(ScalarMesh& m, const std::string& path) {
 
 ScalarMesh read_ply(const std::string& path, const PlyReadOptions& o) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw InputError("no such file '" + path + "'; give the path of a .ply mesh");
+  if (!std::filesystem::exists(path, ec)) throw InputError("no such file '" + path + "'; give the path of a .ply mesh");
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError("'" + path + "' is not a regular file; give the path of a .ply mesh");
   const uint64_t fsize = std::filesystem::file_size(path, ec);
   Input in(path);
   size_t header_lines = 0;
@@ -502,6 +503,8 @@ void write_ply(const std::string& path, const ScalarMesh& m, const PlyWriteOptio
   if (!m.keep.empty() && m.keep.size() != nv) throw std::invalid_argument("write_ply: keep and positions differ in size");
   for (const Triangle& t : m.triangles)
     if (t[0] >= nv || t[1] >= nv || t[2] >= nv) throw std::invalid_argument("write_ply: triangle index out of range");
+  if (m.domain == Domain::sphere && !(m.radius > 0 && std::isfinite(m.radius)))
+    throw std::invalid_argument("write_ply: a sphere mesh needs a positive radius");
   if (!valid_name(o.property)) throw InputError("PLY property name '" + o.property + "' must be non-empty without spaces");
   if (!m.keep.empty() && (!valid_name(o.keep_property) || o.keep_property == o.property))
     throw InputError("PLY keep property name '" + o.keep_property + "' must be non-empty, without spaces and differ from the scalar's");

@@ -50,6 +50,8 @@ struct TestFile {
   std::string lat_units = "degrees_north", lon_units = "degrees_east";
   std::vector<size_t> extra;  // sizes of leading dimensions (time, depth)
   bool lon_first = false;
+  int mode = NC_CLOBBER;  // netCDF-3 classic unless told otherwise
+  bool bounds = false;    // add a CF bounds variable lat_bnds(lat, nv)
   nc_type type = NC_FLOAT;
   std::vector<Att> atts;
   // Raw stored value at extra index e (flattened), lat index i, lon index j (file order).
@@ -57,7 +59,7 @@ struct TestFile {
 
   void write(const std::string& path) const {
     int nc = -1;
-    REQUIRE(nc_create(path.c_str(), NC_CLOBBER, &nc) == NC_NOERR);
+    REQUIRE(nc_create(path.c_str(), mode, &nc) == NC_NOERR);
     std::vector<int> dims;
     for (size_t k = 0; k < extra.size(); ++k) {
       int d = -1;
@@ -74,6 +76,13 @@ struct TestFile {
     dims.push_back(lon_first ? dlon : dlat);
     dims.push_back(lon_first ? dlat : dlon);
     REQUIRE(nc_def_var(nc, "field", type, static_cast<int>(dims.size()), dims.data(), &var) == NC_NOERR);
+    int vb = -1;
+    if (bounds) {
+      int dnv = -1;
+      REQUIRE(nc_def_dim(nc, "nv", 2, &dnv) == NC_NOERR);
+      const int bd[2] = {dlat, dnv};
+      REQUIRE(nc_def_var(nc, "lat_bnds", NC_DOUBLE, 2, bd, &vb) == NC_NOERR);
+    }
     nc_put_att_text(nc, var, "units", 1, "K");
     nc_put_att_text(nc, var, "long_name", 10, "test field");
     for (const Att& a : atts) REQUIRE(nc_put_att_double(nc, var, a.name.c_str(), a.type, a.values.size(), a.values.data()) == NC_NOERR);
@@ -88,6 +97,11 @@ struct TestFile {
         for (size_t b = 0; b < (lon_first ? lat.size() : lon.size()); ++b)
           buf.push_back(lon_first ? raw(e, b, a) : raw(e, a, b));
     REQUIRE(nc_put_var_double(nc, var, buf.data()) == NC_NOERR);
+    if (bounds) {
+      std::vector<double> b;
+      for (double l : lat) b.push_back(l - 1), b.push_back(l + 1);
+      REQUIRE(nc_put_var_double(nc, vb, b.data()) == NC_NOERR);
+    }
     REQUIRE(nc_close(nc) == NC_NOERR);
   }
 };
@@ -408,6 +422,14 @@ TEST_CASE("CF detection by standard_name, axis and names; failures name what is 
   t.write(dir.file("names.nc"));
   CHECK(read_netcdf_grid(parse_grid_spec(dir.file("names.nc"))).cols() == 4);
 
+  // A bounds variable does not make the choice ambiguous, but is listed.
+  TestFile b = t;
+  b.bounds = true;
+  b.write(dir.file("bounds.nc"));
+  CHECK(read_netcdf_grid(parse_grid_spec(dir.file("bounds.nc"))).variable == "field");
+  CHECK(list_variables(dir.file("bounds.nc")) == std::vector<std::string>{"field", "lat_bnds"});
+  CHECK_THROWS_WITH(read_netcdf_grid(parse_grid_spec(dir.file("bounds.nc") + ":lat_bnds")), Catch::Contains("no longitude dimension"));
+
   TestFile x = t;
   x.lat_name.assign(1, 'y');  // assign(): GCC 12 warns falsely (-Wrestrict) on = "y"
   x.lon_name.assign(1, 'x');
@@ -449,6 +471,25 @@ TEST_CASE("CF detection by standard_name, axis and names; failures name what is 
   CHECK(a.at(1, 2) == 6.0f);
 }
 
+TEST_CASE("64-bit offset, CDF-5 and netCDF-4 files read alike", "[grid]") {
+  TempDir dir;
+  TestFile t;
+  t.lat = {-45, 0, 45};
+  t.lon = range(-90, 90, 4);
+  t.extra = {2};
+  t.type = NC_DOUBLE;
+  t.raw = [](size_t e, size_t i, size_t j) { return double(100 * e + 10 * i + j); };
+  for (int mode : {NC_CLOBBER | NC_64BIT_OFFSET, NC_CLOBBER | NC_64BIT_DATA, NC_CLOBBER | NC_NETCDF4}) {
+    t.mode = mode;
+    const std::string p = dir.file(std::to_string(mode) + ".nc");
+    t.write(p);
+    const LatLonGrid g = read_netcdf_grid(parse_grid_spec(p + "::1"));
+    CHECK(g.lon == std::vector<double>{0, 90, 180, 270});
+    CHECK(g.at(2, 0) == 121.0f);  // lat 45, lon 0 = source column 1
+    CHECK(g.units == "K");
+  }
+}
+
 TEST_CASE("unreadable files give InputError, never a crash", "[grid]") {
   TempDir dir;
   CHECK_THROWS_WITH(read_netcdf_grid(parse_grid_spec(dir.file("nope.nc"))), Catch::Contains("no such file"));
@@ -470,4 +511,11 @@ TEST_CASE("unreadable files give InputError, never a crash", "[grid]") {
     std::ofstream(p, std::ios::binary) << whole.substr(0, cut);
     CHECK_THROWS_AS(read_netcdf_grid(parse_grid_spec(p)), InputError);
   }
+  // A corrupt variable count: libnetcdf 4.9 would allocate gigabytes and crash; the header check refuses it.
+  std::string bad = whole;
+  const size_t vars = bad.find(std::string("\0\0\0\x0b", 4));
+  REQUIRE(vars != std::string::npos);
+  bad[vars + 4] = 0x57;
+  std::ofstream(dir.file("vars.cdf"), std::ios::binary) << bad;
+  CHECK_THROWS_WITH(read_netcdf_grid(parse_grid_spec(dir.file("vars.cdf"))), Catch::Contains("exceeds the file size"));
 }

@@ -231,7 +231,7 @@ TEST_CASE("PLY malformed headers give InputError naming the line", "[ply]") {
   PlyReadOptions o;
   o.keep_property = "locked";
   CHECK_THROWS_WITH(read_ply(with("x", "x"), o), Catch::Contains("no vertex property 'locked'") && Catch::Contains("available: x, y, z, value"));
-  CHECK_THROWS_WITH(read_ply(dir.write("dir", "")  + "/../nope.ply"), Catch::Contains("no such file"));
+  CHECK_THROWS_WITH(read_ply(dir.path.string()), Catch::Contains("not a regular file"));
   CHECK_THROWS_WITH(read_ply((dir.path / "missing.ply").string()), Catch::Contains("no such file"));
 }
 
