@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "small_dense.hpp"
+
 namespace lodglobe {
 
 namespace hat_products {
@@ -81,6 +83,11 @@ void mixed_products(const std::array<Vec2, 3>& tf, const std::array<Vec2, 3>& tc
 
 }  // namespace hat_products
 
+struct LocalOperator::Factors {
+  dense::Cholesky gc;  // Gc = L L^T
+  dense::LU u1;        // Ucf[:, 1..k]
+};
+
 namespace {
 // Adds the Gram contributions of one triangle with corners (p, q, r) to the matrix restricted to
 // local indices [first, last]: S/6 on the diagonal, S/12 off it. `offset` shifts row/column.
@@ -134,22 +141,21 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st) {
     }
   }
 
-  gc_llt_.compute(gc_);
-  if (gc_llt_.info() != Eigen::Success) return AssembleStatus::singular;
+  if (!f_) f_ = std::make_shared<Factors>();
+  if (!f_->gc.compute(gc_)) return AssembleStatus::singular;
 
   // w spans ker A = ker Ucf (Gc is invertible). Normalised by w_0 = 1 (so encoder and decoder agree
   // on its sign): the remaining k entries solve  Ucf[:, 1..k] w' = -Ucf[:, 0].  That block holds the
   // products of the coarse hats with the fine hats of the same vertices — close to the coarse mass
   // matrix, hence well conditioned; w_0 = 0 would mean the fine hat of M were not needed at all.
+  if (!f_->u1.compute(ucf_.rightCols(k))) return AssembleStatus::singular;
+  w_.resize(k + 1);
+  w_(0) = 1.0;
   {
-    Eigen::PartialPivLU<Eigen::MatrixXd> lu(ucf_.rightCols(k));
-    const double det = lu.determinant();
-    if (!std::isfinite(det) || det == 0) return AssembleStatus::singular;
-    w_.resize(k + 1);
-    w_(0) = 1.0;
-    w_.tail(k) = lu.solve(-ucf_.col(0));
-    if (!w_.allFinite()) return AssembleStatus::singular;
+    const Eigen::VectorXd rhs = -ucf_.col(0);
+    f_->u1.solve(rhs.data(), w_.data() + 1);
   }
+  if (!w_.allFinite()) return AssembleStatus::singular;
   const double norm2 = w_.dot(gf_ * w_);
   if (!(norm2 > 0)) return AssembleStatus::singular;
   bt_ = gf_ * w_ / std::sqrt(norm2);
@@ -165,7 +171,8 @@ void LocalOperator::analyse(const double* a_f, double* a_c, double& detail) cons
   // -5000 m would otherwise cost digits).
   const double base = a_f[0];
   const Eigen::VectorXd d = af.array() - base;
-  ac = gc_llt_.solve(ucf_ * d);
+  ac = ucf_ * d;
+  f_->gc.solve_in_place(ac.data());
   ac.array() += base;
   detail = bt_.dot(d);
 }
@@ -174,33 +181,52 @@ void LocalOperator::synthesise(const double* a_c, double detail, double* a_f) co
   const int k = k_;
   Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
   Eigen::Map<Eigen::VectorXd> af(a_f, k + 1);
-  // Solve [Ucf; B] a_f = [Gc a_c; b]  (the rows of A = Gc^-1 Ucf multiplied by Gc). Rows are
-  // equilibrated: Ucf scales like an area, B like its square root.
+  // Every solution of A x = a_c is x = X + t w with X = [0; U1^-1 Gc a_c] (U1 = Ucf[:, 1..k], so
+  // Ucf X = Gc a_c); the detail fixes t through B x = b. Constants pass through unchanged, so work
+  // relative to the mean of a_c.
   const double base = ac.sum() / k;
-  Eigen::MatrixXd s(k + 1, k + 1);
-  Eigen::VectorXd rhs(k + 1);
-  s.topRows(k) = ucf_;
-  s.row(k) = bt_.transpose();
-  rhs.head(k) = gc_ * (ac.array() - base).matrix();
-  rhs(k) = detail;
-  for (int r = 0; r <= k; ++r) {
-    const double m = s.row(r).cwiseAbs().maxCoeff();
-    s.row(r) /= m;
-    rhs(r) /= m;
-  }
-  af = Eigen::PartialPivLU<Eigen::MatrixXd>(s).solve(rhs);
+  t1_ = gc_ * (ac.array() - base).matrix();
+  t2_.resize(k + 1);
+  t2_(0) = 0;
+  f_->u1.solve(t1_.data(), t2_.data() + 1);
+  const double t = (detail - bt_.dot(t2_)) / bt_.dot(w_);
+  af = t2_ + t * w_;
   af.array() += base;
 }
 
 double LocalOperator::synthesis_gain() const {
+  // The map a_c -> a_f at b = 0 is Z = (I - w B / (B w)) X, X = [0; U1^-1 Gc] (see synthesise).
+  // ||Z||_inf = ||Z^T||_1 is estimated with Hager's method (a few products with Z and Z^T, each one
+  // small solve) instead of forming Z with k solves: it returns a lower bound that is almost always
+  // exact, which is what a guard needs at a quarter of the cost.
   const int k = k_;
-  Eigen::MatrixXd s(k + 1, k + 1);
-  s.topRows(k) = ucf_;
-  s.row(k) = bt_.transpose();
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(k + 1, k);
-  rhs.topRows(k) = gc_;
-  const Eigen::MatrixXd p = Eigen::PartialPivLU<Eigen::MatrixXd>(s).solve(rhs);
-  return p.cwiseAbs().rowwise().sum().maxCoeff();
+  const double bw = bt_.dot(w_);
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(k + 1, 1.0 / (k + 1)), y(k), xi(k), z(k + 1), v(k);
+  auto apply_zt = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {  // out = Z^T in
+    const Eigen::VectorXd u = in - bt_ * (w_.dot(in) / bw);
+    f_->u1.solve_transpose(u.data() + 1, v.data());
+    out = gc_ * v;
+  };
+  auto apply_z = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {  // out = Z in
+    t1_ = gc_ * in;
+    out.resize(k + 1);
+    out(0) = 0;
+    f_->u1.solve(t1_.data(), out.data() + 1);
+    out -= w_ * (bt_.dot(out) / bw);
+  };
+  double estimate = 0;
+  for (int iter = 0; iter < 5; ++iter) {
+    apply_zt(x, y);
+    estimate = y.cwiseAbs().sum();
+    for (int i = 0; i < k; ++i) xi(i) = y(i) >= 0 ? 1.0 : -1.0;
+    apply_z(xi, z);
+    Eigen::Index j;
+    const double zmax = z.cwiseAbs().maxCoeff(&j);
+    if (zmax <= z.dot(x)) break;
+    x.setZero();
+    x(j) = 1.0;
+  }
+  return estimate;
 }
 
 double LocalOperator::removal_error2(const double* a_f) const {
@@ -208,7 +234,8 @@ double LocalOperator::removal_error2(const double* a_f) const {
   Eigen::Map<const Eigen::VectorXd> af(a_f, k + 1);
   const Eigen::VectorXd d = af.array() - a_f[0];
   const Eigen::VectorXd ucf_d = ucf_ * d;
-  const Eigen::VectorXd dc = gc_llt_.solve(ucf_d);
+  Eigen::VectorXd dc = ucf_d;
+  f_->gc.solve_in_place(dc.data());
   // ||F^f||^2 - 2 <F^c, F^f> + ||F^c||^2 with Gc dc = Ucf d reduces to d'Gf d - dc'Ucf d.
   const double e2 = d.dot(gf_ * d) - dc.dot(ucf_d);
   return e2 > 0 ? e2 : 0.0;

@@ -218,3 +218,35 @@ TEST_CASE("the gnomonic analysis frame keeps orientation and maps M to the origi
     CHECK(AnalysisFrame::dot(AnalysisFrame::cross(f.e1, f.e2), m) == Approx(1.0));
   }
 }
+
+TEST_CASE("the synthesis gain estimate matches the explicit synthesis map") {
+  const ScalarMesh fine = lodglobe::testing::jittered_grid(9, 21);
+  Refiner mesh(Domain::plane, 2, fine.vertex_count());
+  std::vector<uint32_t> all(fine.vertex_count());
+  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  mesh.add_base(all, fine.positions, fine.values, fine.triangles);
+  for (uint32_t v : {20u, 30u, 40u, 41u, 50u, 60u}) {
+    std::vector<uint32_t> ring;
+    std::vector<RingTriangle> coarse;
+    remove_vertex(fine, v, ring, coarse);
+    StencilGatherer g;
+    LocalStencil st;
+    std::vector<uint32_t> ids;
+    REQUIRE(g.gather(mesh, Domain::plane, v, ring, coarse, 2, st, ids));
+    LocalOperator op;
+    REQUIRE(op.assemble(st) == AssembleStatus::ok);
+    // Explicit map: synthesise every unit coarse vector with b = 0 (constants pass through, so use
+    // differences from a zero base: e_c minus nothing is fine since synthesis is linear).
+    Eigen::MatrixXd z(st.k + 1, st.k);
+    std::vector<double> ac(st.k), af(st.k + 1);
+    for (int c = 0; c < st.k; ++c) {
+      std::fill(ac.begin(), ac.end(), 0.0);
+      ac[c] = 1.0;
+      op.synthesise(ac.data(), 0.0, af.data());
+      for (int r = 0; r <= st.k; ++r) z(r, c) = af[r];
+    }
+    const double exact = z.cwiseAbs().rowwise().sum().maxCoeff();
+    CHECK(op.synthesis_gain() <= exact * (1 + 1e-12));
+    CHECK(op.synthesis_gain() >= 0.5 * exact);
+  }
+}

@@ -14,6 +14,7 @@
 #pragma once
 #include <Eigen/Dense>
 #include <array>
+#include <memory>
 #include <vector>
 
 #include "lodglobe/mesh.hpp"
@@ -69,7 +70,9 @@ class LocalOperator {
   int k_ = 0;
   Eigen::MatrixXd gf_, gc_, ucf_;
   Eigen::VectorXd w_, bt_;
-  Eigen::LLT<Eigen::MatrixXd> gc_llt_;
+  struct Factors;  // Cholesky of Gc, LU of Ucf[:, 1..k] (small_dense.hpp)
+  std::shared_ptr<Factors> f_;
+  mutable Eigen::VectorXd t1_, t2_;
 };
 
 // Exact integrals of products of hat functions used by the assembly; exposed for the tests, which
