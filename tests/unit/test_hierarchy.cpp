@@ -86,7 +86,8 @@ TEST_CASE("sphere hierarchy: exact reconstruction, Euler characteristic 2 throug
     const Hierarchy h = build_hierarchy(mesh, opt);
     INFO("cost = " << to_string(cost));
     CHECK(h.m() == 150);
-    const auto back = refine_all_checked(h, 97);
+    // Every insertion validated for the default cost; every 7th for the others (time).
+    const auto back = refine_all_checked(h, cost == CostKind::paper ? 1 : 7);
     double err = 0;
     for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
     CHECK(err <= 1e-9 * range_of(mesh.values));

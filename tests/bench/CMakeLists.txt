@@ -1,0 +1,8 @@
+# Benchmarks (run by `make bench` through run-all.sh; not part of ctest: they take minutes).
+#   bench_rd     the paper's Figure 7: relative L2 error against vertex count, L2 method vs sub-sampling
+#   bench_build  hierarchy build time, removals/s and peak RSS, with OpenMesh's quadric decimater beside
+add_executable(bench_rd bench_rd.cpp)
+target_link_libraries(bench_rd PRIVATE lodglobe_codec lodglobe_warnings)
+
+add_executable(bench_build bench_build.cpp)
+target_link_libraries(bench_build PRIVATE lodglobe_codec OpenMeshTools lodglobe_warnings)

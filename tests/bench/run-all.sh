@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Runs both benchmarks at full size (the paper's sizes) and leaves the tables, CSV files and plots in
+# BUILD_DIR/bench/. `make bench` calls this after building.
+#   tests/bench/run-all.sh [BUILD_DIR]        (default: build)
+#   BENCH_QUICK=1 tests/bench/run-all.sh ...  small sizes, a few minutes: for checking the pipeline
+# Full size takes about an hour and a half on one core, most of it the K = 3 builds with the detail
+# and l2 costs in bench_rd's parameter table (every cost refresh solves a local problem there).
+set -euo pipefail
+
+BUILD_DIR=${1:-build}
+BIN="$BUILD_DIR/tests/bench"
+OUT="$BUILD_DIR/bench"
+GRID=${ETOPO:-/usr/share/ferret-vis/data/etopo5.cdf}:ROSE
+
+for exe in bench_rd bench_build; do
+  if [[ ! -x "$BIN/$exe" ]]; then
+    echo "run-all.sh: $BIN/$exe not found; build first (make build, or cmake --build $BUILD_DIR)" >&2
+    exit 2
+  fi
+done
+if [[ ! -r "${GRID%:ROSE}" ]]; then
+  echo "run-all.sh: ${GRID%:ROSE} not readable; install ferret-datasets (make deps)" >&2
+  exit 2
+fi
+mkdir -p "$OUT"
+
+if [[ -n "${BENCH_QUICK:-}" ]]; then
+  RD_FLAGS=(--level 6 --planar-n 5000 --param-level 5 --param-planar-n 2000)
+  BUILD_FLAGS=(--levels 5,6,7)
+else
+  RD_FLAGS=()
+  BUILD_FLAGS=()
+fi
+
+echo "== bench_rd (tables also in $OUT/bench_rd.txt)"
+"$BIN/bench_rd" "$OUT" --grid "$GRID" "${RD_FLAGS[@]}" | tee "$OUT/bench_rd.txt"
+echo
+echo "== bench_build (tables also in $OUT/bench_build.txt)"
+"$BIN/bench_build" "$OUT" --grid "$GRID" "${BUILD_FLAGS[@]}" | tee "$OUT/bench_build.txt"
+echo
+echo "run-all.sh: results in $OUT"
