@@ -3,9 +3,14 @@
 add_library(lodglobe_core STATIC
   src/local_analysis.cpp
   src/refiner.cpp
+  src/hierarchy.cpp
+  src/hierarchy_file.cpp
 )
 target_include_directories(lodglobe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen PRIVATE lodglobe_warnings)
+target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lodglobe_warnings)
+# Scalar Eigen kernels everywhere: SIMD reductions sum in another order than the WebAssembly build
+# (which has no SIMD), and the browser must reproduce the server's values to the last bits.
+target_compile_definitions(lodglobe_core PUBLIC EIGEN_DONT_VECTORIZE)
 
 # lodglobe_codec: inputs, exact predicates, the hierarchy builder and the file format.
 add_library(lodglobe_codec STATIC
@@ -13,7 +18,6 @@ add_library(lodglobe_codec STATIC
   src/retriangulate.cpp
   src/builder.cpp
   src/mesh_check.cpp
-  src/hierarchy_file.cpp
   src/icosphere.cpp
   src/grid_netcdf.cpp
   src/planar_random.cpp

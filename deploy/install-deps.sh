@@ -12,6 +12,7 @@ build_pkgs=(
   libboost-dev libeigen3-dev libopenmesh-dev libdraco-dev draco
   nlohmann-json3-dev catch2 libnetcdf-dev libzstd-dev libcli11-dev libspdlog-dev
   libbenchmark-dev libmeshoptimizer-dev libcgal-dev libgmp-dev libmpfr-dev
+  emscripten nodejs
 )
 # Data: the real fields lodglobe is demonstrated and tested on (never committed to the repo).
 data_pkgs=( ferret-datasets proj-data netcdf-bin )

@@ -18,27 +18,6 @@
 
 namespace lodglobe {
 
-const char* to_string(CostKind c) {
-  switch (c) {
-    case CostKind::paper: return "paper";
-    case CostKind::detail: return "detail";
-    case CostKind::l2: return "l2";
-  }
-  return "?";
-}
-CostKind parse_cost(const std::string& s) {
-  if (s == "paper") return CostKind::paper;
-  if (s == "detail") return CostKind::detail;
-  if (s == "l2") return CostKind::l2;
-  throw InputError("unknown cost '" + s + "'; expected paper, detail or l2");
-}
-const char* to_string(LockMode m) { return m == LockMode::strict ? "strict" : "tiered"; }
-LockMode parse_lock_mode(const std::string& s) {
-  if (s == "strict") return LockMode::strict;
-  if (s == "tiered") return LockMode::tiered;
-  throw InputError("unknown lock mode '" + s + "'; expected strict or tiered");
-}
-
 double paper_cost(Domain domain, const Vec3& p, double value, std::span<const Vec3> q,
                   std::span<const double> values) {
   // w_i = 1 + dmax - d(M, M_i): geodesic distance on the unit sphere, Euclidean in the plane.
@@ -101,20 +80,30 @@ struct OMeshView {
   const OMesh& mesh;
   const std::vector<Vec3>& pos;
   const Vec3& position(uint32_t v) const { return pos[v]; }
+  // Raw halfedge rotation (next(opposite(h)) visits every outgoing halfedge of v): cheaper than
+  // OpenMesh's circulator objects in this hot loop.
   template <class F>
   void for_each_neighbour(uint32_t v, F f) const {
-    for (auto u : mesh.vv_range(VH(int(v)))) f(uint32_t(u.idx()));
+    const auto h0 = mesh.halfedge_handle(VH(int(v)));
+    if (!h0.is_valid()) return;
+    auto h = h0;
+    do {
+      f(uint32_t(mesh.to_vertex_handle(h).idx()));
+      h = mesh.next_halfedge_handle(mesh.opposite_halfedge_handle(h));
+    } while (h != h0);
   }
   template <class F>
   void for_each_face(uint32_t v, F f) const {
-    for (auto fh : mesh.vf_range(VH(int(v)))) {
-      auto h = mesh.halfedge_handle(fh);
-      const auto a = mesh.to_vertex_handle(h);
-      h = mesh.next_halfedge_handle(h);
-      const auto b = mesh.to_vertex_handle(h);
-      const auto c = mesh.to_vertex_handle(mesh.next_halfedge_handle(h));
-      f(Triangle{uint32_t(a.idx()), uint32_t(b.idx()), uint32_t(c.idx())});
-    }
+    const auto h0 = mesh.halfedge_handle(VH(int(v)));
+    if (!h0.is_valid()) return;
+    auto h = h0;
+    do {
+      if (!mesh.is_boundary(h)) {
+        const auto n = mesh.next_halfedge_handle(h);
+        f(Triangle{v, uint32_t(mesh.to_vertex_handle(h).idx()), uint32_t(mesh.to_vertex_handle(n).idx())});
+      }
+      h = mesh.next_halfedge_handle(mesh.opposite_halfedge_handle(h));
+    } while (h != h0);
   }
 };
 

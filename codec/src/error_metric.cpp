@@ -21,10 +21,11 @@
 //    piece by at most ~ |jump of grad e^2| * h_p * area_p (h_p the piece's diameter), and the sum of
 //    that over all crossed pieces is ~ h_p^2 * sum over approximation edges of length * |jump|. With
 //    |grad F_approx jump| ~ |e| / H (H the approximation's edge length) this is a relative error in
-//    ||e||^2 of order c * (h_p / H)^2, c ~ 1e-2 for a symmetric rule (signs mostly cancel). The 4-to-1
-//    split halves h_p and so divides this by 4; test_error_metric.cpp measures it against an exact
-//    integrator (below 1e-4 relative at h_p / H ~ 1/10) and shows the convergence with subdivision.
-//    The ratio ||e|| / ||F_ref|| carries half of that relative error.
+//    ||e||^2 of order c * (h_p / H)^2 with c <~ 1e-2 (errors of both signs partly cancel). The 4-to-1
+//    split halves h_p and so divides this by ~4 asymptotically. test_error_metric.cpp measures it
+//    against an exact integrator: with reference/approximation spacing h/H ~ 1/4 (coarser than any
+//    benchmark), the relative error of ||e|| is 2.4e-5 at the default, 1.2e-6 and 1.1e-7 with 2 and
+//    3 levels of splitting. (The ratio ||e|| / ||F_ref|| carries half the relative error of ||e||^2.)
 //  - Sphere: in addition, the central projection from the reference chord plane to the approximation
 //    chord plane is a projective map, so F_approx pulled back onto the reference triangle is a ratio
 //    of linear functions rather than linear; over a piece it is smooth (the denominator varies by

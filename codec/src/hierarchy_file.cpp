@@ -153,7 +153,11 @@ void write_hierarchy_file(const std::string& path, const Hierarchy& h, const nlo
 HierarchyFile read_hierarchy_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot open " + path + ": " + std::strerror(errno));
-  std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_hierarchy_file(path, b);
+}
+
+HierarchyFile parse_hierarchy_file(const std::string& path, const std::vector<char>& b) {
   Reader r(path, b);
   if (r.string(8, "magic") != std::string(kMagic, 8)) r.fail("not a lodglobe hierarchy (bad magic)");
   const uint32_t version = r.pod<uint32_t>("version");

@@ -9,9 +9,9 @@
 // At a quadrature point p, F_approx is evaluated in the approximation triangle that p projects into
 // (central projection through the origin on the sphere, vertical projection in the plane), found by
 // a walk in the approximation mesh. Why this is accurate, and what error remains, is written at the
-// top of error_metric.cpp; in short: exact wherever no approximation edge crosses the piece (plane),
-// a relative error of order (h/H)^2 * 1e-2 from the kinks along approximation edges otherwise
-// (h, H the reference and approximation edge lengths).
+// top of error_metric.cpp; in short: exact wherever no approximation edge crosses the piece (plane);
+// the kinks of F_approx along approximation edges leave a relative error of order 1e-2 * (h/H)^2
+// (h, H the reference and approximation edge lengths), measured at 2.4e-5 for h/H = 1/4.
 #pragma once
 #include <array>
 #include <cstddef>

@@ -29,6 +29,8 @@ void write_hierarchy_file(const std::string& path, const Hierarchy& h, const nlo
 // Validates everything (magic, version, sizes against the file size, CRC, ids, offsets) and throws
 // InputError naming the file and the part that is wrong.
 HierarchyFile read_hierarchy_file(const std::string& path);
+// The same from bytes in memory (`name` is used in messages).
+HierarchyFile parse_hierarchy_file(const std::string& name, const std::vector<char>& bytes);
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
 
