@@ -8,6 +8,7 @@ add_executable(lodglobe_unit_tests
   unit/test_grid.cpp
   unit/test_planar.cpp
   unit/test_ply.cpp
+  unit/test_error_metric.cpp
 )
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -16,3 +17,7 @@ catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
 # The command line end to end on the real ETOPO data.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:lodglobe>)
 set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 600)
+
+if(LODGLOBE_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -12,6 +12,8 @@
 #include <functional>
 #include <vector>
 
+#include "lodglobe/mesh.hpp"
+
 namespace lodglobe::testing {
 
 struct PlanarPL {  // a piecewise-linear function on a planar triangulation
@@ -44,6 +46,15 @@ struct PlanarPL {  // a piecewise-linear function on a planar triangulation
     return e;
   }
 };
+
+// A planar ScalarMesh as a PlanarPL.
+inline PlanarPL from_mesh(const ScalarMesh& m) {
+  PlanarPL p;
+  for (const auto& q : m.positions) p.xy.push_back({q[0], q[1]});
+  for (const auto& t : m.triangles) p.tris.push_back({int(t[0]), int(t[1]), int(t[2])});
+  p.values = m.values;
+  return p;
+}
 
 // Integral of f * g over the domain (where both are defined).
 inline double integrate_product(const PlanarPL& f, const PlanarPL& g) {

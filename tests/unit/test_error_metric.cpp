@@ -9,48 +9,17 @@
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/planar.hpp"
 #include "../support/scanline_integral.hpp"
+#include "../support/small_meshes.hpp"
 
 using namespace lodglobe;
 
 namespace {
 
-// An nx x ny grid on [0,1]^2 (optionally with interior vertices jittered), each cell split along
-// alternating diagonals, values f(x, y) at the vertices.
 ScalarMesh grid(int nx, int ny, const std::function<double(double, double)>& f, double jitter = 0,
                 uint64_t seed = 1) {
-  std::mt19937_64 rng(seed);
-  auto u01 = [&] { return double(rng() >> 11) * 0x1.0p-53; };
-  ScalarMesh m;
-  m.domain = Domain::plane;
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      double x = double(i) / (nx - 1), y = double(j) / (ny - 1);
-      if (i > 0 && i < nx - 1) x += jitter * (2 * u01() - 1) / (nx - 1);
-      if (j > 0 && j < ny - 1) y += jitter * (2 * u01() - 1) / (ny - 1);
-      m.positions.push_back({x, y, 0});
-      m.values.push_back(f(x, y));
-    }
-  for (int j = 0; j + 1 < ny; ++j)
-    for (int i = 0; i + 1 < nx; ++i) {
-      const uint32_t a = uint32_t(j * nx + i), b = a + 1, c = a + uint32_t(nx), d = c + 1;
-      if ((i + j) % 2 == 0) {
-        m.triangles.push_back({a, b, d});
-        m.triangles.push_back({a, d, c});
-      } else {
-        m.triangles.push_back({a, b, c});
-        m.triangles.push_back({b, d, c});
-      }
-    }
-  return m;
+  return testing::grid_mesh(nx, ny, f, jitter, seed);
 }
 
-testing::PlanarPL to_pl(const ScalarMesh& m) {
-  testing::PlanarPL p;
-  for (const auto& q : m.positions) p.xy.push_back({q[0], q[1]});
-  for (const auto& t : m.triangles) p.tris.push_back({int(t[0]), int(t[1]), int(t[2])});
-  p.values = m.values;
-  return p;
-}
 
 double smooth(double x, double y) { return 40 * std::exp(-6 * ((x - .3) * (x - .3) + (y - .6) * (y - .6))) + 25 * std::sin(5 * x * y) + 3; }
 
@@ -127,7 +96,7 @@ TEST_CASE("error metric: against an exact integrator when approximation edges cr
   // on two different triangulations).
   const ScalarMesh ref = grid(17, 15, smooth, 0.35, 7);
   const ScalarMesh approx = grid(5, 4, smooth, 0.35, 11);
-  const auto f = to_pl(ref), g = to_pl(approx);
+  const auto f = testing::from_mesh(ref), g = testing::from_mesh(approx);
   const double ff = testing::integrate_product(f, f), gg = testing::integrate_product(g, g),
                fg = testing::integrate_product(f, g);
   const double exact = std::sqrt((ff - 2 * fg + gg) / ff);

@@ -28,12 +28,14 @@ std::vector<uint32_t> ring_of(const ScalarMesh& m, uint32_t v) {
   return ring;
 }
 
-PlanarPL to_pl(const ScalarMesh& m) {
-  PlanarPL p;
-  for (const auto& q : m.positions) p.xy.push_back({q[0], q[1]});
-  for (const auto& t : m.triangles) p.tris.push_back({int(t[0]), int(t[1]), int(t[2])});
-  p.values = m.values;
-  return p;
+
+// A Refiner holding the whole mesh: the StencilGatherer's view of T_f.
+Refiner holding(const ScalarMesh& m) {
+  Refiner r(m.domain, 1, m.vertex_count());
+  std::vector<uint32_t> all(m.vertex_count());
+  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  r.add_base(all, m.positions, m.values, m.triangles);
+  return r;
 }
 
 // Removes v from m with the codec's re-triangulation; returns the coarse mesh (v left in place as
@@ -112,10 +114,7 @@ TEST_CASE("with K covering the mesh, one removal is the global L2 projection") {
   std::vector<RingTriangle> coarse;
   const ScalarMesh coarse_mesh = remove_vertex(fine, v, ring, coarse);
 
-  Refiner mesh(Domain::plane, 8, fine.vertex_count());
-  std::vector<uint32_t> all(fine.vertex_count());
-  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
-  mesh.add_base(all, fine.positions, fine.values, fine.triangles);
+  const Refiner mesh = holding(fine);
   StencilGatherer g;
   LocalStencil st;
   std::vector<uint32_t> ids;
@@ -125,7 +124,7 @@ TEST_CASE("with K covering the mesh, one removal is the global L2 projection") {
   REQUIRE(op.assemble(st) == AssembleStatus::ok);
 
   // Independent global matrices from the scanline integrator.
-  const PlanarPL pf = to_pl(fine), pc = to_pl(coarse_mesh);
+  const PlanarPL pf = lodglobe::testing::from_mesh(fine), pc = lodglobe::testing::from_mesh(coarse_mesh);
   const int k = st.k;
   Eigen::MatrixXd Gf(k + 1, k + 1), Gc(k, k), U(k, k + 1);
   for (int i = 0; i <= k; ++i)
@@ -171,10 +170,7 @@ TEST_CASE("with K covering the mesh, one removal is the global L2 projection") {
 
 TEST_CASE("localized analysis reproduces constants and inverts exactly for every K") {
   const ScalarMesh fine = lodglobe::testing::jittered_grid(9, 5);
-  Refiner mesh(Domain::plane, 3, fine.vertex_count());
-  std::vector<uint32_t> all(fine.vertex_count());
-  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
-  mesh.add_base(all, fine.positions, fine.values, fine.triangles);
+  const Refiner mesh = holding(fine);
   for (int K = 1; K <= 3; ++K) {
     for (uint32_t v : {30u, 40u, 50u}) {
       std::vector<uint32_t> ring;
@@ -221,10 +217,7 @@ TEST_CASE("the gnomonic analysis frame keeps orientation and maps M to the origi
 
 TEST_CASE("the synthesis gain estimate matches the explicit synthesis map") {
   const ScalarMesh fine = lodglobe::testing::jittered_grid(9, 21);
-  Refiner mesh(Domain::plane, 2, fine.vertex_count());
-  std::vector<uint32_t> all(fine.vertex_count());
-  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
-  mesh.add_base(all, fine.positions, fine.values, fine.triangles);
+  const Refiner mesh = holding(fine);
   for (uint32_t v : {20u, 30u, 40u, 41u, 50u, 60u}) {
     std::vector<uint32_t> ring;
     std::vector<RingTriangle> coarse;
