@@ -60,6 +60,23 @@ ScalarMesh remove_vertex(const ScalarMesh& m, uint32_t v, std::vector<uint32_t>&
   return c;
 }
 
+// The local problem of removing v from `fine` (held by `mesh`) with localization K, assembled.
+struct LocalProblem {
+  LocalStencil st;
+  std::vector<uint32_t> ids;
+  LocalOperator op;
+};
+LocalProblem local_problem(const ScalarMesh& fine, const Refiner& mesh, uint32_t v, int K) {
+  std::vector<uint32_t> ring;
+  std::vector<RingTriangle> coarse;
+  remove_vertex(fine, v, ring, coarse);
+  LocalProblem p;
+  StencilGatherer g;
+  REQUIRE(g.gather(mesh, Domain::plane, v, ring, coarse, K, p.st, p.ids));
+  REQUIRE(p.op.assemble(p.st) == AssembleStatus::ok);
+  return p;
+}
+
 }  // namespace
 
 TEST_CASE("mixed hat products equal an independent exact quadrature on random star polygons") {
@@ -173,15 +190,7 @@ TEST_CASE("localized analysis reproduces constants and inverts exactly for every
   const Refiner mesh = holding(fine);
   for (int K = 1; K <= 3; ++K) {
     for (uint32_t v : {30u, 40u, 50u}) {
-      std::vector<uint32_t> ring;
-      std::vector<RingTriangle> coarse;
-      remove_vertex(fine, v, ring, coarse);
-      StencilGatherer g;
-      LocalStencil st;
-      std::vector<uint32_t> ids;
-      REQUIRE(g.gather(mesh, Domain::plane, v, ring, coarse, K, st, ids));
-      LocalOperator op;
-      REQUIRE(op.assemble(st) == AssembleStatus::ok);
+      auto [st, ids, op] = local_problem(fine, mesh, v, K);
       std::vector<double> af(st.k + 1, -4321.0), ac(st.k);
       double b = 1;
       op.analyse(af.data(), ac.data(), b);
@@ -219,15 +228,7 @@ TEST_CASE("the synthesis gain estimate matches the explicit synthesis map") {
   const ScalarMesh fine = lodglobe::testing::jittered_grid(9, 21);
   const Refiner mesh = holding(fine);
   for (uint32_t v : {20u, 30u, 40u, 41u, 50u, 60u}) {
-    std::vector<uint32_t> ring;
-    std::vector<RingTriangle> coarse;
-    remove_vertex(fine, v, ring, coarse);
-    StencilGatherer g;
-    LocalStencil st;
-    std::vector<uint32_t> ids;
-    REQUIRE(g.gather(mesh, Domain::plane, v, ring, coarse, 2, st, ids));
-    LocalOperator op;
-    REQUIRE(op.assemble(st) == AssembleStatus::ok);
+    auto [st, ids, op] = local_problem(fine, mesh, v, 2);
     // Explicit map: synthesise every unit coarse vector with b = 0 (constants pass through, so use
     // differences from a zero base: e_c minus nothing is fine since synthesis is linear).
     Eigen::MatrixXd z(st.k + 1, st.k);
