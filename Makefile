@@ -27,12 +27,14 @@ build: configure
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
 
-$(DEMO_LOD): build
+# The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take
+# at once. Rebuilt only when missing (`make clean` or delete it to rebuild).
+$(DEMO_LOD): | build
 	@mkdir -p $(dir $(DEMO_LOD))
 	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
-	  --locks tiered --out $(DEMO_LOD)
+	  --locks tiered --base-vertices 4000 --out $(DEMO_LOD)
 
-demo: $(DEMO_LOD)
+demo: build $(DEMO_LOD)
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
 	@echo "demo: hierarchy built at $(DEMO_LOD); the server (issue 4) will serve it."
 
