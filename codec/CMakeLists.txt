@@ -18,6 +18,7 @@ add_library(lodglobe_codec STATIC
   src/retriangulate.cpp
   src/builder.cpp
   src/mesh_check.cpp
+  src/error_metric.cpp
   src/icosphere.cpp
   src/grid_netcdf.cpp
   src/planar_random.cpp
