@@ -12,7 +12,9 @@ std::string g_command_line;
 
 int main(int argc, char** argv) {
   using namespace lodglobe;
-  for (int i = 0; i < argc; ++i) cli::g_command_line += (i ? " " : "") + std::string(argv[i]);
+  // The program is named "lodglobe" whatever path ran it, so the same input gives the same bytes.
+  cli::g_command_line = "lodglobe";
+  for (int i = 1; i < argc; ++i) cli::g_command_line += " " + std::string(argv[i]);
   CLI::App app{"lodglobe — level-of-detail scalar fields on the globe (Bonneau & Gerussi 1998)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(LODGLOBE_VERSION));

@@ -1,5 +1,6 @@
 #include "lodglobe/local_analysis.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "small_dense.hpp"
@@ -132,8 +133,17 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st) {
     const double s = signed_area(tf[0], tf[1], tf[2]);
     if (!(s > 0)) return AssembleStatus::degenerate_triangle;
     add_gram(gf_, f, s, 0, k, 0);
+    double fx0 = tf[0][0], fx1 = fx0, fy0 = tf[0][1], fy1 = fy0;
+    for (const Vec2& p : tf) {
+      fx0 = std::min(fx0, p[0]); fx1 = std::max(fx1, p[0]);
+      fy0 = std::min(fy0, p[1]); fy1 = std::max(fy1, p[1]);
+    }
     for (const auto& c : st.coarse) {
       const std::array<Vec2, 3> tc{xy[c[0]], xy[c[1]], xy[c[2]]};
+      // Disjoint bounding boxes: the pieces are empty and contribute nothing.
+      if (std::max({tc[0][0], tc[1][0], tc[2][0]}) <= fx0 || std::min({tc[0][0], tc[1][0], tc[2][0]}) >= fx1 ||
+          std::max({tc[0][1], tc[1][1], tc[2][1]}) <= fy0 || std::min({tc[0][1], tc[1][1], tc[2][1]}) >= fy1)
+        continue;
       double m[3][3];
       hat_products::mixed_products(tf, tc, m);
       for (int a = 0; a < 3; ++a)
