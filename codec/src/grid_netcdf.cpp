@@ -677,7 +677,8 @@ LatLonGrid read_netcdf_grid(const GridSpec& spec, const MissingPolicy& policy) {
     for (int p : extra) ex.push_back(dim_desc[static_cast<size_t>(p)]);
     throw InputError(where + " has " + std::to_string(extra.size()) + " non-lat/lon dimension(s)" +
                      (ex.empty() ? std::string() : " (" + join(ex, ", ") + ")") + " but " +
-                     std::to_string(spec.index.size()) + " indices were given");
+                     std::to_string(spec.index.size()) + " indices were given; give at most " +
+                     std::to_string(extra.size()) + (extra.empty() ? " (drop the :INDEX part)" : ""));
   }
   std::vector<size_t> start(var.dims.size(), 0), count(var.dims.size(), 1);
   for (size_t k = 0; k < extra.size(); ++k) {
