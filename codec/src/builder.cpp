@@ -7,9 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <queue>
-#include <cstdio>
-#include <cstdlib>
 
 #include "lodglobe/hierarchy.hpp"
 #include "lodglobe/indexed_heap.hpp"
@@ -175,15 +172,6 @@ class Builder {
         ++rejected;
         blocked_[e.vertex] = 1;
         continue;
-      }
-      if (opt_.verify_roundtrip && std::getenv("LODGLOBE_DEBUG_GAIN")) {
-        const double g = op_.synthesis_gain();
-        if (g > 50) {
-          double amin = 1e300, amax = 0, rmax = 0;
-          for (const auto& t : stencil_.coarse) { double a = hat_products::signed_area(stencil_.xy[t[0]], stencil_.xy[t[1]], stencil_.xy[t[2]]); amin = std::min(amin, a); amax = std::max(amax, a); }
-          for (auto& q : stencil_.xy) rmax = std::max(rmax, std::hypot(q[0], q[1]));
-          std::fprintf(stderr, "removal %zu v %u gain %.3g l %d k %d coarse area min %.3g max %.3g reach %.3g\n", h.removed.size(), e.vertex, g, stencil_.l, stencil_.k, amin, amax, rmax);
-        }
       }
       if (opt_.verify_roundtrip) {
         back_.resize(af_.size());
@@ -412,7 +400,7 @@ class Builder {
   double max_roundtrip_ = 0;
   size_t max_roundtrip_at_ = 0;
   std::vector<RingTriangle> tris_;
-  std::vector<std::pair<uint32_t, uint32_t>> succ_, needed_;
+  std::vector<std::pair<uint32_t, uint32_t>> needed_;
 };
 
 }  // namespace

@@ -89,6 +89,24 @@ class Reader {
   size_t pos_ = 0;
 };
 
+// The arrays of the file, in file order, with their names; shared by the writer and the reader so
+// the two cannot disagree. H is Hierarchy or const Hierarchy.
+template <class H, class F>
+void for_each_array(H& h, F&& f) {
+  f(h.positions, "positions");
+  f(h.original_values, "original values");
+  f(h.locked, "locked flags");
+  f(h.base_vertices, "base vertices");
+  f(h.base_values, "base values");
+  f(h.base_triangles, "base triangles");
+  f(h.removed, "removed vertices");
+  f(h.detail, "detail coefficients");
+  f(h.ring_offset, "ring offsets");
+  f(h.ring, "rings");
+  f(h.coarse_offset, "coarse offsets");
+  f(h.coarse, "coarse triangles");
+}
+
 }  // namespace
 
 void write_hierarchy_file(const std::string& path, const Hierarchy& h, const nlohmann::json& metadata) {
@@ -108,18 +126,7 @@ void write_hierarchy_file(const std::string& path, const Hierarchy& h, const nlo
   const std::string js = meta.dump();
   w.pod(uint64_t(js.size()));
   w.raw(js.data(), js.size());
-  w.array(h.positions);
-  w.array(h.original_values);
-  w.array(h.locked);
-  w.array(h.base_vertices);
-  w.array(h.base_values);
-  w.array(h.base_triangles);
-  w.array(h.removed);
-  w.array(h.detail);
-  w.array(h.ring_offset);
-  w.array(h.ring);
-  w.array(h.coarse_offset);
-  w.array(h.coarse);
+  for_each_array(h, [&](const auto& v, const char*) { w.array(v); });
   const uint32_t crc = crc32(w.bytes().data(), w.bytes().size());
   w.pod(crc);
 
@@ -188,18 +195,7 @@ HierarchyFile parse_hierarchy_file(const std::string& path, const std::vector<ch
     r.fail(std::string("metadata lacks a field: ") + e.what());
   }
   if (h.k < 1 || h.k > 8) r.fail("K = " + std::to_string(h.k) + " out of range");
-  r.array(h.positions, "positions");
-  r.array(h.original_values, "original values");
-  r.array(h.locked, "locked flags");
-  r.array(h.base_vertices, "base vertices");
-  r.array(h.base_values, "base values");
-  r.array(h.base_triangles, "base triangles");
-  r.array(h.removed, "removed vertices");
-  r.array(h.detail, "detail coefficients");
-  r.array(h.ring_offset, "ring offsets");
-  r.array(h.ring, "rings");
-  r.array(h.coarse_offset, "coarse offsets");
-  r.array(h.coarse, "coarse triangles");
+  for_each_array(h, [&](auto& v, const char* what) { r.array(v, what); });
   if (r.pos() + 4 != b.size()) r.fail("trailing bytes after the arrays");
 
   // Invariants the refiner relies on.

@@ -116,21 +116,33 @@ ScalarMesh Refiner::mesh(std::vector<uint32_t>* ids) const {
   return out;
 }
 
+Refiner base_refiner(const Hierarchy& h) {
+  Refiner r(h.domain, h.k, h.n());
+  std::vector<Vec3> base_pos;
+  for (uint32_t v : h.base_vertices) base_pos.push_back(h.positions[v]);
+  r.add_base(h.base_vertices, base_pos, h.base_values, h.base_triangles);
+  return r;
+}
+
+void refine_forward(Refiner& r, const Hierarchy& h, size_t vertices) {
+  if (vertices < r.vertex_count() || vertices > h.n())
+    throw InputError("vertex count " + std::to_string(vertices) + " is outside the range [" +
+                     std::to_string(r.vertex_count()) + ", " + std::to_string(h.n()) + "] reachable from here");
+  while (r.vertex_count() < vertices) {
+    // Records go back from the last removal: the k-th insertion reverses removal n - m - k.
+    const size_t rec = h.removal_count() - 1 - (r.vertex_count() - h.m());
+    const uint32_t v = h.removed[rec];
+    r.insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
+  }
+}
+
 namespace {
 Refiner refine_to(const Hierarchy& h, size_t vertices) {
   if (vertices < h.m() || vertices > h.n())
     throw InputError("vertex count " + std::to_string(vertices) + " is outside the hierarchy's range [" +
                      std::to_string(h.m()) + ", " + std::to_string(h.n()) + "]");
-  Refiner r(h.domain, h.k, h.n());
-  std::vector<Vec3> base_pos;
-  for (uint32_t v : h.base_vertices) base_pos.push_back(h.positions[v]);
-  r.add_base(h.base_vertices, base_pos, h.base_values, h.base_triangles);
-  const size_t count = vertices - h.m();
-  for (size_t i = 0; i < count; ++i) {
-    const size_t rec = h.removal_count() - 1 - i;
-    const uint32_t v = h.removed[rec];
-    r.insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
-  }
+  Refiner r = base_refiner(h);
+  refine_forward(r, h, vertices);
   return r;
 }
 }  // namespace

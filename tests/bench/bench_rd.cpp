@@ -118,19 +118,11 @@ std::vector<size_t> curve_counts(size_t m, size_t n, int points, const std::vect
 // whole curve costs one full refinement plus one error evaluation per count.
 std::vector<CurvePoint> error_curve(const Hierarchy& h, const L2ErrorMeter& meter, const std::vector<size_t>& counts,
                                     double* eval_seconds) {
-  Refiner r(h.domain, h.k, h.n());
-  std::vector<Vec3> base_pos;
-  for (uint32_t v : h.base_vertices) base_pos.push_back(h.positions[v]);
-  r.add_base(h.base_vertices, base_pos, h.base_values, h.base_triangles);
-  size_t next_record = h.removal_count();  // records are applied from the last removal back
+  Refiner r = base_refiner(h);
   std::vector<CurvePoint> out;
   double eval = 0;
   for (size_t count : counts) {
-    while (r.vertex_count() < count) {
-      const size_t rec = --next_record;
-      const uint32_t v = h.removed[rec];
-      r.insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
-    }
+    refine_forward(r, h, count);
     std::vector<uint32_t> ids;
     const ScalarMesh approx = r.mesh(&ids);
     std::vector<std::vector<double>> sets(2);

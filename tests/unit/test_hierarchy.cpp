@@ -17,11 +17,6 @@ namespace {
 // A smooth field with a "coastline" on the unit sphere.
 ScalarMesh test_sphere(int level) {
   ScalarMesh m = make_icosphere(level);
-  for (const auto& p : m.positions)
-    m.values.push_back(3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 1500 * p[2] - 400 +
-                       200 * std::sin(17 * p[0] * p[1]));
-  m.values.resize(m.positions.size());
-  // make_icosphere leaves values at 0: replace.
   for (size_t i = 0; i < m.positions.size(); ++i) {
     const auto& p = m.positions[i];
     m.values[i] = 3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 1500 * p[2] - 400 + 200 * std::sin(17 * p[0] * p[1]);
@@ -36,15 +31,11 @@ double range_of(const std::vector<double>& v) {
 // Applies every record of h to its base mesh, validating the mesh after each insertion; returns
 // the final values by original id.
 std::vector<double> refine_all_checked(const Hierarchy& h, size_t check_every) {
-  Refiner r(h.domain, h.k, h.n());
-  std::vector<Vec3> bp;
-  for (uint32_t v : h.base_vertices) bp.push_back(h.positions[v]);
-  r.add_base(h.base_vertices, bp, h.base_values, h.base_triangles);
+  Refiner r = base_refiner(h);
   REQUIRE(validate_mesh(r.mesh()) == "");
   for (size_t i = 0; i < h.removal_count(); ++i) {
     const size_t rec = h.removal_count() - 1 - i;
-    const uint32_t v = h.removed[rec];
-    r.insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
+    refine_forward(r, h, r.vertex_count() + 1);
     if (i % check_every == 0 || i + 1 == h.removal_count()) {
       const std::string err = validate_mesh(r.mesh());
       INFO("after re-inserting record " << rec);

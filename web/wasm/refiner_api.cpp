@@ -13,20 +13,12 @@ namespace {
 struct State {
   lodglobe::HierarchyFile file;
   std::unique_ptr<lodglobe::Refiner> refiner;
-  size_t applied = 0;  // records applied (most recent removal first)
   std::string error;
   std::vector<double> values;
 };
 State g;
 
-void reset_refiner() {
-  const lodglobe::Hierarchy& h = g.file.hierarchy;
-  g.refiner = std::make_unique<lodglobe::Refiner>(h.domain, h.k, h.n());
-  std::vector<lodglobe::Vec3> base;
-  for (uint32_t v : h.base_vertices) base.push_back(h.positions[v]);
-  g.refiner->add_base(h.base_vertices, base, h.base_values, h.base_triangles);
-  g.applied = 0;
-}
+void reset_refiner() { g.refiner = std::make_unique<lodglobe::Refiner>(lodglobe::base_refiner(g.file.hierarchy)); }
 }  // namespace
 
 extern "C" {
@@ -59,13 +51,8 @@ int lg_refine_to(size_t vertices) {
     return 1;
   }
   try {
-    if (vertices < h.m() + g.applied) reset_refiner();
-    while (h.m() + g.applied < vertices) {
-      const size_t rec = h.removal_count() - 1 - g.applied;
-      const uint32_t v = h.removed[rec];
-      g.refiner->insert(v, h.positions[v], h.ring_of(rec), h.coarse_of(rec), h.detail[rec]);
-      ++g.applied;
-    }
+    if (vertices < g.refiner->vertex_count()) reset_refiner();
+    lodglobe::refine_forward(*g.refiner, h, vertices);
     return 0;
   } catch (const std::exception& e) {
     g.error = e.what();

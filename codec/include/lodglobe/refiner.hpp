@@ -78,6 +78,14 @@ class Refiner {
   std::vector<double> ac_, af_;
 };
 
+// A refiner holding the hierarchy's base mesh, ready to take its records.
+Refiner base_refiner(const Hierarchy& h);
+
+// Moves `r` (which holds h's base mesh refined so far) forward to `vertices` vertices by reversing
+// the next removals; which record comes next follows from r's vertex count. Throws InputError when
+// `vertices` is not between r's current count and n.
+void refine_forward(Refiner& r, const Hierarchy& h, size_t vertices);
+
 // The hierarchy's approximation with `vertices` vertices (m <= vertices <= n): the base mesh
 // refined by the last (vertices - m) removals in reverse order.
 ScalarMesh reconstruct(const Hierarchy& h, size_t vertices, std::vector<uint32_t>* ids = nullptr);
