@@ -5,6 +5,9 @@ add_library(lodglobe_core STATIC
   src/refiner.cpp
   src/hierarchy.cpp
   src/hierarchy_file.cpp
+  src/position_grid.cpp
+  src/stream.cpp
+  src/lod_file.cpp
 )
 target_include_directories(lodglobe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lodglobe_warnings)

@@ -204,6 +204,38 @@ void LocalOperator::synthesise(const double* a_c, double detail, double* a_f) co
   af.array() += base;
 }
 
+void LocalOperator::synthesise_value(const double* a_c, double value_delta, double* a_f,
+                                     double* predicted_m) const {
+  const int k = k_;
+  Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
+  Eigen::Map<Eigen::VectorXd> af(a_f, k + 1);
+  const double base = ac.sum() / k;
+  t1_ = gc_ * (ac.array() - base).matrix();
+  t2_.resize(k + 1);
+  t2_(0) = 0;
+  f_->u1.solve(t1_.data(), t2_.data() + 1);
+  const double t0 = -bt_.dot(t2_) / bt_.dot(w_);  // t at b = 0
+  if (predicted_m) *predicted_m = t0 + base;
+  af = t2_ + (t0 + value_delta) * w_;
+  af.array() += base;
+}
+
+double LocalOperator::fit_value_delta(const double* a_c, const double* target) const {
+  const int k = k_;
+  Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
+  Eigen::Map<const Eigen::VectorXd> f(target, k + 1);
+  const double base = ac.sum() / k;
+  t1_ = gc_ * (ac.array() - base).matrix();
+  t2_.resize(k + 1);
+  t2_(0) = 0;
+  f_->u1.solve(t1_.data(), t2_.data() + 1);
+  const double t0 = -bt_.dot(t2_) / bt_.dot(w_);
+  // min_t ||X + t w + base - f||_Gf:  t = w^T Gf (f - base - X) / (w^T Gf w); Gf w = bt ||w||.
+  const Eigen::VectorXd r = (f.array() - base).matrix() - t2_;
+  const double t = bt_.dot(r) / bt_.dot(w_);
+  return t - t0;
+}
+
 double LocalOperator::synthesis_gain() const {
   // The map a_c -> a_f at b = 0 is Z = (I - w B / (B w)) X, X = [0; U1^-1 Gc] (see synthesise).
   // ||Z||_inf = ||Z^T||_1 is estimated with Hager's method (a few products with Z and Z^T, each one

@@ -39,7 +39,9 @@ uint32_t Refiner::add_face(const Triangle& t) {
   } else {
     f = uint32_t(faces_.size());
     faces_.push_back(t);
+    face_alive_.push_back(0);
   }
+  face_alive_[f] = 1;
   for (uint32_t v : t) vfaces_[v].push_back(f);
   return f;
 }
@@ -50,6 +52,17 @@ void Refiner::remove_face(uint32_t f) {
     list.erase(std::find(list.begin(), list.end(), f));
   }
   free_faces_.push_back(f);
+  face_alive_[f] = 0;
+}
+
+int Refiner::face_across(uint32_t f, int e) const {
+  const uint32_t a = faces_[f][e], b = faces_[f][(e + 1) % 3];
+  for (uint32_t g : vfaces_[b]) {
+    const Triangle& t = faces_[g];
+    for (int r = 0; r < 3; ++r)
+      if (t[r] == b && t[(r + 1) % 3] == a) return int(g);
+  }
+  return -1;
 }
 
 int Refiner::find_face(const Triangle& t) const {
@@ -63,23 +76,36 @@ int Refiner::find_face(const Triangle& t) const {
 
 void Refiner::insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
                      std::span<const RingTriangle> coarse, double detail) {
+  prepare_insert(v, p, ring, coarse);
+  finish_insert_detail(detail);
+}
+
+void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                             std::span<const RingTriangle> coarse) {
   const size_t l = ring.size();
   if (v >= alive_.size()) throw RefineError("record vertex id " + std::to_string(v) + " out of range");
   if (alive_[v]) throw RefineError("record re-inserts vertex " + std::to_string(v) + " which is present");
-  if (l < 3 || coarse.size() != l - 2)
+  if (l < 3 || l > kMaxRingSize || coarse.size() != l - 2)
     throw RefineError("record for vertex " + std::to_string(v) + " has a ring of " + std::to_string(l) +
                       " and " + std::to_string(coarse.size()) + " coarse triangles");
   for (uint32_t u : ring)
     if (u >= alive_.size() || !alive_[u])
       throw RefineError("record for vertex " + std::to_string(v) + " names missing vertex " + std::to_string(u));
-  // Take out the coarse triangles of the polygon of influence; put in the fan of v.
-  for (const RingTriangle& c : coarse) {
-    if (c[0] >= l || c[1] >= l || c[2] >= l)
+  // Find every coarse triangle before changing anything, so that a bad record leaves the mesh as
+  // it was.
+  std::array<uint32_t, kMaxRingSize> slots;
+  for (size_t c = 0; c < coarse.size(); ++c) {
+    const RingTriangle& t = coarse[c];
+    if (t[0] >= l || t[1] >= l || t[2] >= l)
       throw RefineError("record for vertex " + std::to_string(v) + " has a coarse triangle outside its ring");
-    const int f = find_face(Triangle{ring[c[0]], ring[c[1]], ring[c[2]]});
+    const int f = find_face(Triangle{ring[t[0]], ring[t[1]], ring[t[2]]});
     if (f < 0) throw RefineError("record for vertex " + std::to_string(v) + " names a triangle that is not in the mesh");
-    remove_face(uint32_t(f));
+    for (size_t d = 0; d < c; ++d)
+      if (slots[d] == uint32_t(f)) throw RefineError("record for vertex " + std::to_string(v) + " names a triangle twice");
+    slots[c] = uint32_t(f);
   }
+  // Take out the coarse triangles of the polygon of influence; put in the fan of v.
+  for (size_t c = 0; c < coarse.size(); ++c) remove_face(slots[c]);
   positions_[v] = p;
   alive_[v] = 1;
   ++alive_count_;
@@ -87,12 +113,24 @@ void Refiner::insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
 
   if (!gather_.gather(*this, domain_, v, ring, coarse, k_, stencil_, ids_) ||
       op_.assemble(stencil_) != AssembleStatus::ok)
-    throw RefineError("record for vertex " + std::to_string(v) + " gives a degenerate local problem");
+    throw RefineError("record for vertex " + std::to_string(v) +
+                      " gives a degenerate local problem (a folded or flat triangle, or a stencil reaching too far)");
   const int k = stencil_.k;
   ac_.resize(size_t(k));
-  af_.resize(size_t(k) + 1);
   for (int i = 1; i <= k; ++i) ac_[i - 1] = values_[ids_[i]];
+}
+
+void Refiner::finish_insert_detail(double detail) {
+  const int k = stencil_.k;
+  af_.resize(size_t(k) + 1);
   op_.synthesise(ac_.data(), detail, af_.data());
+  for (int i = 0; i <= k; ++i) values_[ids_[i]] = af_[i];
+}
+
+void Refiner::finish_insert_value(double value_delta) {
+  const int k = stencil_.k;
+  af_.resize(size_t(k) + 1);
+  op_.synthesise_value(ac_.data(), value_delta, af_.data());
   for (int i = 0; i <= k; ++i) values_[ids_[i]] = af_[i];
 }
 
@@ -108,10 +146,8 @@ ScalarMesh Refiner::mesh(std::vector<uint32_t>* ids) const {
       out.values.push_back(values_[v]);
       local_ids.push_back(v);
     }
-  std::vector<bool> is_free(faces_.size(), false);
-  for (uint32_t f : free_faces_) is_free[f] = true;
   for (size_t f = 0; f < faces_.size(); ++f)
-    if (!is_free[f]) out.triangles.push_back(Triangle{index[faces_[f][0]], index[faces_[f][1]], index[faces_[f][2]]});
+    if (face_alive_[f]) out.triangles.push_back(Triangle{index[faces_[f][0]], index[faces_[f][1]], index[faces_[f][2]]});
   if (ids) *ids = std::move(local_ids);
   return out;
 }

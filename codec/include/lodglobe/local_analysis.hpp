@@ -50,6 +50,14 @@ class LocalOperator {
   void analyse(const double* a_f, double* a_c, double& detail) const;
   // Inverse of analyse: a_f from a_c (k values) and the detail coefficient.
   void synthesise(const double* a_c, double detail, double* a_f) const;
+  // The synthesis parametrized by the value of M instead of b (the stream's form, FORMAT.md): the
+  // solutions of A x = a_c are x = X + t w (w_0 = 1, X_0 = 0), so x_0 - x_0(b = 0) = t - t_0 is the
+  // change of M's value that the detail causes. `predicted_m` receives x_0 at b = 0; a_f is
+  // synthesised with x_0 = predicted_m + value_delta.
+  void synthesise_value(const double* a_c, double value_delta, double* a_f, double* predicted_m = nullptr) const;
+  // The value_delta whose synthesis from a_c is closest to `target` (k+1 values) in the L2 norm of
+  // the fine hats (x^T Gf x): how the encoder steers a decoder that holds approximate a_c.
+  double fit_value_delta(const double* a_c, const double* target) const;
   // How much the synthesis can amplify an error in the coarse coefficients: the infinity norm of
   // the map a_c -> a_f at b = 0. Errors compound over the levels a vertex takes part in, so the
   // builder refuses removals whose synthesis would amplify strongly (see builder.cpp).

@@ -7,6 +7,7 @@
 
 #include "lodglobe/lod_file.hpp"
 #include "lodglobe/mesh.hpp"
+#include "lodglobe/stream.hpp"
 
 namespace lodglobe {
 
@@ -36,9 +37,13 @@ class LodDataset {
   // n when no point of the curve meets it.
   uint64_t vertices_for_error(double relative_l2) const;
 
+  // A decoder holding the base mesh, ready for chunk 0 (to stream or refine step by step).
+  StreamDecoder decoder() const;
+
  private:
   LodFile file_;
   ScalarMesh base_;
+  std::vector<int32_t> base_ints_;
 };
 
 }  // namespace lodglobe

@@ -46,23 +46,32 @@ class LodFile {
   size_t chunk_of_record(uint64_t r) const;
 
   std::span<const uint8_t> bytes() const { return {data_, size_}; }
-  std::span<const uint8_t> base_bytes() const { return {data_ + base_offset_, base_size_}; }  // Draco
+  std::span<const uint8_t> base_bytes() const { return {data_ + base_offset_, size_t(base_size_)}; }  // Draco
   std::span<const uint8_t> chunk_bytes(size_t i) const {
     const ChunkInfo& c = chunk(i);
     return {data_ + c.offset, c.size};
   }
 
  private:
+  void validate();
   std::string name_;
   std::shared_ptr<const void> storage_;  // mapping or vector that owns the bytes
   const uint8_t* data_ = nullptr;
   size_t size_ = 0;
   nlohmann::json metadata_;
   uint64_t n_ = 0, m_ = 0;
+  uint32_t chunk_records_ = 1;
   uint64_t base_offset_ = 0, base_size_ = 0;
   std::vector<ChunkInfo> chunks_;
 };
 
 uint32_t crc32c(const void* data, size_t size, uint32_t crc = 0);
+
+// The file's bytes from its parts (metadata must hold "stream" with n and m).
+std::vector<uint8_t> assemble_lod(const nlohmann::json& metadata, std::span<const uint8_t> base,
+                                  const std::vector<std::vector<uint8_t>>& chunks);
+// Writes atomically: a temporary file beside `path`, fsync'ed, then renamed over it, so an
+// interrupted build never leaves a file that looks complete.
+void write_file_atomically(const std::string& path, std::span<const uint8_t> bytes);
 
 }  // namespace lodglobe

@@ -35,6 +35,31 @@ class Refiner {
   void insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
               std::span<const RingTriangle> coarse, double detail);
 
+  // The same in two steps, for the stream codec: prepare_insert changes the topology and sets up
+  // the local problem (stencil_ids(), local_operator(), coarse_values()); a finish_* call then
+  // synthesises the values, from b or from the change of the new vertex's value
+  // (LocalOperator::synthesise_value). Throws RefineError when the record does not fit the mesh
+  // or would fold it (a fan triangle of non-positive area in the analysis plane).
+  void prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                      std::span<const RingTriangle> coarse);
+  void finish_insert_detail(double detail);
+  void finish_insert_value(double value_delta);
+  std::span<const uint32_t> stencil_ids() const { return {ids_.data(), size_t(stencil_.k) + 1}; }
+  const LocalOperator& local_operator() const { return op_; }
+  // The current values of stencil vertices 1..k (the coarse coefficients of the prepared problem).
+  const std::vector<double>& coarse_values() const { return ac_; }
+
+  // Face slots: faces live in slots 0..face_slots()-1, some of them free (reused first).
+  size_t face_slots() const { return faces_.size(); }
+  bool face_alive(uint32_t f) const { return f < face_alive_.size() && face_alive_[f]; }
+  const Triangle& face(uint32_t f) const { return faces_[f]; }
+  // The slot holding the triangle (a, b, c) in this rotation or another, or -1.
+  int find_face(const Triangle& t) const;
+  // The face on the other side of edge e (corners e, e+1) of face f, or -1 on a boundary.
+  int face_across(uint32_t f, int e) const;
+  void set_value(uint32_t v, double x) { values_[v] = x; }
+  size_t capacity() const { return alive_.size(); }
+
   size_t vertex_count() const { return alive_count_; }
   size_t triangle_count() const { return faces_.size() - free_faces_.size(); }
   double value(uint32_t v) const { return values_[v]; }
@@ -59,7 +84,6 @@ class Refiner {
  private:
   uint32_t add_face(const Triangle& t);
   void remove_face(uint32_t f);
-  int find_face(const Triangle& t) const;
 
   Domain domain_;
   int k_;
@@ -69,6 +93,7 @@ class Refiner {
   std::vector<uint8_t> alive_;
   std::vector<Triangle> faces_;
   std::vector<uint32_t> free_faces_;
+  std::vector<uint8_t> face_alive_;
   std::vector<std::vector<uint32_t>> vfaces_;
 
   StencilGatherer gather_;

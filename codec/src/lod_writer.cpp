@@ -1,0 +1,104 @@
+#include "lodglobe/lod_writer.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "lodglobe/draco_io.hpp"
+#include "lodglobe/error_metric.hpp"
+#include "lodglobe/lod_file.hpp"
+
+namespace lodglobe {
+
+PositionGrid stream_grid(Domain domain, std::span<const Vec3> positions, int bits) {
+  if (bits < 8 || bits > 24) throw InputError("--position-bits must be in 8..24 (got " + std::to_string(bits) + ")");
+  return domain == Domain::sphere ? PositionGrid::for_sphere(bits) : PositionGrid::for_positions(positions, bits);
+}
+
+EncodedBase draco_base_encoder(const ScalarMesh& base, const std::vector<int32_t>& values, const PositionGrid& grid) {
+  DracoEncodeOptions o;
+  o.position_bits = grid.bits;
+  o.position_origin = grid.origin;
+  o.position_range = grid.range;
+  o.value_name = "value";
+  EncodedBase out;
+  out.bytes = encode_draco(base, o, &values, &out.decoded_order);
+  const DracoDecoded d = decode_draco(out.bytes, "base mesh");
+  out.positions = d.mesh.positions;
+  out.triangles = d.mesh.triangles;
+  return out;
+}
+
+LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const ScalarMesh& input,
+                         const PositionGrid& grid, nlohmann::json metadata, const LodWriteOptions& options) {
+  StreamEncodeOptions so = options.stream;
+  // The error curve: relative L2 error of what the decoder holds, at log-spaced vertex counts.
+  std::vector<std::pair<uint64_t, double>> curve;
+  std::unique_ptr<L2ErrorMeter> meter;
+  if (options.curve_points > 1 && h.n() > h.m()) {
+    meter = std::make_unique<L2ErrorMeter>(input);
+    const double a = std::log(double(h.m())), b = std::log(double(h.n()));
+    for (int i = 0; i < options.curve_points; ++i) {
+      const uint64_t c = uint64_t(std::llround(std::exp(a + (b - a) * i / (options.curve_points - 1))));
+      if (so.checkpoints.empty() || so.checkpoints.back() < c) so.checkpoints.push_back(std::clamp<uint64_t>(c, h.m(), h.n() - 1));
+    }
+    std::sort(so.checkpoints.begin(), so.checkpoints.end());
+    so.checkpoints.erase(std::unique(so.checkpoints.begin(), so.checkpoints.end()), so.checkpoints.end());
+    so.on_checkpoint = [&](uint64_t vertices, const Refiner& dec) {
+      curve.emplace_back(vertices, meter->relative_error(dec.mesh()));
+      if (options.stream.on_checkpoint) options.stream.on_checkpoint(vertices, dec);
+    };
+    so.on_final = [&](const Refiner& dec) {
+      curve.emplace_back(h.n(), meter->relative_error(dec.mesh()));
+      if (options.stream.on_final) options.stream.on_final(dec);
+    };
+  }
+  LodWriteResult res;
+  res.stream = encode_stream(h, grid, so, [&](const ScalarMesh& base, const std::vector<int32_t>& v) {
+    return draco_base_encoder(base, v, grid);
+  });
+  const EncodedStream& s = res.stream;
+
+  double lo = 0, hi = 0, sum = 0, sum2 = 0;
+  if (!h.original_values.empty()) {
+    lo = hi = h.original_values[0];
+    for (double v : h.original_values) {
+      lo = std::min(lo, v), hi = std::max(hi, v);
+      sum += v, sum2 += v * v;
+    }
+  }
+  const double count = double(std::max<size_t>(1, h.original_values.size()));
+  const double mean = sum / count;
+  metadata["format"] = "lodglobe";
+  metadata["version"] = kLodFormatVersion;
+  metadata["n"] = h.n();
+  metadata["m"] = h.m();
+  metadata["stream"] = s.params.to_json();
+  metadata["quantization"] = {{"position_bits", grid.bits},
+                              {"position_step", double(grid.delta())},
+                              {"value_step", s.params.value_step},
+                              {"lossless", options.stream.max_error < 0},
+                              {"max_error", options.stream.max_error < 0 ? (s.params.integer_values ? 0.0 : s.params.final_step / 2)
+                                                                        : options.stream.max_error},
+                              {"measured_max_error", s.max_final_error}};
+  metadata["values"] = {{"min", lo}, {"max", hi}, {"mean", mean},
+                        {"std", std::sqrt(std::max(0.0, sum2 / count - mean * mean))}};
+  nlohmann::json jc = nlohmann::json::array();
+  for (auto& [v, e] : curve) {
+    jc.push_back({{"vertices", v}, {"relative_l2", e}});
+  }
+  metadata["error_curve"] = jc;
+  metadata["stream_stats"] = {{"records", h.removal_count()},
+                              {"connectivity_bits", s.stats.connectivity_bits},
+                              {"position_bits", s.stats.position_bits},
+                              {"detail_bits", s.stats.detail_bits},
+                              {"final_bytes", s.stats.final_bytes}};
+  const std::vector<uint8_t> bytes = assemble_lod(metadata, s.base.bytes, s.chunks);
+  write_file_atomically(path, bytes);
+  res.bytes = bytes.size();
+  res.base_bytes = s.base.bytes.size();
+  res.stream.chunks.clear();
+  res.stream.chunks.shrink_to_fit();
+  return res;
+}
+
+}  // namespace lodglobe

@@ -1,0 +1,592 @@
+#include "lodglobe/stream.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "range_coder.hpp"
+
+namespace lodglobe {
+
+// ---------------------------------------------------------------------------------------------
+// Parameters
+
+nlohmann::json StreamParams::to_json() const {
+  return {{"domain", to_string(domain)},
+          {"k", k},
+          {"n", n},
+          {"m", m},
+          {"chunk_records", chunk_records},
+          {"position_grid", {{"bits", grid.bits}, {"origin", grid.origin}, {"range", grid.range}}},
+          {"value_step", value_step},
+          {"integer_values", integer_values},
+          {"final_step", final_step}};
+}
+
+StreamParams StreamParams::from_json(const nlohmann::json& j) {
+  auto fail = [](const std::string& what) -> StreamParams {
+    throw InputError("stream parameters: " + what);
+  };
+  if (!j.is_object()) return fail("not an object");
+  try {
+    StreamParams p;
+    const std::string d = j.at("domain").get<std::string>();
+    if (d == "sphere") p.domain = Domain::sphere;
+    else if (d == "plane") p.domain = Domain::plane;
+    else return fail("domain '" + d + "' is neither sphere nor plane");
+    p.k = j.at("k").get<int>();
+    p.n = j.at("n").get<uint64_t>();
+    p.m = j.at("m").get<uint64_t>();
+    p.chunk_records = j.at("chunk_records").get<uint32_t>();
+    const auto& g = j.at("position_grid");
+    p.grid.bits = g.at("bits").get<int>();
+    p.grid.origin = g.at("origin").get<std::array<float, 3>>();
+    p.grid.range = g.at("range").get<float>();
+    p.value_step = j.at("value_step").get<double>();
+    p.integer_values = j.at("integer_values").get<bool>();
+    p.final_step = j.at("final_step").get<double>();
+    if (p.k < 1 || p.k > 8) return fail("k = " + std::to_string(p.k) + " is outside 1..8");
+    if (p.m < 3 || p.n < p.m || p.n > (uint64_t(1) << 31))
+      return fail("vertex counts n = " + std::to_string(p.n) + ", m = " + std::to_string(p.m) + " are not valid");
+    if (p.chunk_records < 1 || p.chunk_records > (1u << 20)) return fail("chunk_records is outside 1..2^20");
+    if (p.grid.bits < 4 || p.grid.bits > 30 || !(p.grid.range > 0) || !std::isfinite(p.grid.range))
+      return fail("position grid is not valid (bits 4..30, range > 0)");
+    for (float o : p.grid.origin)
+      if (!std::isfinite(o)) return fail("position grid origin is not finite");
+    if (!(p.value_step > 0) || !std::isfinite(p.value_step) || !(p.final_step > 0) || !std::isfinite(p.final_step))
+      return fail("value_step and final_step must be positive");
+    return p;
+  } catch (const nlohmann::json::exception& e) {
+    return fail(std::string("missing or mistyped field (") + e.what() + ")");
+  }
+}
+
+bool all_integers(std::span<const double> values) {
+  for (double v : values)
+    if (v != std::nearbyint(v) || std::abs(v) > 1e9) return false;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The record code, shared by encoder and decoder (FORMAT.md, "Records"). Both sides hold the same
+// Refiner state, so everything derived from it (face slots, adjacency, the ring, the predicted
+// position) is the same on both sides and costs no bits.
+
+namespace {
+
+constexpr int kPiContexts = 8 * 3;
+constexpr size_t kMaxPiTriangles = kMaxRingSize - 2;
+
+struct RecordModels {
+  rc::Bit pi[kPiContexts];
+  rc::IntModel position_free;     // the two non-dominant axes (sphere), x and y (plane)
+  rc::IntModel position_implied;  // the dominant axis, predicted from |p| = 1 (sphere), z (plane)
+  rc::IntModel detail;
+};
+
+int pi_context(size_t visited, int edge_kind) { return int(std::min<size_t>(visited, 7)) * 3 + edge_kind; }
+
+// The polygon of influence as a set of face slots, in depth-first order from the seed; each PI
+// face's edges are tested in the order (seed: 0, 1, 2; others: the two after the entry edge).
+// `step(f, e, g, kind)` is called for every edge with a face g on the other side and returns
+// whether g is in the PI.
+template <class Step>
+bool walk_pi(const Refiner& r, uint32_t seed, std::vector<uint32_t>& pi, Step step) {
+  pi.clear();
+  pi.push_back(seed);
+  struct Item {
+    uint32_t f;
+    int entry;  // edge through which f was entered (-1 for the seed)
+  };
+  Item stack[kMaxPiTriangles + 1];
+  int top = 0;
+  stack[top++] = {seed, -1};
+  while (top > 0) {
+    const Item it = stack[--top];
+    const int first = it.entry < 0 ? 0 : it.entry + 1;
+    const int count = it.entry < 0 ? 3 : 2;
+    // Children are pushed in reverse so they are visited in edge order.
+    uint32_t children[3];
+    int children_entry[3];
+    int nc = 0;
+    for (int j = 0; j < count; ++j) {
+      const int e = (first + j) % 3;
+      const int g = r.face_across(it.f, e);
+      if (g < 0) continue;
+      const int kind = it.entry < 0 ? 0 : 1 + j;
+      if (!step(uint32_t(g), pi.size(), kind)) continue;
+      if (std::find(pi.begin(), pi.end(), uint32_t(g)) != pi.end()) return false;
+      if (pi.size() >= kMaxPiTriangles) return false;
+      pi.push_back(uint32_t(g));
+      // The entry edge of g is the one from it.f's edge e reversed.
+      const Triangle& tg = r.face(uint32_t(g));
+      const uint32_t a = r.face(it.f)[e], b = r.face(it.f)[(e + 1) % 3];
+      int entry = -1;
+      for (int q = 0; q < 3; ++q)
+        if (tg[q] == b && tg[(q + 1) % 3] == a) entry = q;
+      children[nc] = uint32_t(g);
+      children_entry[nc++] = entry;
+    }
+    for (int c = nc - 1; c >= 0; --c) stack[top++] = {children[c], children_entry[c]};
+  }
+  return true;
+}
+
+// The CCW ring of the PI and its triangles in ring positions. False when the PI is not a disc
+// with a simple boundary.
+bool pi_ring(const Refiner& r, const std::vector<uint32_t>& pi, std::vector<uint32_t>& ring,
+             std::vector<RingTriangle>& coarse) {
+  std::array<uint32_t, kMaxRingSize + 2> from, to;
+  size_t nb = 0;
+  for (uint32_t f : pi)
+    for (int e = 0; e < 3; ++e) {
+      const int g = r.face_across(f, e);
+      if (g >= 0 && std::find(pi.begin(), pi.end(), uint32_t(g)) != pi.end()) continue;
+      if (nb >= from.size()) return false;
+      from[nb] = r.face(f)[e];
+      to[nb] = r.face(f)[(e + 1) % 3];
+      ++nb;
+    }
+  if (nb != pi.size() + 2) return false;
+  size_t start = 0;
+  for (size_t i = 1; i < nb; ++i)
+    if (from[i] < from[start]) start = i;
+  ring.clear();
+  uint32_t v = from[start];
+  for (size_t s = 0; s < nb; ++s) {
+    ring.push_back(v);
+    size_t next = nb;
+    for (size_t i = 0; i < nb; ++i)
+      if (from[i] == v) {
+        if (next != nb) return false;  // v twice on the boundary
+        next = i;
+      }
+    if (next == nb) return false;
+    v = to[next];
+  }
+  if (v != ring[0]) return false;
+  for (size_t i = 0; i < ring.size(); ++i)
+    for (size_t j = i + 1; j < ring.size(); ++j)
+      if (ring[i] == ring[j]) return false;
+  coarse.clear();
+  for (uint32_t f : pi) {
+    RingTriangle t;
+    for (int c = 0; c < 3; ++c) {
+      const auto it = std::find(ring.begin(), ring.end(), r.face(f)[c]);
+      if (it == ring.end()) return false;  // an interior vertex: not a triangulated polygon
+      t[c] = uint8_t(it - ring.begin());
+    }
+    coarse.push_back(t);
+  }
+  return true;
+}
+
+// The predicted position of the vertex coming back: the ring's centroid (on the sphere: projected
+// to it).
+Vec3 predict_position(const Refiner& r, Domain domain, const std::vector<uint32_t>& ring) {
+  Vec3 c{0, 0, 0};
+  for (uint32_t v : ring)
+    for (int i = 0; i < 3; ++i) c[i] += r.position(v)[i];
+  for (double& x : c) x /= double(ring.size());
+  if (domain == Domain::sphere) {
+    const double len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    if (len > 0)
+      for (double& x : c) x /= len;
+  }
+  return c;
+}
+
+int dominant_axis(const Vec3& p) {
+  int a = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(p[i]) > std::abs(p[a])) a = i;
+  return a;
+}
+
+// On the sphere the dominant coordinate follows from the other two: |p| = 1.
+int32_t implied_coordinate(const PositionGrid& grid, const Vec3& predicted, int axis,
+                           const std::array<int32_t, 3>& q) {
+  double s = 1;
+  for (int i = 0; i < 3; ++i)
+    if (i != axis) {
+      const double x = grid.dequantize(i, q[i]);
+      s -= x * x;
+    }
+  Vec3 p{0, 0, 0};
+  p[axis] = std::copysign(std::sqrt(std::max(0.0, s)), predicted[axis]);
+  return grid.quantize(p)[axis];
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Decoder
+
+struct StreamDecoder::ChunkState {
+  size_t index = 0;
+  bool final_chunk = false;
+  std::span<const uint8_t> bytes;
+  rc::Decoder dec;
+  RecordModels models;
+  uint64_t remaining = 0;  // records left in this chunk
+  std::vector<uint32_t> pi, ring;
+  std::vector<RingTriangle> coarse;
+};
+
+StreamDecoder::StreamDecoder(const StreamParams& params)
+    : params_(params), refiner_(std::make_unique<Refiner>(params.domain, params.k, size_t(params.n))) {}
+StreamDecoder::~StreamDecoder() = default;
+StreamDecoder::StreamDecoder(StreamDecoder&&) noexcept = default;
+StreamDecoder& StreamDecoder::operator=(StreamDecoder&&) noexcept = default;
+
+uint64_t StreamDecoder::vertex_count() const { return refiner_->vertex_count(); }
+
+void StreamDecoder::set_base(std::span<const Vec3> positions, std::span<const int32_t> values,
+                             std::span<const Triangle> triangles) {
+  if (refiner_->vertex_count() != 0) throw StreamError("base mesh: set twice");
+  if (positions.size() != params_.m || values.size() != params_.m)
+    throw StreamError("base mesh: " + std::to_string(positions.size()) + " vertices and " +
+                      std::to_string(values.size()) + " values, the metadata says m = " + std::to_string(params_.m));
+  // A canonical face order (each face rotated to start at its smallest id, then sorted) so that
+  // face slots do not depend on the order in which a Draco decoder returns the faces.
+  std::vector<Triangle> faces(triangles.begin(), triangles.end());
+  for (Triangle& t : faces) {
+    for (uint32_t v : t)
+      if (v >= params_.m) throw StreamError("base mesh: a triangle names vertex " + std::to_string(v) + " >= m");
+    int r = 0;
+    if (t[1] < t[r]) r = 1;
+    if (t[2] < t[r]) r = 2;
+    t = Triangle{t[r], t[(r + 1) % 3], t[(r + 2) % 3]};
+  }
+  std::sort(faces.begin(), faces.end());
+  if (std::adjacent_find(faces.begin(), faces.end()) != faces.end()) throw StreamError("base mesh: a triangle is repeated");
+  std::vector<uint32_t> ids(params_.m);
+  std::vector<double> vals(params_.m);
+  for (size_t i = 0; i < params_.m; ++i) {
+    ids[i] = uint32_t(i);
+    vals[i] = double(values[i]) * params_.value_step;
+  }
+  try {
+    refiner_->add_base(ids, positions, vals, faces);
+  } catch (const RefineError& e) {
+    throw StreamError(std::string("base mesh: ") + e.what());
+  }
+}
+
+void StreamDecoder::restore(const ScalarMesh& mesh) {
+  if (refiner_->vertex_count() != 0) throw StreamError("restore: the decoder already holds a mesh");
+  const size_t N = mesh.vertex_count();
+  if (N < params_.m || N > params_.n || (N - params_.m) % params_.chunk_records != 0 || mesh.values.size() != N)
+    throw StreamError("restore: a mesh of " + std::to_string(N) + " vertices is not at a chunk boundary of this stream");
+  std::vector<uint32_t> ids(N);
+  for (size_t i = 0; i < N; ++i) ids[i] = uint32_t(i);
+  try {
+    refiner_->add_base(ids, mesh.positions, mesh.values, mesh.triangles);
+  } catch (const RefineError& e) {
+    throw StreamError(std::string("restore: ") + e.what());
+  }
+}
+
+bool StreamDecoder::in_chunk() const { return chunk_ && (chunk_->remaining > 0 || chunk_->final_chunk); }
+
+void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
+  const uint64_t records = params_.record_count();
+  const size_t record_chunks = size_t(params_.chunk_count() - 1);
+  if (refiner_->vertex_count() == 0) throw StreamError("chunk " + std::to_string(index) + ": no base mesh yet");
+  if (chunk_ && chunk_->remaining > 0)
+    throw StreamError("chunk " + std::to_string(index) + ": chunk " + std::to_string(chunk_->index) + " is not finished");
+  const uint64_t next = records_applied();
+  if (index < record_chunks) {
+    if (uint64_t(index) * params_.chunk_records != next)
+      throw StreamError("chunk " + std::to_string(index) + " starts at record " +
+                        std::to_string(uint64_t(index) * params_.chunk_records) + " but the decoder is at record " +
+                        std::to_string(next));
+  } else if (index != record_chunks || next != records || final_applied_) {
+    throw StreamError("chunk " + std::to_string(index) + " is not the next chunk (decoder at record " +
+                      std::to_string(next) + ")");
+  }
+  chunk_ = std::make_unique<ChunkState>();
+  chunk_->index = index;
+  chunk_->final_chunk = index == record_chunks;
+  chunk_->bytes = bytes;
+  chunk_->dec = rc::Decoder(bytes);
+  chunk_->remaining = chunk_->final_chunk ? 0 : std::min<uint64_t>(params_.chunk_records, records - next);
+}
+
+size_t StreamDecoder::step(size_t max_records) {
+  if (!chunk_) throw StreamError("no chunk begun");
+  ChunkState& c = *chunk_;
+  Refiner& r = *refiner_;
+  if (c.final_chunk) {
+    // One correction per vertex, in stream order.
+    rc::IntModel model;
+    const uint64_t n = params_.n;
+    for (uint32_t v = 0; v < n; ++v) {
+      int32_t q;
+      if (!model.decode(c.dec, q) || c.dec.overrun())
+        throw StreamError("chunk " + std::to_string(c.index) + " (final corrections): corrupt at vertex " + std::to_string(v));
+      if (params_.integer_values) r.set_value(v, std::round(r.value(v)) + double(q));
+      else r.set_value(v, r.value(v) + double(q) * params_.final_step);
+    }
+    final_applied_ = true;
+    chunk_.reset();
+    return 0;
+  }
+  size_t applied = 0;
+  const PositionGrid& grid = params_.grid;
+  while (applied < max_records && c.remaining > 0) {
+    const uint64_t record = records_applied();
+    const uint32_t v = uint32_t(r.vertex_count());
+    auto fail = [&](const std::string& what) -> void {
+      throw StreamError("chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what);
+    };
+    // Connectivity: the seed face, then the PI's depth-first walk.
+    const uint32_t slots = uint32_t(r.face_slots());
+    const uint32_t seed = rc::decode_uniform(c.dec, slots);
+    if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
+    const bool ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
+      return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
+    });
+    if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
+    if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
+    // Position.
+    const Vec3 predicted = predict_position(r, params_.domain, c.ring);
+    const std::array<int32_t, 3> qp = grid.quantize(predicted);
+    std::array<int32_t, 3> q{};
+    const int axis = params_.domain == Domain::sphere ? dominant_axis(predicted) : 2;
+    bool pos_ok = true;
+    for (int i = 0; i < 3; ++i)
+      if (i != axis) {
+        int32_t d;
+        pos_ok &= c.models.position_free.decode(c.dec, d);
+        q[i] = int32_t(int64_t(qp[i]) + d);
+      }
+    {
+      const int32_t implied = params_.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
+      int32_t d;
+      pos_ok &= c.models.position_implied.decode(c.dec, d);
+      q[axis] = int32_t(int64_t(implied) + d);
+    }
+    for (int i = 0; i < 3; ++i)
+      if (q[i] < 0 || q[i] > grid.max_q()) pos_ok = false;
+    if (!pos_ok || c.dec.overrun()) fail("the position is outside the grid");
+    // Detail.
+    int32_t e;
+    if (!c.models.detail.decode(c.dec, e) || c.dec.overrun()) fail("the detail is corrupt");
+    try {
+      r.prepare_insert(v, grid.dequantize(q), c.ring, c.coarse);
+    } catch (const RefineError& err) {
+      fail(err.what());
+    }
+    r.finish_insert_value(double(e) * params_.value_step);
+    --c.remaining;
+    ++applied;
+  }
+  return applied;
+}
+
+void StreamDecoder::refine_to(uint64_t vertices, const std::function<std::span<const uint8_t>(size_t)>& chunk) {
+  if (vertices < vertex_count() || vertices > params_.n)
+    throw InputError("vertex count " + std::to_string(vertices) + " is outside [" + std::to_string(vertex_count()) +
+                     ", " + std::to_string(params_.n) + "]");
+  while (vertex_count() < vertices) {
+    if (!in_chunk()) begin_chunk(size_t(records_applied() / params_.chunk_records), chunk(size_t(records_applied() / params_.chunk_records)));
+    step(size_t(vertices - vertex_count()));
+  }
+  if (vertices == params_.n && !final_applied_) {
+    const size_t last = size_t(params_.chunk_count() - 1);
+    begin_chunk(last, chunk(last));
+    step();
+  }
+}
+
+ScalarMesh StreamDecoder::mesh() const {
+  ScalarMesh out = refiner_->mesh();
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Encoder
+
+EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const StreamEncodeOptions& options,
+                            const BaseEncoder& base_encoder) {
+  EncodedStream out;
+  StreamParams& p = out.params;
+  p.domain = h.domain;
+  p.k = h.k;
+  p.n = h.n();
+  p.m = h.m();
+  p.chunk_records = options.chunk_records;
+  p.grid = grid;
+  p.integer_values = all_integers(h.original_values);
+  double lo = 0, hi = 0;
+  if (!h.original_values.empty()) {
+    const auto [a, b] = std::minmax_element(h.original_values.begin(), h.original_values.end());
+    lo = *a, hi = *b;
+  }
+  const double span = std::max(hi - lo, std::max(std::abs(hi), std::abs(lo)) * 1e-12) + 1e-300;
+  const bool lossless = options.max_error < 0;
+  if (!lossless && !(options.max_error > 0)) throw InputError("--max-error must be positive");
+  const double bound = lossless ? (p.integer_values ? 0.5 : 1e-6 * span) : options.max_error;
+  p.value_step = options.value_step > 0 ? options.value_step : bound;
+  if (lossless && p.integer_values) {
+    p.final_step = 1;
+  } else {
+    p.integer_values = false;
+    p.final_step = 2 * bound * (1 - 1e-9);  // corrections round to within half a step: <= bound
+  }
+  if (std::max(std::abs(lo), std::abs(hi)) / p.value_step > 1e9)
+    throw InputError("the value step " + std::to_string(p.value_step) + " is too small for values up to " +
+                     std::to_string(std::max(std::abs(lo), std::abs(hi))) + " (integers would overflow): raise --max-error");
+  if (p.chunk_records < 1) throw InputError("chunk records must be at least 1");
+  for (const Vec3& q : h.positions)
+    if (grid.dequantize(grid.quantize(q)) != q)
+      throw std::logic_error("encode_stream: a position is not on the stream's grid (snap positions before the build)");
+
+  // The base mesh, then the stream numbering from the base encoder's decoded order.
+  const size_t n = h.n(), m = h.m();
+  ScalarMesh base;
+  base.domain = h.domain;
+  base.radius = h.radius;
+  std::vector<int32_t> qbase(m);
+  std::vector<uint32_t> base_local(n, UINT32_MAX);
+  for (size_t i = 0; i < m; ++i) {
+    base.positions.push_back(h.positions[h.base_vertices[i]]);
+    base.values.push_back(h.base_values[i]);
+    qbase[i] = int32_t(std::llround(h.base_values[i] / p.value_step));
+    base_local[h.base_vertices[i]] = uint32_t(i);
+  }
+  for (const Triangle& t : h.base_triangles)
+    base.triangles.push_back(Triangle{base_local[t[0]], base_local[t[1]], base_local[t[2]]});
+  out.base = base_encoder(base, qbase);
+  if (out.base.decoded_order.size() != m || out.base.positions.size() != m)
+    throw std::logic_error("encode_stream: the base encoder returned a different vertex count");
+  std::vector<uint32_t> to_stream(n, UINT32_MAX);
+  out.stream_to_original.resize(n);
+  std::vector<int32_t> qdecoded(m);
+  for (uint32_t s = 0; s < m; ++s) {
+    const uint32_t orig = h.base_vertices[out.base.decoded_order[s]];
+    to_stream[orig] = s;
+    out.stream_to_original[s] = orig;
+    qdecoded[s] = qbase[out.base.decoded_order[s]];
+    if (out.base.positions[s] != h.positions[orig])
+      throw std::logic_error("encode_stream: the base encoder moved a vertex off the grid");
+  }
+  for (size_t r = 0; r < h.removal_count(); ++r) {
+    const uint32_t orig = h.removed[h.removal_count() - 1 - r];
+    to_stream[orig] = uint32_t(m + r);
+    out.stream_to_original[m + r] = orig;
+  }
+
+  // The decoder as a client will run it, and the exact hierarchy beside it.
+  StreamDecoder decoder(p);
+  decoder.set_base(out.base.positions, qdecoded, out.base.triangles);
+  Refiner& dec = const_cast<Refiner&>(decoder.refiner());
+  Refiner exact = base_refiner(h);
+
+  size_t next_checkpoint = 0;
+  auto checkpoint = [&] {
+    while (next_checkpoint < options.checkpoints.size() && options.checkpoints[next_checkpoint] <= dec.vertex_count()) {
+      if (options.checkpoints[next_checkpoint] == dec.vertex_count() && options.on_checkpoint)
+        options.on_checkpoint(dec.vertex_count(), dec);
+      ++next_checkpoint;
+    }
+  };
+  checkpoint();
+
+  const size_t records = h.removal_count();
+  rc::Encoder enc;
+  auto models = std::make_unique<RecordModels>();
+  std::vector<uint32_t> ring, pi_target, pi;
+  std::vector<RingTriangle> coarse;
+  std::vector<double> target;
+  for (size_t r = 0; r < records; ++r) {
+    if (r > 0 && r % p.chunk_records == 0) {
+      out.chunks.push_back(enc.finish());
+      enc = rc::Encoder();
+      models = std::make_unique<RecordModels>();
+    }
+    const size_t rec = records - 1 - r;
+    const uint32_t orig = h.removed[rec];
+    const uint32_t v = uint32_t(m + r);
+    // Connectivity: the PI's faces in the decoder's mesh; the seed is the lowest slot.
+    pi_target.clear();
+    const auto ring_orig = h.ring_of(rec);
+    for (const RingTriangle& t : h.coarse_of(rec)) {
+      const int f = dec.find_face(Triangle{to_stream[ring_orig[t[0]]], to_stream[ring_orig[t[1]]], to_stream[ring_orig[t[2]]]});
+      if (f < 0) throw std::logic_error("encode_stream: a coarse triangle is missing from the decoder's mesh");
+      pi_target.push_back(uint32_t(f));
+    }
+    const uint32_t seed = *std::min_element(pi_target.begin(), pi_target.end());
+    size_t before = enc.bytes_so_far();
+    rc::encode_uniform(enc, seed, uint32_t(dec.face_slots()));
+    const bool walked = walk_pi(dec, seed, pi, [&](uint32_t g, size_t visited, int kind) {
+      const int b = std::find(pi_target.begin(), pi_target.end(), g) != pi_target.end();
+      enc.bit(models->pi[pi_context(visited, kind)], b);
+      return b == 1;
+    });
+    if (!walked || pi.size() != pi_target.size() || !pi_ring(dec, pi, ring, coarse))
+      throw std::logic_error("encode_stream: the polygon of influence does not round-trip");
+    size_t after = enc.bytes_so_far();
+    out.stats.connectivity_bits += 8.0 * double(after - before);
+    // Position.
+    before = after;
+    const Vec3& pos = h.positions[orig];
+    const std::array<int32_t, 3> q = grid.quantize(pos);
+    const Vec3 predicted = predict_position(dec, p.domain, ring);
+    const std::array<int32_t, 3> qp = grid.quantize(predicted);
+    const int axis = p.domain == Domain::sphere ? dominant_axis(predicted) : 2;
+    for (int i = 0; i < 3; ++i)
+      if (i != axis) models->position_free.encode(enc, int32_t(int64_t(q[i]) - qp[i]));
+    const int32_t implied = p.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
+    models->position_implied.encode(enc, int32_t(int64_t(q[axis]) - implied));
+    after = enc.bytes_so_far();
+    out.stats.position_bits += 8.0 * double(after - before);
+    // Detail, closed loop: fit the decoder's synthesis to the exact values at this level.
+    before = after;
+    exact.insert(orig, pos, ring_orig, h.coarse_of(rec), h.detail[rec]);
+    dec.prepare_insert(v, pos, ring, coarse);
+    const auto ids = dec.stencil_ids();
+    target.resize(ids.size());
+    for (size_t i = 0; i < ids.size(); ++i) target[i] = exact.value(out.stream_to_original[ids[i]]);
+    const double delta = dec.local_operator().fit_value_delta(dec.coarse_values().data(), target.data());
+    const double e = std::round(delta / p.value_step);
+    if (!(std::abs(e) < 1e9)) throw std::logic_error("encode_stream: a detail does not fit the integer range");
+    models->detail.encode(enc, int32_t(e));
+    dec.finish_insert_value(e * p.value_step);
+    after = enc.bytes_so_far();
+    out.stats.detail_bits += 8.0 * double(after - before);
+    checkpoint();
+    if (options.progress && (r & 4095) == 0) options.progress(r, records);
+  }
+  if (records > 0) out.chunks.push_back(enc.finish());
+
+  // Final corrections, from the decoder's own result.
+  {
+    rc::Encoder fin;
+    rc::IntModel model;
+    for (uint32_t s = 0; s < n; ++s) {
+      const double truth = h.original_values[out.stream_to_original[s]];
+      const double have = dec.value(s);
+      out.max_error_before_final = std::max(out.max_error_before_final, std::abs(have - truth));
+      double c;
+      if (p.integer_values) c = truth - std::round(have);
+      else c = std::round((truth - have) / p.final_step);
+      if (!(std::abs(c) < 1e9)) throw std::logic_error("encode_stream: a final correction does not fit");
+      model.encode(fin, int32_t(c));
+      if (c != 0) ++out.stats.final_nonzero;
+    }
+    out.chunks.push_back(fin.finish());
+    out.stats.final_bytes = out.chunks.back().size();
+  }
+  // Decode the final chunk exactly as a client does and measure the bound.
+  decoder.begin_chunk(out.chunks.size() - 1, out.chunks.back());
+  decoder.step();
+  for (uint32_t s = 0; s < n; ++s)
+    out.max_final_error = std::max(out.max_final_error, std::abs(dec.value(s) - h.original_values[out.stream_to_original[s]]));
+  if (options.on_final) options.on_final(dec);
+  if (options.progress) options.progress(records, records);
+  return out;
+}
+
+}  // namespace lodglobe

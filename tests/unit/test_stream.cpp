@@ -1,0 +1,236 @@
+// The progressive stream without Draco: an in-memory base encoder (which reverses the vertex order,
+// as edgebreaker would re-order them) stands in for the Draco one, which test_lod_file.cpp uses.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "../support/small_meshes.hpp"
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/lod_file.hpp"
+#include "lodglobe/stream.hpp"
+
+using namespace lodglobe;
+
+namespace {
+
+EncodedBase reversing_base_encoder(const ScalarMesh& base, const std::vector<int32_t>&) {
+  EncodedBase b;
+  const uint32_t m = uint32_t(base.vertex_count());
+  for (uint32_t i = 0; i < m; ++i) {
+    b.decoded_order.push_back(m - 1 - i);
+    b.positions.push_back(base.positions[m - 1 - i]);
+  }
+  for (const Triangle& t : base.triangles) b.triangles.push_back(Triangle{m - 1 - t[0], m - 1 - t[1], m - 1 - t[2]});
+  b.bytes = {1, 2, 3};
+  return b;
+}
+
+ScalarMesh snapped(ScalarMesh mesh, const PositionGrid& grid) {
+  snap_positions(mesh.positions, grid);
+  return mesh;
+}
+
+struct Built {
+  ScalarMesh input;
+  Hierarchy h;
+  EncodedStream s;
+  std::vector<int32_t> base_ints;
+};
+
+Built build_and_encode(ScalarMesh mesh, const PositionGrid& grid, StreamEncodeOptions so, size_t base = 0) {
+  Built b;
+  b.input = snapped(std::move(mesh), grid);
+  BuildOptions o;
+  o.base_vertices = base;
+  b.h = build_hierarchy(b.input, o);
+  std::vector<int32_t> ints;
+  b.s = encode_stream(b.h, grid, so, [&](const ScalarMesh& m, const std::vector<int32_t>& v) {
+    ints = v;
+    return reversing_base_encoder(m, v);
+  });
+  for (uint32_t i : b.s.base.decoded_order) b.base_ints.push_back(ints[i]);
+  return b;
+}
+
+StreamDecoder base_decoder(const Built& b) {
+  StreamDecoder d(b.s.params);
+  d.set_base(b.s.base.positions, b.base_ints, b.s.base.triangles);
+  return d;
+}
+
+ScalarMesh icosphere_field(int level) {
+  ScalarMesh m = make_icosphere(level);
+  m.values.clear();
+  for (const Vec3& p : m.positions) m.values.push_back(std::round(3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 800 * p[2]));
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("stream: lossless on integer data reproduces every value exactly, plane and sphere") {
+  StreamEncodeOptions so;
+  so.chunk_records = 64;
+  SECTION("sphere") {
+    const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
+    REQUIRE(b.s.params.integer_values);
+    StreamDecoder d = base_decoder(b);
+    d.refine_to(b.h.n(), [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
+    REQUIRE(d.complete());
+    const ScalarMesh out = d.mesh();
+    for (size_t s = 0; s < out.vertex_count(); ++s) {
+      const uint32_t orig = b.s.stream_to_original[s];
+      REQUIRE(out.values[s] == b.input.values[orig]);
+      REQUIRE(out.positions[s] == b.input.positions[orig]);
+    }
+    CHECK(b.s.max_final_error == 0);
+  }
+  SECTION("plane") {
+    ScalarMesh g = testing::jittered_grid(14, 7);
+    for (double& v : g.values) v = std::round(v * 1000);
+    const Built b = build_and_encode(g, PositionGrid::for_positions(g.positions, 16), so);
+    StreamDecoder d = base_decoder(b);
+    d.refine_to(b.h.n(), [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
+    const ScalarMesh out = d.mesh();
+    for (size_t s = 0; s < out.vertex_count(); ++s) REQUIRE(out.values[s] == b.input.values[b.s.stream_to_original[s]]);
+  }
+}
+
+TEST_CASE("stream: --max-error bounds the final values; intermediate meshes track the exact hierarchy") {
+  StreamEncodeOptions so;
+  so.chunk_records = 50;
+  so.max_error = 2.5;
+  ScalarMesh mesh = icosphere_field(3);
+  for (double& v : mesh.values) v += 0.37;  // not integers
+  const Built b = build_and_encode(mesh, PositionGrid::for_sphere(16), so);
+  REQUIRE_FALSE(b.s.params.integer_values);
+  CHECK(b.s.max_final_error <= 2.5);
+  StreamDecoder d = base_decoder(b);
+  const double range = 8000;
+  for (uint64_t N : {b.h.m() + 10, b.h.m() + 200, uint64_t(b.h.n() - 1)}) {
+    d.refine_to(N, [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
+    const ScalarMesh got = d.mesh();
+    std::vector<uint32_t> ids;
+    const ScalarMesh want = reconstruct(b.h, N, &ids);
+    REQUIRE(got.vertex_count() == want.vertex_count());
+    REQUIRE(got.triangle_count() == want.triangle_count());
+    // Same vertex set at the same positions; values within a few quantization steps.
+    std::vector<int64_t> local(b.h.n(), -1);
+    for (size_t i = 0; i < ids.size(); ++i) local[ids[i]] = int64_t(i);
+    double worst = 0;
+    for (size_t s = 0; s < got.vertex_count(); ++s) {
+      const int64_t w = local[b.s.stream_to_original[s]];
+      REQUIRE(w >= 0);
+      REQUIRE(got.positions[s] == want.positions[size_t(w)]);
+      worst = std::max(worst, std::abs(got.values[s] - want.values[size_t(w)]));
+    }
+    CHECK(worst <= 0.02 * range);
+  }
+  d.refine_to(b.h.n(), [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
+  double worst = 0;
+  const ScalarMesh out = d.mesh();
+  for (size_t s = 0; s < out.vertex_count(); ++s)
+    worst = std::max(worst, std::abs(out.values[s] - b.input.values[b.s.stream_to_original[s]]));
+  CHECK(worst <= 2.5);
+  CHECK(worst == b.s.max_final_error);
+}
+
+TEST_CASE("stream: starting at chunk i from the mesh at its start equals sequential decoding") {
+  StreamEncodeOptions so;
+  so.chunk_records = 40;
+  const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(14), so);
+  auto chunk = [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); };
+  StreamDecoder straight = base_decoder(b);
+  straight.refine_to(b.h.n(), chunk);
+  const ScalarMesh full = straight.mesh();
+  for (size_t i : {size_t(1), size_t(5), size_t(9)}) {
+    StreamDecoder first = base_decoder(b);
+    first.refine_to(b.h.m() + i * so.chunk_records, chunk);
+    StreamDecoder second(b.s.params);
+    second.restore(first.mesh());
+    second.refine_to(b.h.n(), chunk);
+    const ScalarMesh got = second.mesh();
+    REQUIRE(got.positions == full.positions);
+    REQUIRE(got.triangles == full.triangles);
+    REQUIRE(got.values == full.values);
+  }
+  // Stopping inside a chunk and going on later is the same as decoding straight through.
+  StreamDecoder stop = base_decoder(b);
+  stop.refine_to(b.h.m() + 57, chunk);
+  stop.refine_to(b.h.m() + 58, chunk);
+  stop.refine_to(b.h.n(), chunk);
+  REQUIRE(stop.mesh().values == full.values);
+}
+
+TEST_CASE("stream: the same input gives the same bytes") {
+  StreamEncodeOptions so;
+  so.chunk_records = 100;
+  const Built a = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
+  const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
+  REQUIRE(a.s.chunks == b.s.chunks);
+}
+
+TEST_CASE("stream: corrupt chunks give an error naming the chunk and record, never a crash") {
+  StreamEncodeOptions so;
+  so.chunk_records = 64;
+  const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
+  std::mt19937_64 rng(5);
+  int errors = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<std::vector<uint8_t>> chunks = b.s.chunks;
+    auto& c = chunks[size_t(trial) % (chunks.size() - 1)];
+    if (trial % 3 == 0) c.resize(c.size() / 2);  // truncated
+    else c[rng() % c.size()] ^= uint8_t(1 + rng() % 255);
+    StreamDecoder d = base_decoder(b);
+    try {
+      d.refine_to(b.h.n(), [&](size_t i) { return std::span<const uint8_t>(chunks.at(i)); });
+    } catch (const StreamError& e) {
+      ++errors;
+      CHECK(std::string(e.what()).find("chunk ") != std::string::npos);
+    }
+  }
+  // Most corruptions are caught by the decoder itself (the file's CRCs catch the rest).
+  CHECK(errors > 100);
+}
+
+TEST_CASE("lod container: round trip, and every kind of damage is refused with a clear error") {
+  StreamEncodeOptions so;
+  so.chunk_records = 64;
+  const Built b = build_and_encode(icosphere_field(2), PositionGrid::for_sphere(16), so);
+  nlohmann::json md = {{"name", "t"}, {"stream", b.s.params.to_json()}};
+  const std::vector<uint8_t> bytes = assemble_lod(md, b.s.base.bytes, b.s.chunks);
+  const LodFile f = LodFile::from_bytes("t.lod", bytes);
+  REQUIRE(f.n() == b.h.n());
+  REQUIRE(f.m() == b.h.m());
+  REQUIRE(f.chunk_count() == b.s.chunks.size());
+  for (size_t i = 0; i < f.chunk_count(); ++i) {
+    auto c = f.chunk_bytes(i);
+    REQUIRE(std::vector<uint8_t>(c.begin(), c.end()) == b.s.chunks[i]);
+  }
+  auto refused = [&](std::vector<uint8_t> bad, const std::string& expect) {
+    try {
+      LodFile::from_bytes("bad.lod", std::move(bad));
+      FAIL("accepted a damaged file (" << expect << ")");
+    } catch (const InputError& e) {
+      INFO(e.what());
+      CHECK(std::string(e.what()).find(expect) != std::string::npos);
+    }
+  };
+  refused(std::vector<uint8_t>(bytes.begin(), bytes.begin() + 40), "too short");
+  refused(std::vector<uint8_t>(bytes.begin(), bytes.end() - 3), "truncated");
+  auto magic = bytes;
+  magic[0] = 'X';
+  refused(magic, "magic");
+  auto version = bytes;
+  version[8] = 9;
+  refused(version, "version");
+  auto chunk = bytes;
+  *(chunk.end() - 2) ^= 0x10;
+  refused(chunk, "CRC");
+  auto meta = bytes;
+  meta[60] ^= 0x01;
+  refused(meta, "header CRC");
+  auto count = bytes;
+  REQUIRE(count.size() > 64);
+  for (size_t i = 28; i < 31; ++i) count.at(i) = 0xFF;
+  refused(count, "chunk count");
+}
