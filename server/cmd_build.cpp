@@ -9,7 +9,8 @@
 #include "commands.hpp"
 #include "lodglobe/grid.hpp"
 #include "lodglobe/hierarchy.hpp"
-#include "lodglobe/hierarchy_file.hpp"
+#include "lodglobe/lod_writer.hpp"
+#include "lodglobe/mesh_check.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/planar.hpp"
 #include "lodglobe/ply.hpp"
@@ -29,6 +30,12 @@ struct BuildArgs {
   unsigned long long seed = 1;
   double max_missing = 0.5;
   bool quiet = false;
+  int position_bits = 16;
+  double max_error = -1;
+  bool lossless = false;
+  unsigned chunk_records = 4096;
+  int curve_points = 30;
+  std::string sampling = "bilinear";
 };
 
 double peak_rss_mib() {
@@ -44,6 +51,9 @@ int run_build(const BuildArgs& a) {
   if (!a.mesh.empty() && !a.grid.empty()) throw InputError("--mesh and --grid cannot be combined (the mesh carries its own values)");
   if (a.out.empty()) throw InputError("--out FILE.lod is required");
   if (a.base_vertices < 0) throw InputError("--base-vertices must be >= 0");
+  if (a.lossless && a.max_error >= 0) throw InputError("--lossless and --max-error E exclude each other");
+  if (a.max_error == 0 || (a.max_error < 0 && a.max_error != -1)) throw InputError("--max-error must be positive");
+  if (a.chunk_records < 1 || a.chunk_records > (1u << 20)) throw InputError("--chunk-records must be in 1..1048576");
 
   ScalarMesh mesh;
   nlohmann::json meta;
@@ -62,7 +72,9 @@ int run_build(const BuildArgs& a) {
     meta["grid"] = {{"rows", grid.rows()}, {"cols", grid.cols()}, {"filled_missing", grid.filled_missing}, {"index", spec.index}};
     if (a.icosphere >= 0) {
       mesh = make_icosphere(a.icosphere);
-      mesh.values = sample_grid(grid, mesh.positions);
+      if (a.sampling != "bilinear" && a.sampling != "nearest")
+        throw InputError("--sampling must be bilinear or nearest (got '" + a.sampling + "')");
+      mesh.values = sample_grid(grid, mesh.positions, a.sampling == "nearest");
       meta["mesh"] = {{"kind", "icosphere"}, {"level", a.icosphere}};
     } else {
       if (a.planar < 4) throw InputError("--planar-random needs at least 4 points (got " + std::to_string(a.planar) + ")");
@@ -90,6 +102,14 @@ int run_build(const BuildArgs& a) {
     meta["value_range"] = {*lo, *hi};
   }
 
+  // Positions are quantized once, here, to the grid the stream carries: the builder, the encoder and
+  // every decoder then use the same coordinates (codec/FORMAT.md, "Positions").
+  const PositionGrid pgrid = stream_grid(mesh.domain, mesh.positions, a.position_bits);
+  snap_positions(mesh.positions, pgrid);
+  if (const std::string problem = validate_mesh(mesh); !problem.empty())
+    throw InputError("after quantizing positions to " + std::to_string(a.position_bits) +
+                     " bits the mesh is not valid (" + problem + "): use more --position-bits");
+
   BuildOptions opt;
   opt.k = a.k;
   opt.cost = parse_cost(a.cost);
@@ -115,11 +135,34 @@ int run_build(const BuildArgs& a) {
                    {"rejected_attempts", stats.rejected_attempts}, {"rejected_fill", stats.rejected_fill},
                    {"rejected_reach", stats.rejected_reach}, {"rejected_degenerate", stats.rejected_degenerate},
                    {"rejected_gain", stats.rejected_gain}};
-  write_hierarchy_file(a.out, h, meta);
+  meta["domain"] = to_string(h.domain);
+  meta["radius"] = h.radius;
+  meta["k"] = h.k;
+  meta["cost"] = to_string(h.cost);
+  meta["locks"] = {{"mode", to_string(h.lock_mode)}, {"isovalues", h.keep_isovalues},
+                   {"mask", !mesh.keep.empty()}, {"locked", stats.locked}};
+  LodWriteOptions wo;
+  wo.stream.chunk_records = a.chunk_records;
+  wo.stream.max_error = a.max_error;
+  wo.curve_points = a.curve_points;
+  const auto te = std::chrono::steady_clock::now();
+  if (tty)
+    wo.stream.progress = [te](uint64_t done, uint64_t total) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
+      std::fprintf(stderr, "\r  encoded %llu / %llu records  %.0f records/s   ", (unsigned long long)done,
+                   (unsigned long long)total, s > 0 ? double(done) / s : 0.0);
+    };
+  const LodWriteResult w = write_lod(a.out, h, mesh, pgrid, meta, wo);
+  if (tty) std::fprintf(stderr, "\n");
+  const double encode_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("built %s: n = %zu, m = %zu (%zu locked), %zu removals in %.2f s (%.0f removals/s), total %.2f s, peak memory %.0f MiB\n",
+  std::printf("built %s: n = %zu, m = %zu (%zu locked), %zu removals in %.2f s (%.0f removals/s); "
+              "stream %.2f s, %llu bytes (base %llu), %.2f bits/record, max final error %g; total %.2f s, peak memory %.0f MiB\n",
               a.out.c_str(), h.n(), h.m(), stats.locked, stats.removals, stats.seconds,
-              stats.seconds > 0 ? double(stats.removals) / stats.seconds : 0.0, total, peak_rss_mib());
+              stats.seconds > 0 ? double(stats.removals) / stats.seconds : 0.0, encode_s,
+              (unsigned long long)w.bytes, (unsigned long long)w.base_bytes,
+              h.removal_count() ? 8.0 * double(w.bytes - w.base_bytes) / double(h.removal_count()) : 0.0,
+              w.stream.max_final_error, total, peak_rss_mib());
   return 0;
 }
 
@@ -145,6 +188,12 @@ Run add_build(CLI::App& app) {
   c->add_option("--locks", a->locks, "strict (locked vertices are never removed) or tiered (removed after all others)");
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
   c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
+  c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");
+  c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24, default 16)");
+  c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");
+  c->add_flag("--lossless", a->lossless, "exact integers (ETOPO5's metres), otherwise within 1e-6 of the range (the default)");
+  c->add_option("--chunk-records", a->chunk_records, "records per chunk (default 4096)");
+  c->add_option("--curve-points", a->curve_points, "points of the error curve in the metadata (default 30, 0 = none)");
   c->add_flag("--quiet", a->quiet, "no progress output");
   return [a] { return run_build(*a); };
 }

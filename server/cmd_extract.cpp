@@ -3,9 +3,8 @@
 #include <cstdio>
 
 #include "commands.hpp"
-#include "lodglobe/hierarchy_file.hpp"
+#include "lodglobe/lod_dataset.hpp"
 #include "lodglobe/ply.hpp"
-#include "lodglobe/refiner.hpp"
 
 namespace lodglobe::cli {
 
@@ -14,29 +13,30 @@ namespace {
 struct ExtractArgs {
   std::string file, out;
   long long vertices = -1;
-  double fraction = -1;
+  double fraction = -1, error = -1;
   bool subsample = false, ascii = false;
 };
 
 int run_extract(const ExtractArgs& a) {
   if (a.out.empty()) throw InputError("--out FILE.ply is required");
-  if ((a.vertices >= 0) == (a.fraction >= 0)) throw InputError("give exactly one of --vertices N or --fraction F");
-  const HierarchyFile f = read_hierarchy_file(a.file);
-  const Hierarchy& h = f.hierarchy;
+  if (int(a.vertices >= 0) + int(a.fraction >= 0) + int(a.error >= 0) != 1)
+    throw InputError("give exactly one of --vertices N, --fraction F or --error E");
+  const LodDataset d = LodDataset::open(a.file);
   long long n = a.vertices;
   if (a.fraction >= 0) {
     if (!(a.fraction <= 1)) throw InputError("--fraction must be in [0, 1]");
-    n = std::max<long long>((long long)h.m(), std::llround(a.fraction * double(h.n())));
+    n = std::max<long long>((long long)d.m(), std::llround(a.fraction * double(d.n())));
   }
-  if (n < (long long)h.m() || n > (long long)h.n())
+  if (a.error >= 0) n = (long long)d.vertices_for_error(a.error);
+  if (n < (long long)d.m() || n > (long long)d.n())
     throw InputError("--vertices " + std::to_string(n) + " is out of range for " + a.file + ": valid is " +
-                     std::to_string(h.m()) + " (base) to " + std::to_string(h.n()) + " (full)");
-  ScalarMesh m = a.subsample ? subsample(h, size_t(n)) : reconstruct(h, size_t(n));
+                     std::to_string(d.m()) + " (base) to " + std::to_string(d.n()) + " (full)");
+  const ScalarMesh m = a.subsample ? d.subsample_at(uint64_t(n)) : d.mesh_at(uint64_t(n));
   PlyWriteOptions o;
   o.binary = !a.ascii;
   write_ply(a.out, m, o);
   std::printf("wrote %s: %zu vertices, %zu triangles (%s)\n", a.out.c_str(), m.vertex_count(), m.triangle_count(),
-              a.subsample ? "sub-sampled original values" : "L2 approximation");
+              a.subsample ? "sub-sampled final values" : "L2 approximation");
   return 0;
 }
 
@@ -46,26 +46,46 @@ struct InfoArgs {
 };
 
 int run_info(const InfoArgs& a) {
-  const HierarchyFile f = read_hierarchy_file(a.file);
-  const Hierarchy& h = f.hierarchy;
+  const LodFile f = LodFile::open(a.file);
+  const auto& md = f.metadata();
   if (a.json) {
-    std::printf("%s\n", f.metadata.dump(2).c_str());
+    std::printf("%s\n", md.dump(2).c_str());
     return 0;
   }
-  const auto& md = f.metadata;
   auto str = [&](const char* k) { return md.contains(k) && md[k].is_string() ? md[k].get<std::string>() : std::string("-"); };
-  std::printf("%s\n", a.file.c_str());
+  auto num = [&](const nlohmann::json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN; };
+  std::printf("%s  (%zu bytes, format version %u)\n", a.file.c_str(), f.bytes().size(), kLodFormatVersion);
   std::printf("  name        %s\n", str("name").c_str());
   std::printf("  source      %s  variable %s  units %s\n", str("source").c_str(), str("variable").c_str(), str("units").c_str());
-  std::printf("  domain      %s (radius %.0f)\n", to_string(h.domain), h.radius);
-  std::printf("  vertices    n = %zu (full), m = %zu (base), %zu removals\n", h.n(), h.m(), h.removal_count());
-  std::printf("  method      K = %d, cost %s, locks %s", h.k, to_string(h.cost), to_string(h.lock_mode));
-  for (double v : h.keep_isovalues) std::printf(", keep isovalue %g", v);
+  std::printf("  domain      %s (radius %.0f)\n", str("domain").c_str(), num(md, "radius"));
+  std::printf("  vertices    n = %llu (full), m = %llu (base), %llu records in %zu chunks (+ final corrections)\n",
+              (unsigned long long)f.n(), (unsigned long long)f.m(), (unsigned long long)f.record_count(), f.chunk_count() - 1);
+  std::printf("  method      K = %d, cost %s", md.value("k", 0), str("cost").c_str());
+  if (md.contains("locks") && md["locks"].is_object()) {
+    std::printf(", locks %s", md["locks"].value("mode", std::string("-")).c_str());
+    if (md["locks"].contains("isovalues"))
+      for (const auto& v : md["locks"]["isovalues"]) std::printf(", keep isovalue %g", v.get<double>());
+  }
   std::printf("\n");
-  if (md.contains("value_range"))
-    std::printf("  values      %g .. %g\n", md["value_range"][0].get<double>(), md["value_range"][1].get<double>());
-  if (md.contains("build"))
-    std::printf("  built by    lodglobe %s: %s\n", str("lodglobe_version").c_str(), str("command").c_str());
+  if (md.contains("values") && md["values"].is_object())
+    std::printf("  values      %g .. %g (mean %g, std %g)\n", num(md["values"], "min"), num(md["values"], "max"),
+                num(md["values"], "mean"), num(md["values"], "std"));
+  if (md.contains("quantization") && md["quantization"].is_object()) {
+    const auto& q = md["quantization"];
+    std::printf("  precision   positions %d bits (step %.3g), values step %g, %s, measured max error %g\n",
+                q.value("position_bits", 0), num(q, "position_step"), num(q, "value_step"),
+                q.value("lossless", false) ? "lossless" : ("max error " + std::to_string(num(q, "max_error"))).c_str(),
+                num(q, "measured_max_error"));
+  }
+  std::printf("  base mesh   %zu bytes (Draco)\n", f.base_bytes().size());
+  if (md.contains("error_curve") && md["error_curve"].is_array() && !md["error_curve"].empty()) {
+    std::printf("  error curve (relative L2):");
+    int i = 0;
+    for (const auto& p : md["error_curve"])
+      if (i++ % 6 == 0) std::printf("  %llu: %.3g", (unsigned long long)p.value("vertices", 0ull), num(p, "relative_l2"));
+    std::printf("\n");
+  }
+  std::printf("  built by    lodglobe %s: %s\n", str("lodglobe_version").c_str(), str("command").c_str());
   return 0;
 }
 
@@ -77,8 +97,9 @@ Run add_extract(CLI::App& app) {
   c->add_option("file", a->file, "hierarchy file (.lod)")->required();
   c->add_option("--vertices", a->vertices, "vertex count, between the base size m and the full size n");
   c->add_option("--fraction", a->fraction, "vertex count as a fraction of n");
+  c->add_option("--error", a->error, "the smallest vertex count whose relative L2 error (error curve) is at most E");
   c->add_option("--out", a->out, "output PLY file (float property 'value')");
-  c->add_flag("--subsample", a->subsample, "same mesh, original values at its vertices (for comparison)");
+  c->add_flag("--subsample", a->subsample, "same mesh, final values at its vertices (plain sub-sampling, for comparison)");
   c->add_flag("--ascii", a->ascii, "ASCII PLY instead of binary");
   return [a] { return run_extract(*a); };
 }

@@ -1,7 +1,7 @@
 # The browser's refiner: codec/'s lodglobe_core compiled to WebAssembly with Debian's emscripten
 # (an ES module), plus a native probe through the same C ABI so that a test can compare the two.
 add_executable(refine_probe wasm/refine_probe.cpp wasm/refiner_api.cpp)
-target_link_libraries(refine_probe PRIVATE lodglobe_core lodglobe_warnings)
+target_link_libraries(refine_probe PRIVATE lodglobe_codec lodglobe_warnings)
 
 find_program(LODGLOBE_EMXX em++)
 find_program(LODGLOBE_NODE node)
@@ -14,7 +14,7 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
   get_target_property(_core_sources lodglobe_core SOURCES)
   list(TRANSFORM _core_sources PREPEND ${PROJECT_SOURCE_DIR}/codec/)
   set(_wasm_sources ${_core_sources} ${CMAKE_CURRENT_SOURCE_DIR}/wasm/refiner_api.cpp)
-  set(_exports "['_lg_open','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_refine_to','_lg_values','_malloc','_free']")
+  set(_exports "['_lg_open','_lg_init','_lg_set_base','_lg_begin_chunk','_lg_step','_lg_in_chunk','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_complete','_lg_refine_to','_lg_snapshot','_lg_values','_lg_positions','_lg_triangle_count','_lg_triangles','_malloc','_free']")
   add_custom_command(
     OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
     COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs
@@ -22,7 +22,7 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
             -I${PROJECT_SOURCE_DIR}/codec/include -I/usr/include/eigen3 -I${_inc}
             ${_wasm_sources}
             -sMODULARIZE=1 -sEXPORT_ES6=1 -sENVIRONMENT=web -sALLOW_MEMORY_GROWTH=1
-            -sEXPORTED_FUNCTIONS=${_exports} -sEXPORTED_RUNTIME_METHODS=['UTF8ToString','HEAPU8','HEAPF64']
+            -sEXPORTED_FUNCTIONS=${_exports} -sEXPORTED_RUNTIME_METHODS=['UTF8ToString','stringToUTF8','lengthBytesUTF8','HEAPU8','HEAPF64','HEAP32','HEAPU32']
             -o ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs
     DEPENDS ${_wasm_sources}
     COMMENT "em++: lodglobe_core -> refiner.wasm"

@@ -872,7 +872,33 @@ double LatLonGrid::sample(double lat_deg, double lon_deg) const {
   return (1.0 - t) * row(r) + t * row(r + 1);
 }
 
-std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions) {
+double LatLonGrid::sample_nearest(double lat_deg, double lon_deg) const {
+  const size_t nr = rows(), nc = cols();
+  if (nr == 0 || nc == 0 || data.size() != nr * nc) return std::numeric_limits<double>::quiet_NaN();
+  if (!std::isfinite(lat_deg) || !std::isfinite(lon_deg)) return std::numeric_limits<double>::quiet_NaN();
+  auto nearest = [](const std::vector<double>& axis, double x) {
+    const auto it = std::lower_bound(axis.begin(), axis.end(), x);
+    if (it == axis.begin()) return size_t(0);
+    if (it == axis.end()) return axis.size() - 1;
+    const size_t i = size_t(it - axis.begin());
+    return (x - axis[i - 1] <= axis[i] - x) ? i - 1 : i;
+  };
+  const size_t row = nearest(lat, lat_deg);
+  double x = lon_deg;
+  if (global_lon) {
+    x = std::fmod(x - lon.front(), 360.0);
+    if (x < 0) x += 360.0;
+    x += lon.front();
+    // Past the last column the nearest may be the first one, across the wrap.
+    const size_t c = nearest(lon, x);
+    const double to_first = lon.front() + 360.0 - x;
+    if (c == nc - 1 && x > lon.back() && to_first < x - lon.back()) return at(row, 0);
+    return at(row, c);
+  }
+  return at(row, nearest(lon, x));
+}
+
+std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions, bool nearest) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
   std::vector<double> out(unit_positions.size());
   for (size_t i = 0; i < unit_positions.size(); ++i) {
@@ -880,7 +906,7 @@ std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>&
     // atan2 of z against the equatorial radius equals asin(z) for unit vectors and tolerates rounding.
     const double lat = std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg;
     const double lon = std::atan2(p[1], p[0]) * kDeg;
-    out[i] = grid.sample(lat, lon);
+    out[i] = nearest ? grid.sample_nearest(lat, lon) : grid.sample(lat, lon);
   }
   return out;
 }

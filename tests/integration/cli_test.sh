@@ -69,8 +69,8 @@ expect_exit2 "unknown subcommand" "subcommand|extras|not expected" frobnicate
 head -c 1000 "$WORK/a.lod" >"$WORK/trunc.lod"
 expect_exit2 "truncated hierarchy" "truncated|checksum|corrupt" info "$WORK/trunc.lod"
 cp "$WORK/a.lod" "$WORK/flip.lod"; printf '\x55' | dd of="$WORK/flip.lod" bs=1 seek=5000 conv=notrunc 2>/dev/null
-expect_exit2 "corrupted hierarchy" "checksum" extract "$WORK/flip.lod" --vertices 400 --out "$WORK/x.ply"
-expect_exit2 "not a hierarchy" "bad magic|not a lodglobe" info "$DATA/etopo60.cdf"
+expect_exit2 "corrupted hierarchy" "CRC mismatch" extract "$WORK/flip.lod" --vertices 400 --out "$WORK/x.ply"
+expect_exit2 "not a hierarchy" "wrong magic|not a lodglobe" info "$DATA/etopo60.cdf"
 check "no partial output file left" [ ! -e "$WORK/x.lod" ]
 
 echo "cli: $pass passed, $failures failed"

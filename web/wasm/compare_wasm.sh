@@ -13,7 +13,7 @@ for f in s p; do
   m=$("$LODGLOBE" info --json "$WORK/$f.lod" | sed -n 's/^  "m": \([0-9]*\),*/\1/p')
   counts="$m $(( (m + n) / 4 )) $(( (m + n) / 2 )) $n"
   # shellcheck disable=SC2086
-  "$PROBE" "$WORK/$f.lod" $counts >"$WORK/$f.bin"
+  "$PROBE" "$WORK/$f.lod" "$WORK/$f.base" "$WORK/$f.bin" $counts
   # shellcheck disable=SC2086
-  node "$(dirname "$0")/compare_wasm.mjs" "$MJS" "$WASM" "$WORK/$f.lod" "$WORK/$f.bin" $counts
+  node "$(dirname "$0")/compare_wasm.mjs" "$MJS" "$WASM" "$WORK/$f.lod" "$WORK/$f.base" "$WORK/$f.bin" $counts
 done

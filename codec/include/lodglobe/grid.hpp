@@ -50,6 +50,8 @@ struct LatLonGrid {
   // the pole (a global grid), and clamped to the outermost row otherwise (a regional grid). A row lying
   // on a pole counts as its mean everywhere, so the field is continuous at the pole.
   double sample(double lat_deg, double lon_deg) const;
+  // The value of the nearest grid point (no interpolation: integer data stay integers).
+  double sample_nearest(double lat_deg, double lon_deg) const;
 };
 
 // Reads one 2-D slice of a netCDF variable as a LatLonGrid: orientation normalised (lat ascending, lon
@@ -60,7 +62,7 @@ struct LatLonGrid {
 LatLonGrid read_netcdf_grid(const GridSpec& spec, const MissingPolicy& policy = {});
 
 // Samples the grid at unit vectors: lat = asin(z), lon = atan2(y, x).
-std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions);
+std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions, bool nearest = false);
 
 // The variables of a file that could be grids: non-coordinate variables with two or more dimensions,
 // in file order. Throws InputError when the file cannot be opened.
