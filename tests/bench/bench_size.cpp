@@ -1,0 +1,192 @@
+// bench_size: how big the progressive stream is, and how fast it decodes. For ETOPO5 on sphere level
+// 8 (655,362 vertices) and on the paper's planar set (25,000 random points), K = 2, coastline kept
+// (tiered), final values within 0.5 m (--max-error 0.5), 16-bit positions:
+//   - bits per record split into connectivity / position / detail, the final corrections, the base;
+//   - side by side in the same run: Draco single-rate encoding of the full-resolution mesh with the
+//     value attribute at the same precision (16-bit positions, value error <= 0.5 m), at Draco's best
+//     compression (speed 0) and its default (speed 3); the raw float32 mesh; zstd -19 of the
+//     quantized values alone (integers of 1 m: error <= 0.5 m);
+//   - the error a viewer sees against the bytes received while streaming (CSV);
+//   - the native decoder's speed (records/s) decoding the whole stream.
+//   bench_size [OUT_DIR] [--level 8] [--planar-n 25000] [--grid FILE:VAR]
+#include <zstd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "lodglobe/draco_io.hpp"
+#include "lodglobe/grid.hpp"
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/lod_dataset.hpp"
+#include "lodglobe/lod_writer.hpp"
+#include "lodglobe/planar.hpp"
+
+using namespace lodglobe;
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Row {
+  std::string name;
+  size_t n = 0, m = 0;
+  uint64_t stream_bytes = 0, base_bytes = 0, final_bytes = 0;
+  double conn_bits = 0, pos_bits = 0, detail_bits = 0;  // per record
+  uint64_t draco0 = 0, draco3 = 0, raw = 0, zstd_values = 0;
+  double decode_rate = 0, max_error = 0;
+};
+
+void run(const std::string& name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base) {
+  std::printf("\n== %s: %zu vertices, %zu triangles\n", name.c_str(), mesh.vertex_count(), mesh.triangle_count());
+  std::fflush(stdout);
+  const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, 16);
+  snap_positions(mesh.positions, grid);
+  BuildOptions o;
+  o.keep_isovalues = {0};
+  o.lock_mode = LockMode::tiered;
+  o.base_vertices = base;
+  auto t0 = std::chrono::steady_clock::now();
+  const Hierarchy h = build_hierarchy(mesh, o);
+  std::printf("  built in %.1f s: n = %zu, m = %zu\n", seconds_since(t0), h.n(), h.m());
+  const std::string path = out_dir + "/bench_size_" + name + ".lod";
+  LodWriteOptions wo;
+  wo.stream.max_error = 0.5;
+  wo.curve_points = 30;
+  t0 = std::chrono::steady_clock::now();
+  const LodWriteResult w = write_lod(path, h, mesh, grid, {{"name", name}}, wo);
+  std::printf("  encoded in %.1f s (with the 30-point error curve)\n", seconds_since(t0));
+
+  Row r;
+  r.name = name;
+  r.n = h.n();
+  r.m = h.m();
+  r.stream_bytes = w.bytes;
+  r.base_bytes = w.base_bytes;
+  r.final_bytes = w.stream.stats.final_bytes;
+  const double R = double(h.removal_count());
+  r.conn_bits = w.stream.stats.connectivity_bits / R;
+  r.pos_bits = w.stream.stats.position_bits / R;
+  r.detail_bits = w.stream.stats.detail_bits / R;
+  r.max_error = w.stream.max_final_error;
+
+  // Draco single-rate at the same precision.
+  double lo = mesh.values[0], hi = lo;
+  for (double v : mesh.values) lo = std::min(lo, v), hi = std::max(hi, v);
+  int value_bits = 1;
+  while ((hi - lo) / double((1u << value_bits) - 1) > 1.0) ++value_bits;  // step <= 1: error <= 0.5
+  for (int speed : {0, 3}) {
+    DracoEncodeOptions d;
+    d.position_bits = 16;
+    d.value_bits = value_bits;
+    d.speed = speed;
+    const auto bytes = encode_draco(mesh, d);
+    (speed == 0 ? r.draco0 : r.draco3) = bytes.size();
+    if (speed == 0) {
+      const DracoDecoded back = decode_draco(bytes, "draco");
+      double worst = 0;
+      std::vector<double> sorted_in = mesh.values, sorted_out = back.mesh.values;
+      std::sort(sorted_in.begin(), sorted_in.end());
+      std::sort(sorted_out.begin(), sorted_out.end());
+      for (size_t i = 0; i < sorted_in.size(); ++i) worst = std::max(worst, std::abs(sorted_in[i] - sorted_out[i]));
+      std::printf("  Draco: value attribute %d bits (step %.3f), sorted-value max difference %.3f\n", value_bits,
+                  (hi - lo) / double((1u << value_bits) - 1), worst);
+    }
+  }
+  r.raw = mesh.vertex_count() * 16 + mesh.triangle_count() * 12;
+  {
+    std::vector<int32_t> q(mesh.values.size());
+    for (size_t i = 0; i < q.size(); ++i) q[i] = int32_t(std::llround(mesh.values[i]));
+    std::vector<char> buf(ZSTD_compressBound(q.size() * 4));
+    r.zstd_values = ZSTD_compress(buf.data(), buf.size(), q.data(), q.size() * 4, 19);
+  }
+
+  // Native decoding speed over the whole stream.
+  const LodDataset ds = LodDataset::open(path);
+  t0 = std::chrono::steady_clock::now();
+  StreamDecoder dec = ds.decoder();
+  dec.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
+  const double s = seconds_since(t0);
+  r.decode_rate = R / s;
+
+  // Error against bytes received: header, metadata, index and base first, then chunk by chunk.
+  std::ofstream csv(out_dir + "/bench_size_" + name + "_curve.csv");
+  csv << "vertices,bytes_received,relative_l2\n";
+  const auto& f = ds.file();
+  for (const auto& p : ds.metadata()["error_curve"]) {
+    const uint64_t v = p["vertices"].get<uint64_t>();
+    uint64_t bytes = f.chunk(0).offset;  // everything before the first chunk
+    const uint64_t records = v - ds.m();
+    for (size_t c = 0; c + 1 < f.chunk_count(); ++c) {
+      const auto& ci = f.chunk(c);
+      if (records >= uint64_t(ci.first_record) + ci.record_count) bytes += ci.size;
+      else if (records > ci.first_record) bytes += ci.size;  // the chunk that holds record v - m - 1 is needed whole
+    }
+    if (v == ds.n()) bytes = f.bytes().size();
+    csv << v << "," << bytes << "," << p["relative_l2"].get<double>() << "\n";
+  }
+  std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core)\n", h.removal_count(), s, r.decode_rate);
+  rows.push_back(r);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out = "build/bench", grid_spec = "/usr/share/ferret-vis/data/etopo5.cdf:ROSE";
+  int level = 8;
+  long planar = 25000;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--level" && i + 1 < argc) level = std::atoi(argv[++i]);
+    else if (a == "--planar-n" && i + 1 < argc) planar = std::atol(argv[++i]);
+    else if (a == "--grid" && i + 1 < argc) grid_spec = argv[++i];
+    else if (a.rfind("--", 0) != 0) out = a;
+    else {
+      std::fprintf(stderr, "usage: bench_size [OUT_DIR] [--level 8] [--planar-n 25000] [--grid FILE:VAR]\n");
+      return 2;
+    }
+  }
+  std::filesystem::create_directories(out);
+  const LatLonGrid grid = read_netcdf_grid(parse_grid_spec(grid_spec));
+  std::vector<Row> rows;
+  {
+    ScalarMesh s = make_icosphere(level);
+    s.values = sample_grid(grid, s.positions);
+    run("sphere-l" + std::to_string(level), std::move(s), out, rows, 4000);
+  }
+  {
+    ScalarMesh p = make_planar_random(size_t(planar), 1);
+    p.values = sample_window(grid, p.positions, PlanarWindow{});
+    run("planar-" + std::to_string(planar), std::move(p), out, rows, 500);
+  }
+  std::printf("\nbench_size — stream vs single-rate, 16-bit positions, final values within 0.5 m\n");
+  std::printf("%-14s %9s %7s | %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s | %6s %6s | %10s\n", "data", "n", "m",
+              "conn", "pos", "detail", "final", "stream B", "base B", "draco-s0", "draco-s3", "raw f32", "zstd vals",
+              "/d-s0", "/d-s3", "dec rec/s");
+  std::ofstream csv(out + "/bench_size.csv");
+  csv << "data,n,m,conn_bits,pos_bits,detail_bits,final_bits,stream_bytes,base_bytes,draco_s0,draco_s3,raw_f32,zstd19_values,ratio_s0,ratio_s3,decode_records_per_s,max_final_error\n";
+  for (const Row& r : rows) {
+    const double R = double(r.n - r.m);
+    const double fin = 8.0 * double(r.final_bytes) / R;
+    std::printf("%-14s %9zu %7zu | %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu | %6.3f %6.3f | %10.0f\n",
+                r.name.c_str(), r.n, r.m, r.conn_bits, r.pos_bits, r.detail_bits, fin,
+                (unsigned long long)r.stream_bytes, (unsigned long long)r.base_bytes, (unsigned long long)r.draco0,
+                (unsigned long long)r.draco3, (unsigned long long)r.raw, (unsigned long long)r.zstd_values,
+                double(r.stream_bytes) / double(r.draco0), double(r.stream_bytes) / double(r.draco3), r.decode_rate);
+    csv << r.name << "," << r.n << "," << r.m << "," << r.conn_bits << "," << r.pos_bits << "," << r.detail_bits << ","
+        << fin << "," << r.stream_bytes << "," << r.base_bytes << "," << r.draco0 << "," << r.draco3 << "," << r.raw
+        << "," << r.zstd_values << "," << double(r.stream_bytes) / double(r.draco0) << ","
+        << double(r.stream_bytes) / double(r.draco3) << "," << r.decode_rate << "," << r.max_error << "\n";
+  }
+  std::printf("(bits per record; targets: stream <= 1.25 x Draco single-rate (stretch 1.0); decoder >= 3 M records/s native)\n");
+  return 0;
+}
