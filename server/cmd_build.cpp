@@ -36,6 +36,7 @@ struct BuildArgs {
   unsigned chunk_records = 4096;
   int curve_points = 30;
   std::string sampling = "bilinear";
+  double value_step = 0;
 };
 
 double peak_rss_mib() {
@@ -144,6 +145,8 @@ int run_build(const BuildArgs& a) {
   LodWriteOptions wo;
   wo.stream.chunk_records = a.chunk_records;
   wo.stream.max_error = a.max_error;
+  if (a.value_step < 0) throw InputError("--value-step must be positive");
+  wo.stream.value_step = a.value_step;
   wo.curve_points = a.curve_points;
   const auto te = std::chrono::steady_clock::now();
   if (tty)
@@ -192,6 +195,7 @@ Run add_build(CLI::App& app) {
   c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24, default 16)");
   c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");
   c->add_flag("--lossless", a->lossless, "exact integers (ETOPO5's metres), otherwise within 1e-6 of the range (the default)");
+  c->add_option("--value-step", a->value_step, "quantization step of base values and details (default: the error bound)");
   c->add_option("--chunk-records", a->chunk_records, "records per chunk (default 4096)");
   c->add_option("--curve-points", a->curve_points, "points of the error curve in the metadata (default 30, 0 = none)");
   c->add_flag("--quiet", a->quiet, "no progress output");

@@ -91,7 +91,11 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
                               {"connectivity_bits", s.stats.connectivity_bits},
                               {"position_bits", s.stats.position_bits},
                               {"detail_bits", s.stats.detail_bits},
-                              {"final_bytes", s.stats.final_bytes}};
+                              {"correction_bits", s.stats.correction_bits},
+                              {"drift_corrections", s.stats.drift_corrections},
+                              {"final_bytes", s.stats.final_bytes},
+                              {"final_nonzero", s.stats.final_nonzero},
+                              {"max_error_before_final", s.max_error_before_final}};
   const std::vector<uint8_t> bytes = assemble_lod(metadata, s.base.bytes, s.chunks);
   write_file_atomically(path, bytes);
   res.bytes = bytes.size();

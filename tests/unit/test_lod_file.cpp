@@ -101,17 +101,16 @@ TEST_CASE("lod: --max-error E keeps the final max error <= E") {
 TEST_CASE("lod: build -> file -> refine to N equals the builder's own reconstruction at every checkpoint") {
   const Case c = build_case(kEtopo20, 4, false, -1, 300, "checkpoints.lod");
   const LodDataset d = LodDataset::open(c.path);
-  const double range = 13000;
+  const double step = d.metadata()["stream"]["value_step"].get<double>();
   for (uint64_t N : {d.m(), d.m() + 1, d.m() + 511, d.m() + 512, d.m() + 1500, d.n() - 1}) {
     const ScalarMesh got = d.mesh_at(N);
     std::vector<uint32_t> ids;
     const ScalarMesh want = reconstruct(c.h, N, &ids);
     REQUIRE(got.vertex_count() == N);
     REQUIRE(got.triangle_count() == want.triangle_count());
-    // The same vertex set at the same positions, the same triangles; values close: the decoder's
-    // quantized coarse values drift from the exact ones between checkpoints (the encoder steers each
-    // detail against the exact values, FORMAT.md "Drift"), here by ~1e-4 of the range; the final
-    // corrections then make the full-resolution values exact.
+    // The same vertex set at the same positions, the same triangles; values within the drift bound:
+    // the encoder corrects any stencil value that strays more than 3 value steps from the exact
+    // hierarchy's (FORMAT.md, "Drift control"), so every value is always within 3 steps.
     const auto orig = match_by_position(got, c.input);
     std::map<uint32_t, size_t> local;
     for (size_t i = 0; i < ids.size(); ++i) local[ids[i]] = i;
@@ -131,7 +130,7 @@ TEST_CASE("lod: build -> file -> refine to N equals the builder's own reconstruc
     for (const Triangle& t : want.triangles) b.insert(canon({ids[t[0]], ids[t[1]], ids[t[2]]}));
     REQUIRE(a == b);
     INFO("N = " << N << ": max |file - builder| = " << worst);
-    CHECK(worst <= 5e-4 * range);
+    CHECK(worst <= 3 * step * (1 + 1e-9));
   }
 }
 

@@ -105,7 +105,7 @@ TEST_CASE("stream: --max-error bounds the final values; intermediate meshes trac
   REQUIRE_FALSE(b.s.params.integer_values);
   CHECK(b.s.max_final_error <= 2.5);
   StreamDecoder d = base_decoder(b);
-  const double range = 8000;
+  const double step = b.s.params.value_step;
   for (uint64_t N : {b.h.m() + 10, b.h.m() + 200, uint64_t(b.h.n() - 1)}) {
     d.refine_to(N, [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
     const ScalarMesh got = d.mesh();
@@ -123,7 +123,7 @@ TEST_CASE("stream: --max-error bounds the final values; intermediate meshes trac
       REQUIRE(got.positions[s] == want.positions[size_t(w)]);
       worst = std::max(worst, std::abs(got.values[s] - want.values[size_t(w)]));
     }
-    CHECK(worst <= 0.02 * range);
+    CHECK(worst <= 3 * step * (1 + 1e-9));  // the drift bound (FORMAT.md)
   }
   d.refine_to(b.h.n(), [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
   double worst = 0;

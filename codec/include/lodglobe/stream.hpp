@@ -119,7 +119,8 @@ struct StreamEncodeOptions {
 };
 
 struct StreamSizeStats {  // bits spent on each part of the records
-  double position_bits = 0, connectivity_bits = 0, detail_bits = 0;
+  double position_bits = 0, connectivity_bits = 0, detail_bits = 0, correction_bits = 0;
+  uint64_t drift_corrections = 0;  // stencil values corrected inside records
   uint64_t final_bytes = 0, final_nonzero = 0;
 };
 
