@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 
 #include "lodglobe/draco_io.hpp"
 #include "lodglobe/error_metric.hpp"
@@ -34,6 +35,7 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
   // The error curve: relative L2 error of what the decoder holds, at log-spaced vertex counts.
   std::vector<std::pair<uint64_t, double>> curve;
   std::unique_ptr<L2ErrorMeter> meter;
+  std::future<std::pair<uint64_t, double>> pending;
   if (options.curve_points > 1 && h.n() > h.m()) {
     meter = std::make_unique<L2ErrorMeter>(input);
     const double a = std::log(double(h.m())), b = std::log(double(h.n()));
@@ -43,11 +45,17 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
     }
     std::sort(so.checkpoints.begin(), so.checkpoints.end());
     so.checkpoints.erase(std::unique(so.checkpoints.begin(), so.checkpoints.end()), so.checkpoints.end());
+    // Each point integrates over the whole input (the costliest part of writing at level 8), so it
+    // runs on a second thread while the encoder goes on: one measurement in flight at a time.
     so.on_checkpoint = [&](uint64_t vertices, const Refiner& dec) {
-      curve.emplace_back(vertices, meter->relative_error(dec.mesh()));
+      if (pending.valid()) curve.push_back(pending.get());
+      pending = std::async(std::launch::async, [&meter, vertices, mesh = dec.mesh()] {
+        return std::pair<uint64_t, double>(vertices, meter->relative_error(mesh));
+      });
       if (options.stream.on_checkpoint) options.stream.on_checkpoint(vertices, dec);
     };
     so.on_final = [&](const Refiner& dec) {
+      if (pending.valid()) curve.push_back(pending.get());
       curve.emplace_back(h.n(), meter->relative_error(dec.mesh()));
       if (options.stream.on_final) options.stream.on_final(dec);
     };
