@@ -1,9 +1,34 @@
-# The `lodglobe` executable: one subcommand per job (build, extract, info; serve comes with the
-# server). Boost.Beast will live in its own few translation units here.
+# The `lodglobe` executable: one subcommand per job (build, extract, info, serve).
+find_package(Boost 1.74 REQUIRED)  # header-only parts: Asio and Beast
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+
+# The server as a library, so that tests link the same code. Beast is included by net.cpp only:
+# each translation unit that includes it costs ~20 s to compile here.
+add_library(lodglobe_serve STATIC
+  http/log.cpp
+  http/metrics.cpp
+  http/mesh_cache.cpp
+  http/static_files.cpp
+  http/catalog.cpp
+  http/mesh_encode.cpp
+  http/gzip.cpp
+  http/router.cpp
+  http/stream_protocol.cpp
+  http/net.cpp
+)
+if(NOT EXISTS ${PROJECT_SOURCE_DIR}/codec/src/lod_dataset.cpp)
+  target_sources(lodglobe_serve PRIVATE http/lod_pending.cpp)
+endif()
+target_include_directories(lodglobe_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/http)
+target_link_libraries(lodglobe_serve PUBLIC lodglobe_codec PRIVATE Boost::headers ZLIB::ZLIB Threads::Threads lodglobe_warnings)
+target_compile_definitions(lodglobe_serve PRIVATE LODGLOBE_VERSION="${PROJECT_VERSION}")
+
 add_executable(lodglobe
   main.cpp
   cmd_build.cpp
   cmd_extract.cpp
+  cmd_serve.cpp
 )
-target_link_libraries(lodglobe PRIVATE lodglobe_codec CLI11::CLI11 lodglobe_warnings)
+target_link_libraries(lodglobe PRIVATE lodglobe_serve lodglobe_codec CLI11::CLI11 lodglobe_warnings)
 target_compile_definitions(lodglobe PRIVATE LODGLOBE_VERSION="${PROJECT_VERSION}")

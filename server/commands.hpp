@@ -12,6 +12,7 @@ using Run = std::function<int()>;
 Run add_build(CLI::App& app);
 Run add_extract(CLI::App& app);
 Run add_info(CLI::App& app);
+Run add_serve(CLI::App& app);
 
 // The command line as typed, for the metadata of what it builds.
 extern std::string g_command_line;

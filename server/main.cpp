@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(LODGLOBE_VERSION));
   std::map<CLI::App*, cli::Run> runs;
-  for (auto add : {cli::add_build, cli::add_extract, cli::add_info}) {
+  for (auto add : {cli::add_build, cli::add_extract, cli::add_info, cli::add_serve}) {
     const size_t before = app.get_subcommands({}).size();
     cli::Run run = add(app);
     runs[app.get_subcommands({}).at(before)] = std::move(run);

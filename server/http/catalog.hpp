@@ -1,0 +1,66 @@
+// The data sets being served: every .lod in --data, opened (memory-mapped) and validated once at
+// start; a bad file is logged with the reason and skipped. Loaded on a background thread so that
+// /healthz answers at once and /readyz says when the data is there.
+#pragma once
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "lodglobe/lod_dataset.hpp"
+
+namespace lodglobe::serve {
+
+struct Dataset {
+  std::string id;    // the file stem
+  std::string path;
+  std::shared_ptr<const LodDataset> lod;
+  std::string fingerprint;  // hex digest of the file's CRCs: part of every ETag, changes with the bytes
+  uint32_t base_crc = 0;
+  uint64_t chunk_records = 0;  // records per chunk (the last may hold fewer)
+  nlohmann::json summary;      // one entry of GET /api/v1/datasets
+  std::string detail_json;     // the body of GET /api/v1/datasets/{id}
+  nlohmann::json hello;        // the stream's hello message, without per-session fields
+
+  uint64_t n() const { return lod->n(); }
+  uint64_t m() const { return lod->m(); }
+  uint64_t records() const { return lod->file().record_count(); }
+};
+
+// A bad request parameter: `detail` says what was wrong and what is valid; → 400 / close 1008.
+struct BadParameter {
+  std::string detail;
+};
+
+// The vertex count a client asked for: by count (m..n), by relative L2 error (>= 0, via the
+// metadata's error curve) or by fraction of n (0..1, at least m). Throws BadParameter.
+uint64_t resolve_vertices(const Dataset& d, std::string_view kind, std::string_view text);
+uint64_t resolve_vertices(const Dataset& d, std::string_view kind, double value);
+
+class Catalog {
+ public:
+  // Loads every *.lod directly in `dir` (sorted by name; not recursive). Logs one line per file.
+  // Safe to call once, from any thread, while readers poll ready().
+  void load_dir(const std::filesystem::path& dir);
+  // Adds one already opened data set (tests, benchmarks).
+  void add(const std::string& id, const std::string& path, std::shared_ptr<const LodDataset> lod);
+  void mark_ready() { ready_.store(true, std::memory_order_release); }
+
+  bool ready() const { return ready_.load(std::memory_order_acquire); }
+  // Only valid once ready(): the set never changes afterwards, so readers need no lock.
+  const Dataset* find(std::string_view id) const;
+  const std::vector<std::shared_ptr<const Dataset>>& all() const { return datasets_; }
+  size_t failed() const { return failed_; }
+  std::string list_json() const;
+
+ private:
+  std::vector<std::shared_ptr<const Dataset>> datasets_;
+  size_t failed_ = 0;
+  std::atomic<bool> ready_{false};
+};
+
+}  // namespace lodglobe::serve

@@ -1,0 +1,27 @@
+// The one seam between /mesh and the mesh writers: format names, Content-Types and encoding.
+// Until codec's mesh_formats.hpp (encode_mesh, branch draco-io) reaches main, this encodes ply
+// (through write_ply, so the bytes equal `lodglobe extract`) and json itself and reports drc, glb
+// and gltf as not available (501); then only mesh_encode.cpp changes.
+#pragma once
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "lodglobe/mesh.hpp"
+
+namespace lodglobe::serve {
+
+struct MeshFormatInfo {
+  std::string name;          // as in ?format=
+  std::string content_type;
+  bool compressible = false;  // worth gzip (text, or raw little-endian arrays); drc/glb are not
+  bool available = true;      // false: known but not built in (→ 501)
+};
+
+// nullopt for an unknown name (→ 400 listing mesh_format_names()).
+std::optional<MeshFormatInfo> find_mesh_format(std::string_view name);
+std::string mesh_format_names();  // "glb, drc, ply, json, gltf"
+std::string encode_mesh_for_http(const ScalarMesh& mesh, const MeshFormatInfo& format);
+
+}  // namespace lodglobe::serve

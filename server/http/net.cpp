@@ -1,0 +1,586 @@
+// The network side of `lodglobe serve`, and the only translation unit that includes Beast (each one
+// costs ~20 s to compile here). Shaped like Beast's advanced server: one io_context run by a thread
+// pool, a listener, one strand per connection (the accepted socket's executor), an http_session that
+// turns into a websocket_session on upgrade, explicit timeouts on every operation, limits on every
+// input. Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
+// only moves bytes, enforces limits and time, and keeps the books.
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/asio/thread_pool.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+
+#include "log.hpp"
+#include "lodglobe/mesh.hpp"
+#include "router.hpp"
+#include "server.hpp"
+#include "stream_protocol.hpp"
+
+namespace lodglobe::serve {
+
+namespace {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// One open TCP connection, for --max-connections and /metrics. Moves with the socket from the HTTP
+// session to the WebSocket session on upgrade, so a connection is counted once for its whole life.
+class ConnectionSlot {
+ public:
+  explicit ConnectionSlot(std::atomic<int64_t>* counter) : c_(counter) { ++*c_; }
+  ConnectionSlot(ConnectionSlot&& o) noexcept : c_(std::exchange(o.c_, nullptr)) {}
+  ConnectionSlot& operator=(ConnectionSlot&&) = delete;
+  ~ConnectionSlot() {
+    if (c_) --*c_;
+  }
+
+ private:
+  std::atomic<int64_t>* c_;
+};
+
+// What shutdown needs from every live session: finish what you are doing and close, on your strand.
+struct Session {
+  virtual ~Session() = default;
+  virtual void stop() = 0;
+};
+
+class Server {
+ public:
+  explicit Server(const ServerConfig& cfg);
+  int run();
+
+  const ServerConfig& cfg() const { return cfg_; }
+  const Router& router() const { return router_; }
+  Metrics& metrics() { return metrics_; }
+  bool stopping() const { return stopping_.load(); }
+
+  void add(const std::shared_ptr<Session>& s) {
+    std::lock_guard g(mu_);
+    sessions_[s.get()] = s;
+  }
+  void remove(Session* s) {
+    std::lock_guard g(mu_);
+    sessions_.erase(s);
+  }
+
+ private:
+  void accept();
+  void on_accept(beast::error_code ec, tcp::socket socket);
+  void begin_shutdown(int signal);
+  void watch_shutdown(Clock::time_point deadline);
+  size_t session_count() {
+    std::lock_guard g(mu_);
+    return sessions_.size();
+  }
+
+  // Declaration order is destruction order reversed: everything a handler can touch outlives the
+  // io_context (whose destructor destroys pending handlers, and with them the last sessions).
+  ServerConfig cfg_;
+  unsigned threads_;
+  Catalog catalog_;
+  Metrics metrics_;
+  MeshCache cache_;
+  std::mutex mu_;
+  std::unordered_map<Session*, std::weak_ptr<Session>> sessions_;
+  std::atomic<int64_t> over_limit_{0};  // connections being answered 503
+  std::atomic<bool> stopping_{false};
+  net::io_context ioc_;
+  net::thread_pool compute_;  // mesh_at and encoders: never on the network threads
+  Router router_;
+  tcp::acceptor acceptor_;
+  net::signal_set signals_;
+  net::steady_timer watchdog_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// WebSocket session: pumps StreamCursor. At most one async_write outstanding; the next message is
+// made only when the previous write has completed; binary payloads point into the memory mapping.
+// So a session holds one 16-byte header and one small JSON string at most, however slow its reader.
+
+class WebSocketSession : public Session, public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  WebSocketSession(beast::tcp_stream&& stream, Server& srv, ConnectionSlot slot, const Dataset& d, StreamStart start,
+                   std::string remote)
+      : ws_(std::move(stream)), srv_(srv), slot_(std::move(slot)), d_(d), cursor_(d, start), remote_(std::move(remote)) {}
+
+  ~WebSocketSession() override {
+    srv_.remove(this);
+    if (!opened_) return;
+    srv_.metrics().ws_closed();
+    log_json({{"type", "ws"}, {"dataset", d_.id}, {"remote", remote_}, {"ms", std::llround(seconds_since(start_) * 1000)},
+              {"chunks", cursor_.chunks_sent()}, {"records", cursor_.records_sent()}, {"bytes", bytes_sent_},
+              {"target_vertices", cursor_.target_vertices()}, {"close_code", close_code_}, {"reason", why_}});
+  }
+
+  void run(http::request<http::string_body> req) {
+    srv_.add(shared_from_this());
+    start_ = Clock::now();
+    const ServerConfig& c = srv_.cfg();
+    beast::get_lowest_layer(ws_).expires_never();  // the websocket stream keeps its own time from here
+    websocket::stream_base::timeout t{};
+    // Handshake and close: bounded by the shutdown deadline so that SIGTERM is never held up by a
+    // client that does not answer our close frame.
+    t.handshake_timeout = std::min<std::chrono::milliseconds>(std::chrono::seconds(5), c.shutdown_timeout * 8 / 10);
+    t.idle_timeout = c.ws_idle_timeout;
+    t.keep_alive_pings = true;  // a ping at half the idle time; no answer by the end closes it
+    ws_.set_option(t);
+    ws_.read_message_max(c.ws_message_limit);
+    ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& r) { r.set(http::field::server, "lodglobe/" LODGLOBE_VERSION); }));
+    ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));
+  }
+
+  void stop() override {
+    net::post(ws_.get_executor(), [self = shared_from_this()] { self->close_with(websocket::close_code::going_away, "server shutting down"); });
+  }
+
+ private:
+  void on_accept(beast::error_code ec) {
+    if (ec) {
+      log_json({{"type", "ws"}, {"dataset", d_.id}, {"remote", remote_}, {"error", "handshake failed"}, {"detail", ec.message()}});
+      return;
+    }
+    opened_ = true;
+    srv_.metrics().ws_opened();
+    if (srv_.stopping()) close_with(websocket::close_code::going_away, "server shutting down");
+    read();
+    pump();
+  }
+
+  void read() {
+    ws_.async_read(rbuf_, beast::bind_front_handler(&WebSocketSession::on_read, shared_from_this()));
+  }
+
+  void on_read(beast::error_code ec, size_t) {
+    if (ec) {
+      if (ec == websocket::error::closed) {
+        if (close_code_ == 0) {
+          close_code_ = ws_.reason().code;
+          why_ = "client closed";
+        }
+      } else if (ec == websocket::error::message_too_big) {
+        close_code_ = websocket::close_code::too_big;  // Beast has sent the close frame with 1009
+        why_ = "client message over " + std::to_string(srv_.cfg().ws_message_limit) + " bytes";
+      } else if (ec == beast::error::timeout) {
+        why_ = "idle timeout (no pong)";
+      } else if (why_.empty()) {
+        why_ = ec.message();
+      }
+      return;
+    }
+    if (!ws_.got_text()) {
+      refuse(websocket::close_code::policy_error, "binary messages from the client are not part of the protocol");
+      return;
+    }
+    const std::string text = beast::buffers_to_string(rbuf_.data());
+    rbuf_.consume(rbuf_.size());
+    if (auto why = cursor_.on_message(text)) {
+      refuse(websocket::close_code::policy_error, *why);
+      return;
+    }
+    read();
+    pump();
+  }
+
+  void refuse(websocket::close_code code, const std::string& why) {
+    pending_error_ = json{{"type", "error"}, {"error", "bad message"}, {"detail", why}}.dump();
+    close_with(code, why);
+  }
+
+  void close_with(websocket::close_code code, std::string why) {
+    if (closing_) return;
+    closing_ = true;
+    close_code_ = uint16_t(code);
+    why_ = why;
+    if (why.size() > 123) why.resize(123);  // a close frame's reason is at most 123 bytes
+    close_reason_ = websocket::close_reason(code, why);
+    pump();
+  }
+
+  void pump() {
+    if (writing_ || close_started_ || !opened_) return;
+    if (!pending_error_.empty()) {
+      out_ = StreamCursor::Message{};
+      out_->text = std::move(pending_error_);
+      pending_error_.clear();
+    } else if (closing_) {
+      close_started_ = true;
+      ws_.async_close(close_reason_, beast::bind_front_handler(&WebSocketSession::on_close, shared_from_this()));
+      return;
+    } else {
+      out_ = cursor_.next();
+      if (!out_) return;  // paused or done: a client message or stop() will pump again
+    }
+    writing_ = true;
+    auto done = beast::bind_front_handler(&WebSocketSession::on_write, shared_from_this());
+    if (out_->binary) {
+      ws_.binary(true);
+      const std::array<net::const_buffer, 2> bufs = {net::buffer(out_->header), net::buffer(out_->payload.data(), out_->payload.size())};
+      ws_.async_write(bufs, std::move(done));
+    } else {
+      ws_.text(true);
+      ws_.async_write(net::buffer(out_->text), std::move(done));
+    }
+  }
+
+  void on_write(beast::error_code ec, size_t n) {
+    writing_ = false;
+    if (ec) {
+      if (why_.empty()) why_ = "write failed: " + ec.message();
+      return;
+    }
+    bytes_sent_ += n;
+    srv_.metrics().ws_sent(n, out_->records, out_->records > 0);
+    if (out_->base) srv_.metrics().ws_time_to_base(seconds_since(start_));
+    out_.reset();
+    pump();
+  }
+
+  void on_close(beast::error_code ec) {
+    if (ec && why_.empty()) why_ = "close failed: " + ec.message();
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  Server& srv_;
+  ConnectionSlot slot_;
+  const Dataset& d_;
+  StreamCursor cursor_;
+  std::string remote_;
+  beast::flat_buffer rbuf_;
+  std::optional<StreamCursor::Message> out_;
+  std::string pending_error_;
+  websocket::close_reason close_reason_;
+  bool opened_ = false, writing_ = false, closing_ = false, close_started_ = false;
+  Clock::time_point start_;
+  uint64_t bytes_sent_ = 0;
+  uint16_t close_code_ = 0;
+  std::string why_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// HTTP session: keep-alive requests one at a time. Waiting for a request's first byte is bounded by
+// the keep-alive timeout; from that byte, the whole head (and body) must arrive within the request
+// timeout — a slowloris client dripping a header line a second is cut off there.
+
+class HttpSession : public Session, public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(tcp::socket&& socket, Server& srv, ConnectionSlot slot, bool over_limit)
+      : stream_(std::move(socket)), srv_(srv), slot_(std::move(slot)), over_limit_(over_limit) {
+    beast::error_code ec;
+    const auto ep = stream_.socket().remote_endpoint(ec);
+    if (!ec) remote_ = ep.address().to_string() + ":" + std::to_string(ep.port());
+  }
+  ~HttpSession() override { srv_.remove(this); }
+
+  void start() {
+    srv_.add(shared_from_this());
+    net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::wait_for_request, shared_from_this()));
+  }
+
+  void stop() override {
+    net::post(stream_.get_executor(), [self = shared_from_this()] {
+      self->stop_requested_ = true;
+      if (self->idle_) self->close();  // between requests: nothing to finish
+    });
+  }
+
+ private:
+  void wait_for_request() {
+    if (stop_requested_) return close();
+    if (buffer_.size() > 0) return read_request();  // pipelined bytes already here
+    idle_ = true;
+    stream_.expires_after(first_ ? srv_.cfg().request_timeout : srv_.cfg().keepalive_timeout);
+    stream_.async_read_some(buffer_.prepare(4096), beast::bind_front_handler(&HttpSession::on_first_bytes, shared_from_this()));
+  }
+
+  void on_first_bytes(beast::error_code ec, size_t n) {
+    idle_ = false;
+    if (ec) return close();  // closed by the client, timed out idle, or stopped
+    buffer_.commit(n);
+    read_request();
+  }
+
+  void read_request() {
+    first_ = false;
+    parser_.emplace();
+    parser_->header_limit(uint32_t(srv_.cfg().header_limit));
+    parser_->body_limit(srv_.cfg().body_limit);
+    stream_.expires_after(srv_.cfg().request_timeout);
+    http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+  }
+
+  void on_read(beast::error_code ec, size_t) {
+    start_ = Clock::now();
+    if (ec == beast::error::timeout) {
+      // tcp_stream has closed the socket: a response would not get through.
+      log_json({{"type", "http"}, {"remote", remote_}, {"error", "request timeout"},
+                {"detail", "request head not complete within " + std::to_string(srv_.cfg().request_timeout.count()) + " ms"}});
+      return;
+    }
+    if (ec == http::error::end_of_stream || ec == net::error::operation_aborted || ec == net::error::connection_reset) return close();
+    if (ec == http::error::header_limit)
+      return fail(431, "request header fields too large",
+                  "the request line and headers must fit in " + std::to_string(srv_.cfg().header_limit) + " bytes");
+    if (ec == http::error::body_limit)
+      return fail(413, "payload too large", "request bodies are limited to " + std::to_string(srv_.cfg().body_limit) + " bytes");
+    if (ec && ec.category() == http::make_error_code(http::error::bad_target).category())
+      return fail(400, "bad request", "malformed HTTP request: " + ec.message());
+    if (ec) return close();
+
+    auto& req = parser_->get();
+    method_ = std::string(req.method_string());
+    target_ = std::string(req.target());
+    head_ = req.method() == http::verb::head;
+    keep_alive_ = req.keep_alive();
+    if (over_limit_) {
+      srv_.metrics().connections_rejected++;
+      HttpResponse r = error_response(503, "too many connections",
+                                      "the server is at --max-connections " + std::to_string(srv_.cfg().max_connections) + "; retry shortly");
+      r.headers.emplace_back("Retry-After", "1");
+      r.close = true;
+      return write(std::move(r));
+    }
+    if (srv_.stopping()) {
+      HttpResponse r = error_response(503, "shutting down", "the server is stopping");
+      r.close = true;
+      return write(std::move(r));
+    }
+    const HttpRequest hr{method_, target_, std::string(req[http::field::if_none_match]), std::string(req[http::field::range]),
+                         std::string(req[http::field::accept_encoding])};
+    if (websocket::is_upgrade(req)) return upgrade(hr);
+    srv_.router().handle(hr, [self = shared_from_this()](HttpResponse r) {
+      // Possibly on a compute thread: back to this connection's strand.
+      net::dispatch(self->stream_.get_executor(), [self, r = std::move(r)]() mutable { self->write(std::move(r)); });
+    });
+  }
+
+  void upgrade(const HttpRequest& hr) {
+    auto target = srv_.router().stream_target(hr);
+    if (auto* err = std::get_if<HttpResponse>(&target)) {
+      err->route = "stream";
+      err->close = true;
+      return write(std::move(*err));
+    }
+    const auto& st = std::get<Router::StreamTarget>(target);
+    StreamStart start;
+    try {
+      start = parse_stream_query(*st.dataset, st.query);
+    } catch (const BadParameter& e) {
+      HttpResponse r = error_response(400, "bad parameter", e.detail);
+      r.route = "stream";
+      r.close = true;
+      return write(std::move(r));
+    }
+    srv_.metrics().observe_request("stream", 101, seconds_since(start_), 0);
+    auto ws = std::make_shared<WebSocketSession>(std::move(stream_), srv_, std::move(slot_), *st.dataset, start, remote_);
+    ws->run(parser_->release());
+  }
+
+  void fail(int status, std::string error, std::string detail) {
+    HttpResponse r = error_response(status, std::move(error), std::move(detail));
+    r.close = true;  // the rest of the stream cannot be trusted to be a request boundary
+    write(std::move(r));
+  }
+
+  void write(HttpResponse r) {
+    res_ = {};
+    res_.version(11);
+    res_.result(unsigned(r.status));
+    res_.set(http::field::server, "lodglobe/" LODGLOBE_VERSION);
+    if (!r.content_type.empty()) res_.set(http::field::content_type, r.content_type);
+    for (const auto& [k, v] : r.headers) res_.set(k, v);
+    res_.keep_alive(keep_alive_ && !r.close && !srv_.stopping() && !stop_requested_);
+    const bool bodiless = r.status == 304 || r.status == 204;
+    if (bodiless) {
+      bytes_ = 0;
+    } else if (head_) {
+      res_.content_length(r.size);  // what a GET would send; no body
+      bytes_ = 0;
+    } else {
+      res_.body() = beast::span<const char>(r.data, r.size);
+      res_.prepare_payload();
+      bytes_ = r.size;
+    }
+    keep_ = std::move(r.keep);
+    status_ = r.status;
+    route_ = r.route;
+    // Writing a large mesh to a slow reader takes a while; a reader that stops is still cut off.
+    stream_.expires_after(std::max<std::chrono::milliseconds>(std::chrono::seconds(30), srv_.cfg().request_timeout));
+    http::async_write(stream_, res_, beast::bind_front_handler(&HttpSession::on_write, shared_from_this()));
+  }
+
+  void on_write(beast::error_code ec, size_t) {
+    const double s = seconds_since(start_);
+    srv_.metrics().observe_request(route_, status_, s, bytes_);
+    log_json({{"type", "http"}, {"remote", remote_}, {"method", method_}, {"target", target_}, {"status", status_},
+              {"bytes", bytes_}, {"ms", std::round(s * 1e5) / 100}, {"route", route_}});
+    keep_.reset();
+    if (ec) return close();
+    if (!res_.keep_alive()) return close();
+    wait_for_request();
+  }
+
+  void close() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    stream_.close();
+  }
+
+  beast::tcp_stream stream_;
+  Server& srv_;
+  ConnectionSlot slot_;
+  const bool over_limit_;
+  std::string remote_ = "?";
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  http::response<http::span_body<const char>> res_;
+  std::shared_ptr<const void> keep_;  // owns what res_'s body points at until the write completes
+  std::string method_, target_, route_;
+  int status_ = 0;
+  uint64_t bytes_ = 0;
+  bool head_ = false, keep_alive_ = false, first_ = true, idle_ = false, stop_requested_ = false;
+  Clock::time_point start_;
+};
+
+// ---------------------------------------------------------------------------------------------
+
+unsigned pick_threads(unsigned t) { return t ? t : std::max(1u, std::thread::hardware_concurrency()); }
+
+Server::Server(const ServerConfig& cfg)
+    : cfg_(cfg),
+      threads_(pick_threads(cfg.threads)),
+      cache_(cfg.cache_bytes),
+      ioc_(int(threads_)),
+      compute_(threads_),
+      router_(catalog_, cache_, metrics_, RouterConfig{cfg.web_dir}, [this](std::function<void()> f) { net::post(compute_, std::move(f)); }),
+      acceptor_(net::make_strand(ioc_)),
+      signals_(ioc_, SIGINT, SIGTERM),
+      watchdog_(ioc_) {}
+
+int Server::run() {
+  beast::error_code ec;
+  std::string host = cfg_.host;
+  if (host == "localhost") host = "127.0.0.1";
+  if (host.empty() || host == "*") host = "0.0.0.0";
+  const auto address = net::ip::make_address(host, ec);
+  if (ec) throw InputError("--listen: '" + cfg_.host + "' is not an IP address (use e.g. 127.0.0.1:8080 or 0.0.0.0:8080)");
+  const tcp::endpoint ep(address, cfg_.port);
+  const std::string where = cfg_.host + ":" + std::to_string(cfg_.port);
+  if (acceptor_.open(ep.protocol(), ec); ec) throw InputError("cannot listen on " + where + ": " + ec.message());
+  acceptor_.set_option(net::socket_base::reuse_address(true), ec);
+  if (acceptor_.bind(ep, ec); ec) throw InputError("cannot listen on " + where + ": " + ec.message());
+  if (acceptor_.listen(net::socket_base::max_listen_connections, ec); ec) throw InputError("cannot listen on " + where + ": " + ec.message());
+  const auto bound = acceptor_.local_endpoint();
+  std::string shown = bound.address().to_string();
+  if (bound.address().is_v6()) shown = "[" + shown + "]";
+  const std::string url = "http://" + shown + ":" + std::to_string(bound.port()) + "/";
+  std::printf("lodglobe serve: listening on %s\n", url.c_str());
+  std::fflush(stdout);
+  log_json({{"type", "listen"}, {"url", url}, {"threads", threads_}, {"data", cfg_.data_dir.string()},
+            {"web", cfg_.web_dir ? cfg_.web_dir->string() : ""}, {"cache_bytes", cfg_.cache_bytes},
+            {"max_connections", cfg_.max_connections}});
+
+  // Load in the background: /healthz answers at once, /readyz turns 200 when the data is in.
+  net::post(compute_, [this] {
+    catalog_.load_dir(cfg_.data_dir);
+    metrics_.datasets_loaded = catalog_.all().size();
+    metrics_.datasets_failed = catalog_.failed();
+    catalog_.mark_ready();
+    log_json({{"type", "ready"}, {"datasets", catalog_.all().size()}, {"failed", catalog_.failed()}});
+  });
+  signals_.async_wait([this](beast::error_code e, int sig) {
+    if (!e) begin_shutdown(sig);
+  });
+  accept();
+
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < threads_; ++i) pool.emplace_back([this] { ioc_.run(); });
+  ioc_.run();
+  for (auto& t : pool) t.join();
+  compute_.stop();
+  compute_.join();
+  log_json({{"type", "exit"}, {"status", 0}});
+  return 0;
+}
+
+void Server::accept() {
+  acceptor_.async_accept(net::make_strand(ioc_), beast::bind_front_handler(&Server::on_accept, this));
+}
+
+void Server::on_accept(beast::error_code ec, tcp::socket socket) {
+  if (ec) {
+    if (ec == net::error::operation_aborted || stopping_) return;
+    log_json({{"type", "accept"}, {"error", ec.message()}});  // e.g. EMFILE: keep accepting
+  } else {
+    const int64_t open = metrics_.connections_open.load(), rejecting = over_limit_.load();
+    const int64_t max = int64_t(cfg_.max_connections);
+    if (open + rejecting >= 2 * max + 16) {
+      // Beyond even the 503 budget: drop without a word rather than spend memory on a flood.
+      metrics_.connections_rejected++;
+      beast::error_code ignore;
+      socket.close(ignore);
+    } else if (open >= max) {
+      std::make_shared<HttpSession>(std::move(socket), *this, ConnectionSlot(&over_limit_), true)->start();
+    } else {
+      std::make_shared<HttpSession>(std::move(socket), *this, ConnectionSlot(&metrics_.connections_open), false)->start();
+    }
+  }
+  if (!stopping_) accept();
+}
+
+void Server::begin_shutdown(int signal) {
+  stopping_ = true;
+  const auto deadline = Clock::now() + cfg_.shutdown_timeout;
+  log_json({{"type", "shutdown"}, {"signal", signal == SIGTERM ? "SIGTERM" : "SIGINT"}, {"sessions", session_count()},
+            {"deadline_ms", cfg_.shutdown_timeout.count()}});
+  net::post(acceptor_.get_executor(), [this] {
+    beast::error_code ec;
+    acceptor_.close(ec);
+  });
+  std::vector<std::shared_ptr<Session>> live;
+  {
+    std::lock_guard g(mu_);
+    for (auto& [p, w] : sessions_)
+      if (auto s = w.lock()) live.push_back(std::move(s));
+  }
+  for (auto& s : live) s->stop();
+  live.clear();
+  watch_shutdown(deadline);
+}
+
+void Server::watch_shutdown(Clock::time_point deadline) {
+  watchdog_.expires_after(std::chrono::milliseconds(20));
+  watchdog_.async_wait([this, deadline](beast::error_code) {
+    const size_t left = session_count();
+    if (left == 0 || Clock::now() >= deadline) {
+      if (left) log_json({{"type", "shutdown"}, {"warning", "deadline passed"}, {"sessions_dropped", left}});
+      ioc_.stop();
+      return;
+    }
+    watch_shutdown(deadline);
+  });
+}
+
+}  // namespace
+
+int run_server(const ServerConfig& config) {
+  Server server(config);
+  return server.run();
+}
+
+}  // namespace lodglobe::serve

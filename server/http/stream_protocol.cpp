@@ -1,0 +1,147 @@
+#include "stream_protocol.hpp"
+
+#include <algorithm>
+
+namespace lodglobe::serve {
+
+using nlohmann::json;
+
+std::array<uint8_t, kFrameHeaderBytes> frame_header(uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count) {
+  std::array<uint8_t, kFrameHeaderBytes> h{};
+  auto put32 = [&](size_t at, uint32_t v) {
+    for (int i = 0; i < 4; ++i) h[at + size_t(i)] = uint8_t(v >> (8 * i));
+  };
+  h[0] = type;
+  h[1] = kFrameVersion;
+  h[2] = uint8_t(kFrameHeaderBytes);
+  h[3] = 0;
+  put32(4, chunk);
+  put32(8, first_record);
+  put32(12, record_count);
+  return h;
+}
+
+StreamStart parse_stream_query(const Dataset& d, const std::vector<std::pair<std::string, std::string>>& query) {
+  StreamStart s;
+  s.target_vertices = d.n();
+  bool have_target = false, have_base = false;
+  for (const auto& [k, v] : query) {
+    if (k == "vertices" || k == "error" || k == "fraction") {
+      if (have_target) throw BadParameter{"give only one of vertices, error, fraction"};
+      have_target = true;
+      s.target_vertices = resolve_vertices(d, k, v);
+    } else if (k == "from") {
+      const bool digits = !v.empty() && v.size() < 20 && std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
+      if (!digits || std::stoull(v) > d.records())
+        throw BadParameter{"from must be a record index from 0 to " + std::to_string(d.records()) + "; got '" + v + "'"};
+      s.from_record = std::stoull(v);
+    } else if (k == "base") {
+      if (v != "0" && v != "1") throw BadParameter{"base must be 0 or 1"};
+      have_base = true;
+      s.send_base = v == "1";
+    } else {
+      throw BadParameter{"unknown parameter '" + k + "'; valid: vertices, error, fraction, from, base"};
+    }
+  }
+  if (!have_base) s.send_base = s.from_record == 0;
+  return s;
+}
+
+StreamCursor::StreamCursor(const Dataset& d, StreamStart start) : d_(d), base_pending_(start.send_base) {
+  set_target(start.target_vertices);
+  set_from(start.from_record);
+}
+
+void StreamCursor::set_target(uint64_t vertices) {
+  target_ = vertices;
+  const LodFile& f = d_.lod->file();
+  // The chunk holding record target - m - 1 is the last one needed; none when the base suffices.
+  stop_chunk_ = vertices <= d_.m() ? 0 : f.chunk_of_record(vertices - d_.m() - 1) + 1;
+  done_sent_ = false;
+}
+
+void StreamCursor::set_from(uint64_t record) {
+  const LodFile& f = d_.lod->file();
+  next_chunk_ = record >= f.record_count() ? f.chunk_count() : f.chunk_of_record(record);
+  done_sent_ = false;
+}
+
+std::optional<StreamCursor::Message> StreamCursor::next() {
+  const LodFile& f = d_.lod->file();
+  Message msg;
+  if (!hello_sent_) {
+    hello_sent_ = true;
+    json hello = d_.hello;
+    hello["target_vertices"] = target_;
+    hello["first_chunk"] = next_chunk_;
+    hello["base"] = base_pending_;
+    msg.text = hello.dump();
+    return msg;
+  }
+  if (base_pending_) {
+    base_pending_ = false;
+    msg.binary = msg.base = true;
+    msg.header = frame_header(kFrameBase, kNoChunk, 0, 0);
+    msg.payload = f.base_bytes();
+    return msg;
+  }
+  if (paused_) return std::nullopt;
+  if (next_chunk_ < stop_chunk_) {
+    const ChunkInfo& c = f.chunk(next_chunk_);
+    msg.binary = true;
+    msg.header = frame_header(kFrameRecords, uint32_t(next_chunk_), c.first_record, c.record_count);
+    msg.payload = f.chunk_bytes(next_chunk_);
+    msg.records = c.record_count;
+    records_sent_ += c.record_count;
+    chunks_sent_++;
+    next_chunk_++;
+    return msg;
+  }
+  if (done_sent_) return std::nullopt;
+  done_sent_ = true;
+  const uint64_t next_record = next_chunk_ < f.chunk_count() ? f.chunk(next_chunk_).first_record : f.record_count();
+  msg.done = true;
+  msg.text = json{{"type", "done"},
+                  {"target_vertices", target_},
+                  {"next_chunk", next_chunk_},
+                  {"next_record", next_record},
+                  {"vertices", d_.m() + next_record},
+                  {"records_sent", records_sent_}}
+                 .dump();
+  return msg;
+}
+
+std::optional<std::string> StreamCursor::on_message(std::string_view text) {
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return "messages must be JSON objects";
+  if (j.contains("type")) {
+    const json& t = j["type"];
+    if (t == "pause") paused_ = true;
+    else if (t == "resume") paused_ = false;
+    else return "unknown message type " + t.dump() + "; valid: pause, resume (or a target or from message)";
+    return std::nullopt;
+  }
+  if (j.contains("target")) {
+    const json& t = j["target"];
+    if (!t.is_object() || t.size() != 1) return R"(target must be {"vertices": N}, {"error": E} or {"fraction": F})";
+    const std::string kind = t.begin().key();
+    const json& value = t.begin().value();
+    if (!value.is_number()) return "target." + kind + " must be a number";
+    try {
+      set_target(resolve_vertices(d_, kind, value.get<double>()));
+    } catch (const BadParameter& e) {
+      return e.detail;
+    }
+    return std::nullopt;
+  }
+  if (j.contains("from")) {
+    const json& k = j["from"];
+    if (!k.is_number_integer() || k.get<int64_t>() < 0 || k.get<uint64_t>() > d_.records())
+      return "from must be a record index from 0 to " + std::to_string(d_.records());
+    set_from(k.get<uint64_t>());
+    return std::nullopt;
+  }
+  return R"(unknown message; valid: {"target": {...}}, {"from": K}, {"type": "pause"}, {"type": "resume"})";
+}
+
+}  // namespace lodglobe::serve

@@ -1,0 +1,74 @@
+// The WebSocket stream protocol (server/README.md, "Streaming protocol"), without sockets: what the
+// server sends next and what a client message changes. websocket_session (net.cpp) only pumps it:
+// one message at a time, the next asked for only when the previous write has completed, so a
+// session never holds more than one message (binary ones point into the memory mapping).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "catalog.hpp"
+
+namespace lodglobe::serve {
+
+// Binary message header, little endian, 16 bytes, followed by the payload:
+//   u8 type (1 base mesh, 2 record batch) | u8 version (1) | u16 header bytes (16)
+//   u32 chunk index (0xffffffff for the base) | u32 first record | u32 record count
+constexpr uint8_t kFrameBase = 1, kFrameRecords = 2, kFrameVersion = 1;
+constexpr size_t kFrameHeaderBytes = 16;
+constexpr uint32_t kNoChunk = 0xffffffffu;
+
+std::array<uint8_t, kFrameHeaderBytes> frame_header(uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count);
+
+struct StreamStart {
+  uint64_t target_vertices = 0;  // stop after the chunk holding record target - m - 1
+  uint64_t from_record = 0;      // first chunk sent: the one holding this record
+  bool send_base = true;
+};
+// The connect-time query: vertices=N | error=E | fraction=F (default: n), from=K (0 to records;
+// the client already has the base and records before K, so the base is skipped unless base=1).
+// Throws BadParameter.
+StreamStart parse_stream_query(const Dataset& d, const std::vector<std::pair<std::string, std::string>>& query);
+
+class StreamCursor {
+ public:
+  StreamCursor(const Dataset& d, StreamStart start);
+
+  struct Message {
+    bool binary = false;
+    std::string text;                                  // text messages
+    std::array<uint8_t, kFrameHeaderBytes> header{};   // binary: header, then payload
+    std::span<const uint8_t> payload;                  // into the data set's mapping
+    uint64_t records = 0;
+    bool base = false, done = false;
+    size_t bytes() const { return binary ? header.size() + payload.size() : text.size(); }
+  };
+  // The next message to send, or nullopt when there is nothing to send (paused, or done until the
+  // client moves the target or resumes from elsewhere).
+  std::optional<Message> next();
+
+  // A text message from the client. nullopt: applied. Otherwise the reason it is refused (the
+  // session sends an error message with it and closes with 1008 policy violation).
+  std::optional<std::string> on_message(std::string_view text);
+
+  uint64_t records_sent() const { return records_sent_; }
+  uint64_t chunks_sent() const { return chunks_sent_; }
+  uint64_t target_vertices() const { return target_; }
+
+ private:
+  void set_target(uint64_t vertices);
+  void set_from(uint64_t record);
+
+  const Dataset& d_;
+  uint64_t target_ = 0;
+  size_t next_chunk_ = 0, stop_chunk_ = 0;
+  bool hello_sent_ = false, base_pending_ = true, paused_ = false, done_sent_ = false;
+  uint64_t records_sent_ = 0, chunks_sent_ = 0;
+};
+
+}  // namespace lodglobe::serve
