@@ -54,12 +54,15 @@ std::shared_ptr<Dataset> describe(const std::string& id, const std::string& path
                 {"chunk_count", f.chunk_count()},
                 {"chunk_records", d->chunk_records},
                 {"bytes", f.bytes().size()},
+                {"fingerprint", d->fingerprint},
                 {"links",
-                 {{"self", base}, {"mesh", base + "/mesh"}, {"base", base + "/base"}, {"chunks", base + "/chunks/{i}"},
+                 {{"self", base}, {"mesh", base + "/mesh"}, {"base", base + "/base?v=" + d->fingerprint}, {"chunks", base + "/chunks/{i}?v=" + d->fingerprint},
                   {"stream", base + "/stream"}}}};
   json detail = d->summary;
   detail["base_bytes"] = f.base_bytes().size();
-  detail["metadata"] = f.metadata();  // the error curve is in here, as the builder wrote it
+  detail["error_curve"] = f.metadata().value("error_curve", json::array());  // [{vertices, relative_l2}]
+  detail["metadata"] = f.metadata();
+  detail["fingerprint"] = d->fingerprint;
   detail["chunks"] = chunks;
   d->detail_json = detail.dump();
   d->hello = {{"type", "hello"},

@@ -431,7 +431,7 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
               {"bytes", bytes_}, {"ms", std::round(s * 1e5) / 100}, {"route", route_}});
     keep_.reset();
     if (ec) return close();
-    if (!res_.keep_alive()) return close();
+    if (!res_.keep_alive()) return linger_close();
     wait_for_request();
   }
 
@@ -439,6 +439,27 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     beast::error_code ec;
     stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
     stream_.close();
+  }
+
+  // After a response that ends the connection: stop sending, then read and drop what the client
+  // is still sending for a moment before closing. Closing with unread bytes makes the kernel send
+  // a reset, which can destroy our error response (413, 431) before the client has read it.
+  void linger_close() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return stream_.close();
+    buffer_.clear();
+    drained_ = 0;
+    drain();
+  }
+  void drain() {
+    stream_.expires_after(std::chrono::seconds(1));
+    stream_.async_read_some(buffer_.prepare(16 * 1024), [self = shared_from_this()](beast::error_code ec, size_t n) {
+      self->buffer_.clear();
+      self->drained_ += n;
+      if (ec || self->drained_ > (1u << 20)) return self->stream_.close();
+      self->drain();
+    });
   }
 
   beast::tcp_stream stream_;
@@ -453,6 +474,7 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   std::string method_, target_, route_;
   int status_ = 0;
   uint64_t bytes_ = 0;
+  size_t drained_ = 0;
   bool head_ = false, keep_alive_ = false, first_ = true, idle_ = false, stop_requested_ = false;
   Clock::time_point start_;
 };

@@ -56,13 +56,23 @@ void StreamCursor::set_target(uint64_t vertices) {
   target_ = vertices;
   const LodFile& f = d_.lod->file();
   // The chunk holding record target - m - 1 is the last one needed; none when the base suffices.
-  stop_chunk_ = vertices <= d_.m() ? 0 : f.chunk_of_record(vertices - d_.m() - 1) + 1;
+  // The full resolution also takes the chunks after the last record (v1: the final corrections).
+  if (vertices >= d_.n()) stop_chunk_ = f.chunk_count();
+  else if (vertices <= d_.m()) stop_chunk_ = 0;
+  else stop_chunk_ = f.chunk_of_record(vertices - d_.m() - 1) + 1;
   done_sent_ = false;
 }
 
 void StreamCursor::set_from(uint64_t record) {
   const LodFile& f = d_.lod->file();
-  next_chunk_ = record >= f.record_count() ? f.chunk_count() : f.chunk_of_record(record);
+  if (record < f.record_count()) {
+    next_chunk_ = f.chunk_of_record(record);
+  } else {  // every record is there: what follows them (v1: the final corrections chunk)
+    next_chunk_ = f.chunk_count();
+    while (next_chunk_ > 0 && f.chunk(next_chunk_ - 1).first_record >= f.record_count() &&
+           f.chunk(next_chunk_ - 1).record_count == 0)
+      --next_chunk_;
+  }
   done_sent_ = false;
 }
 

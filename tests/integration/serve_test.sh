@@ -1,0 +1,211 @@
+#!/usr/bin/env bash
+# `lodglobe serve` end to end over real sockets on 127.0.0.1: the HTTP API with curl, the WebSocket
+# stream with serve_client (decoded and compared with LodDataset::mesh_at), limits, bad input,
+# path traversal, slowloris, max connections, environment variables, SIGTERM.
+#   serve_test.sh LODGLOBE SERVE_CLIENT
+set -uo pipefail
+LODGLOBE="$1"
+CLIENT="$2"
+DATA=/usr/share/ferret-vis/data
+WORK="$(mktemp -d)"
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null; done
+  rm -rf "$WORK"
+}
+trap cleanup EXIT
+failures=0
+pass=0
+check() {  # check NAME CONDITION...
+  local name="$1"; shift
+  if "$@"; then pass=$((pass + 1)); else echo "FAIL: $name"; failures=$((failures + 1)); fi
+}
+# get URL [curl args...]: body in $WORK/body, headers in $WORK/headers, status in $code
+get() {
+  local url="$1"; shift
+  code=$(curl -s -o "$WORK/body" -D "$WORK/headers" -w '%{http_code}' "$@" "$URL${url#/}")
+}
+header() { grep -i "^$1:" "$WORK/headers" | head -1 | cut -d' ' -f2- | tr -d '\r'; }
+is_error_json() {  # the body is {"error": ..., "detail": ...}
+  grep -q '"error":' "$WORK/body" && grep -q '"detail":' "$WORK/body"
+}
+# start_server LOG [args...]: sets SPID and URL once it listens and is ready
+start_server() {
+  local log="$1"; shift
+  "$LODGLOBE" serve "$@" >"$log.out" 2>"$log" &
+  SPID=$!
+  PIDS+=("$SPID")
+  for _ in $(seq 100); do
+    URL=$(sed -n 's/^lodglobe serve: listening on //p' "$log.out")
+    [ -n "$URL" ] && curl -sf "${URL}readyz" >/dev/null && return 0
+    sleep 0.1
+  done
+  echo "FAIL: server did not start: $(cat "$log")"; exit 1
+}
+# stop_server PID SECONDS: SIGTERM, exit status 0 within SECONDS
+stop_server() {
+  local pid="$1" limit="$2" t0 rc
+  t0=$(date +%s.%N)
+  kill -TERM "$pid"
+  wait "$pid"; rc=$?
+  local dt; dt=$(echo "$(date +%s.%N) - $t0" | bc)
+  echo "  SIGTERM: exit $rc after ${dt} s"
+  [ "$rc" -eq 0 ] && [ "$(echo "$dt < $limit" | bc)" -eq 1 ]
+}
+
+# A tiny data set (etopo20 on the level-5 icosphere), a broken file beside it, a web root.
+mkdir -p "$WORK/data" "$WORK/web/js"
+"$LODGLOBE" build --grid "$DATA/etopo20.cdf" --icosphere 5 --keep-isovalue 0 --base-vertices 500 \
+  --chunk-records 1024 --quiet --out "$WORK/data/tiny.lod" >/dev/null 2>&1 ||
+  "$LODGLOBE" build --grid "$DATA/etopo20.cdf" --icosphere 5 --keep-isovalue 0 --base-vertices 500 \
+    --quiet --out "$WORK/data/tiny.lod" >/dev/null
+check "build the tiny data set" test -s "$WORK/data/tiny.lod"
+echo "not a lod file" >"$WORK/data/broken.lod"
+echo '<!doctype html><title>globe</title>' >"$WORK/web/index.html"
+echo 'export const x = 1;' >"$WORK/web/js/app.mjs"
+printf '\0asm\1\0\0\0' >"$WORK/web/refiner.wasm"
+echo 'secret' >"$WORK/secret.txt"
+ln -s "$WORK/secret.txt" "$WORK/web/link.txt"
+
+start_server "$WORK/log" --data "$WORK/data" --listen 127.0.0.1:0 --web "$WORK/web" --threads 2 \
+  --request-timeout 1 --shutdown-timeout 3 --cache-mb 16
+MAIN_PID=$SPID
+HOST=127.0.0.1
+PORT=$(echo "$URL" | sed 's/.*:\([0-9]*\)\/$/\1/')
+echo "server at $URL"
+
+get /healthz; check "healthz 200" [ "$code" = 200 ]
+get /readyz; check "readyz 200 when loaded" [ "$code" = 200 ]
+check "the broken file is logged with the reason" grep -q '"status":"skipped".*broken.lod.*"reason"' "$WORK/log"
+get /api/v1/datasets
+check "list: 200 JSON" [ "$code" = 200 ]
+check "list has tiny, not broken" bash -c "grep -q '\"id\":\"tiny\"' '$WORK/body' && ! grep -q broken '$WORK/body'"
+get /api/v1/datasets/tiny
+check "detail 200" [ "$code" = 200 ]
+check "detail has the error curve" grep -q '"error_curve":\[{' "$WORK/body"
+N=$(sed 's/.*"n":\([0-9]*\).*/\1/' "$WORK/body")
+M=$(sed 's/.*"m":\([0-9]*\).*/\1/' "$WORK/body")
+echo "  tiny: n = $N, m = $M"
+get /api/v1/datasets/nope
+check "unknown id: 404 JSON" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body' && grep -q 'served: tiny' '$WORK/body'"
+get /api/v1/nothing; check "unknown API path: 404" [ "$code" = 404 ]
+
+# /mesh = lodglobe extract, byte for byte.
+for V in "$M" $(((M + N) / 2)) "$N"; do
+  "$LODGLOBE" extract "$WORK/data/tiny.lod" --vertices "$V" --out "$WORK/x-$V.ply" >/dev/null
+  get "/api/v1/datasets/tiny/mesh?vertices=$V&format=ply"
+  check "mesh ply at $V: 200" [ "$code" = 200 ]
+  check "mesh ply at $V equals lodglobe extract" cmp -s "$WORK/body" "$WORK/x-$V.ply"
+done
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=ply"
+check "mesh Content-Length" [ "$(header Content-Length)" = "$(stat -c %s "$WORK/x-$M.ply")" ]
+check "mesh Content-Type" [ -n "$(header Content-Type)" ]
+ETAG=$(header ETag)
+check "mesh ETag" [ -n "$ETAG" ]
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=ply" -H "If-None-Match: $ETAG"
+check "If-None-Match: 304" [ "$code" = 304 ]
+check "304 has no body" [ ! -s "$WORK/body" ]
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=ply" -H "Accept-Encoding: gzip"
+check "gzip on request" [ "$(header Content-Encoding)" = gzip ]
+check "gzip body decodes to the PLY" bash -c "gzip -dc '$WORK/body' | cmp -s - '$WORK/x-$M.ply'"
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=json" --compressed
+check "json mesh: 200, decoded by curl" bash -c "[ $code = 200 ] && grep -q '\"vertex_count\":$M' '$WORK/body'"
+get "/api/v1/datasets/tiny/mesh?fraction=0.5&format=ply"
+check "fraction: 200 and the count in a header" bash -c "[ $code = 200 ] && [ -n '$(header X-Lodglobe-Vertices)' ]"
+get "/api/v1/datasets/tiny/mesh?error=0.05&format=ply"
+check "error target: 200" [ "$code" = 200 ]
+get "/api/v1/datasets/tiny/mesh?vertices=3&format=ply"
+check "vertices out of range: 400 with the valid range" bash -c "[ $code = 400 ] && grep -q '$M (base) to $N (full)' '$WORK/body'"
+get "/api/v1/datasets/tiny/mesh?vertices=abc"; check "vertices not a number: 400" [ "$code" = 400 ]
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=obj"
+check "unknown format: 400 listing the formats" bash -c "[ $code = 400 ] && grep -q 'ply' '$WORK/body'"
+get "/api/v1/datasets/tiny/mesh?format=ply"; check "no target: 400" [ "$code" = 400 ]
+get "/api/v1/datasets/tiny/mesh?vertices=$M&fraction=1"; check "two targets: 400" [ "$code" = 400 ]
+get "/api/v1/datasets/tiny/mesh?vertices=$M&colour=red"; check "unknown parameter: 400" bash -c "[ $code = 400 ] && $(declare -f is_error_json); WORK='$WORK' is_error_json"
+
+# The immutable pieces.
+get /api/v1/datasets/tiny/base
+check "base: 200" [ "$code" = 200 ]
+check "base: immutable" [ "$(header Cache-Control)" = "public, max-age=31536000, immutable" ]
+BETAG=$(header ETag)
+check "base: strong ETag" bash -c "[[ '$BETAG' == '\"'* ]]"
+BSIZE=$(stat -c %s "$WORK/body")
+get /api/v1/datasets/tiny/base -H "If-None-Match: $BETAG"; check "base: 304" [ "$code" = 304 ]
+get /api/v1/datasets/tiny/base -H "Range: bytes=0-9"
+check "base: Range 206" bash -c "[ $code = 206 ] && [ \$(stat -c %s '$WORK/body') = 10 ]"
+check "base: Content-Range" [ "$(header Content-Range)" = "bytes 0-9/$BSIZE" ]
+get /api/v1/datasets/tiny/base -H "Range: bytes=-5"
+check "base: suffix Range" bash -c "[ $code = 206 ] && [ \$(stat -c %s '$WORK/body') = 5 ]"
+get /api/v1/datasets/tiny/base -H "Range: bytes=99999999-"
+check "base: unsatisfiable Range 416" bash -c "[ $code = 416 ] && [ '$(header Content-Range)' = 'bytes */$BSIZE' ]"
+get /api/v1/datasets/tiny/chunks/0
+check "chunk 0: 200 immutable" bash -c "[ $code = 200 ] && [ '$(header Cache-Control)' = 'public, max-age=31536000, immutable' ]"
+get /api/v1/datasets/tiny/chunks/0 -H "Range: bytes=4-"
+check "chunk 0: open Range 206" [ "$code" = 206 ]
+get /api/v1/datasets/tiny/chunks/99999; check "chunk out of range: 404" [ "$code" = 404 ]
+get /api/v1/datasets/tiny/chunks/x; check "chunk not a number: 400" [ "$code" = 400 ]
+get "/api/v1/datasets/tiny/chunks/0?v=deadbeef"; check "stale version: 404" [ "$code" = 404 ]
+get /api/v1/datasets/tiny/stream; check "stream without upgrade: 426" [ "$code" = 426 ]
+
+# Methods and limits.
+get /api/v1/datasets -X DELETE
+check "DELETE: 405 with Allow" bash -c "[ $code = 405 ] && [ '$(header Allow)' = 'GET, HEAD' ]"
+get /api/v1/datasets -I; check "HEAD: 200" [ "$code" = 200 ]
+get /healthz -H "X-Big: $(head -c 12000 /dev/zero | tr '\0' a)"
+check "oversize header: 431 JSON" bash -c "[ $code = 431 ] && grep -q '\"error\"' '$WORK/body'"
+head -c 40000 /dev/zero | tr '\0' a >"$WORK/big"
+get /healthz -X POST -H "Expect:" --data-binary @"$WORK/big"
+check "oversize body: 413 JSON" bash -c "[ $code = 413 ] && grep -q '\"error\"' '$WORK/body'"
+
+# Static files.
+get /; check "index at /" bash -c "[ $code = 200 ] && [[ '$(header Content-Type)' == text/html* ]]"
+get /js/app.mjs; check ".mjs is text/javascript" bash -c "[[ '$(header Content-Type)' == text/javascript* ]]"
+get /refiner.wasm; check ".wasm is application/wasm" [ "$(header Content-Type)" = application/wasm ]
+get /missing.js; check "missing static: 404 JSON" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body'"
+for p in "/../secret.txt" "/js/../../secret.txt" "/%2e%2e/secret.txt" "/js/%2E%2E/%2e%2e/secret.txt" "/..%2fsecret.txt" "/link.txt" "/%5c..%5csecret.txt"; do
+  get "$p" --path-as-is
+  check "path traversal refused: $p ($code)" bash -c "[ $code != 200 ] && ! grep -q secret '$WORK/body'"
+done
+printf 'GET /../secret.txt HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n' >"$WORK/raw"
+check "raw ../ request refused" bash -c "! curl -s --path-as-is '${URL}../secret.txt' | grep -q secret"
+
+# The stream, decoded and compared with mesh_at.
+"$CLIENT" stream-checks "$HOST" "$PORT" tiny "$WORK/data/tiny.lod" >"$WORK/ws.out" 2>&1
+check "websocket stream checks ($(tail -1 "$WORK/ws.out"))" [ $? -eq 0 ]
+grep FAIL "$WORK/ws.out"
+"$CLIENT" slowloris "$HOST" "$PORT" 2.5 >"$WORK/slow.out" 2>&1
+check "slowloris cut off after the request timeout ($(cat "$WORK/slow.out"))" [ $? -eq 0 ]
+
+get /metrics
+check "metrics: requests by route and status" grep -q 'lodglobe_http_requests_total{route="mesh",status="200"}' "$WORK/body"
+check "metrics: latency histogram" grep -q 'lodglobe_http_request_duration_seconds_bucket{route="mesh",le="+Inf"}' "$WORK/body"
+check "metrics: cache hits and misses" bash -c "grep -q '^lodglobe_mesh_cache_hits_total [1-9]' '$WORK/body' && grep -q '^lodglobe_mesh_cache_misses_total [1-9]' '$WORK/body'"
+check "metrics: websocket sessions and records" bash -c "grep -q '^lodglobe_ws_sessions_open ' '$WORK/body' && grep -q '^lodglobe_ws_records_sent_total [1-9]' '$WORK/body'"
+check "log: one JSON line per request" grep -q '"type":"http".*"route":"mesh".*' "$WORK/log"
+check "log: one JSON line per session" grep -q '"type":"ws".*"close_code":1009' "$WORK/log"
+
+# A second server configured from the environment (flags win), at most 2 connections.
+LODGLOBE_DATA="$WORK/data" LODGLOBE_LISTEN=not-an-address LODGLOBE_MAX_CONNECTIONS=2 LODGLOBE_SHUTDOWN_TIMEOUT=3 \
+  start_server "$WORK/log2" --listen 127.0.0.1:0
+SECOND=$SPID
+P2=$(echo "$URL" | sed 's/.*:\([0-9]*\)\/$/\1/')
+check "configured from the environment, --listen wins" grep -q '"max_connections":2' "$WORK/log2"
+"$CLIENT" hold "$HOST" "$P2" tiny >"$WORK/hold1.out" 2>&1 & H1=$!
+"$CLIENT" hold "$HOST" "$P2" tiny >"$WORK/hold2.out" 2>&1 & H2=$!
+for _ in $(seq 50); do
+  grep -q streaming "$WORK/hold1.out" 2>/dev/null && grep -q streaming "$WORK/hold2.out" 2>/dev/null && break
+  sleep 0.1
+done
+get /healthz
+check "503 at --max-connections, JSON" bash -c "[ $code = 503 ] && grep -q 'too many connections' '$WORK/body'"
+check "SIGTERM with streams open: exit 0 within the deadline" stop_server "$SECOND" 4.5
+wait "$H1"; r1=$?
+wait "$H2"; r2=$?
+check "open streams closed with 1001 going away ($(cat "$WORK/hold1.out" | tail -1))" [ "$r1" -eq 0 ] && [ "$r2" -eq 0 ]
+
+URL="http://$HOST:$PORT/"
+check "SIGTERM: main server exits 0" stop_server "$MAIN_PID" 4.5
+check "log: shutdown line" grep -q '"type":"shutdown"' "$WORK/log"
+
+echo "serve: $pass passed, $failures failed"
+[ "$failures" -eq 0 ]
