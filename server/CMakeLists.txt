@@ -17,9 +17,6 @@ add_library(lodglobe_serve STATIC
   http/stream_protocol.cpp
   http/net.cpp
 )
-if(NOT EXISTS ${PROJECT_SOURCE_DIR}/codec/src/lod_dataset.cpp)
-  target_sources(lodglobe_serve PRIVATE http/lod_pending.cpp)
-endif()
 target_include_directories(lodglobe_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/http)
 target_link_libraries(lodglobe_serve PUBLIC lodglobe_codec PRIVATE Boost::headers ZLIB::ZLIB Threads::Threads lodglobe_warnings)
 target_compile_definitions(lodglobe_serve PRIVATE LODGLOBE_VERSION="${PROJECT_VERSION}")

@@ -22,3 +22,11 @@ set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 600)
 if(LODGLOBE_BENCH)
   add_subdirectory(bench)
 endif()
+
+# `lodglobe serve` over real sockets: curl for HTTP, serve_client (Beast) for the WebSocket stream.
+find_package(Boost 1.74 REQUIRED)
+add_executable(serve_client integration/serve_client.cpp)
+target_link_libraries(serve_client PRIVATE lodglobe_codec Boost::headers lodglobe_warnings)
+add_test(NAME serve_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh
+         $<TARGET_FILE:lodglobe> $<TARGET_FILE:serve_client>)
+set_tests_properties(serve_end_to_end PROPERTIES TIMEOUT 300)
