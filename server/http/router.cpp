@@ -249,8 +249,7 @@ void Router::handle(const HttpRequest& req, std::function<void(HttpResponse)> do
   if (route == "dataset") {
     if (auto bad = check_params(split->query, {})) return finish(std::move(*bad));
     HttpResponse r;
-    r.keep = d->lod;  // the body is the Dataset's own string, alive as long as the data set
-    r.data = d->detail_json.data();
+    r.data = d->detail_json.data();  // the Dataset's own string: the catalog outlives every session
     r.size = d->detail_json.size();
     r.content_type = "application/json";
     r.headers.emplace_back("ETag", "\"d-" + d->fingerprint + "\"");
@@ -265,7 +264,11 @@ void Router::handle(const HttpRequest& req, std::function<void(HttpResponse)> do
   if (route == "stream")
     return finish(error_response(426, "upgrade required", "this is the WebSocket stream: connect with a WebSocket client"));
   if (route == "mesh") {
-    mesh(*d, req, split->query, [finish](HttpResponse r) mutable { finish(std::move(r)); });
+    // Possibly completed later, on a compute thread: own the continuation (finish refers to locals).
+    mesh(*d, req, split->query, [route, done = std::move(done)](HttpResponse r) {
+      r.route = route;
+      done(std::move(r));
+    });
     return;
   }
   // base and chunks: the immutable pieces. ?v=FINGERPRINT pins the version (the links carry it).
@@ -328,17 +331,17 @@ void Router::mesh(const Dataset& d, const HttpRequest& req, const Query& query, 
     return done(error_response(400, "bad parameter",
                                "give one of vertices=N (" + std::to_string(d.m()) + " to " + std::to_string(d.n()) +
                                    "), error=E (relative L2, >= 0) or fraction=F (0 to 1)"));
-  const std::string* fmt_name = find_param(query, "format");
-  const std::string name = fmt_name ? *fmt_name : "glb";
-  const auto fmt = find_mesh_format(name);
-  if (!fmt) return done(error_response(400, "bad parameter", "format must be one of " + mesh_format_names() + "; got '" + name + "'"));
-  if (!fmt->available) return done(error_response(501, "not implemented", "format " + name + " is not available in this build"));
   uint64_t n = 0;
   try {
     n = resolve_vertices(d, kind, *by);
   } catch (const BadParameter& e) {
     return done(error_response(400, "bad parameter", e.detail));
   }
+  const std::string* fmt_name = find_param(query, "format");
+  const std::string name = fmt_name ? *fmt_name : "glb";
+  const auto fmt = find_mesh_format(name);
+  if (!fmt) return done(error_response(400, "bad parameter", "format must be one of " + mesh_format_names() + "; got '" + name + "'"));
+  if (!fmt->available) return done(error_response(501, "not implemented", "format " + name + " is not available in this build"));
   const bool gz = fmt->compressible && accepts_gzip(req.accept_encoding);
   const std::string etag = "\"m-" + d.fingerprint + "-" + std::to_string(n) + "-" + fmt->name + (gz ? "-gz" : "") + "\"";
   HttpResponse head;

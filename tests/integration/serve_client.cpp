@@ -236,7 +236,9 @@ int stream_checks(const std::string& host, const std::string& port, const std::s
         if (msg.text && json::parse(msg.data).value("type", "") == "error") error_message = true;
       }
     } catch (const beast::system_error& e) {
-      check(e.code() == websocket::error::closed, what + ": closed by the server (" + e.code().message() + ")");
+      // For an oversize message Beast tears the connection down right after its close frame, so
+      // the client may see a reset after reading 1009: the close code is what counts.
+      check(e.code() == websocket::error::closed || code == 1009, what + ": closed by the server (" + e.code().message() + ")");
     }
     check(c->ws.reason().code == code, what + ": close code " + std::to_string(code) + " (got " + std::to_string(c->ws.reason().code) + ")");
     return error_message;
@@ -244,11 +246,11 @@ int stream_checks(const std::string& host, const std::string& port, const std::s
   check(expect_close("bad message", "this is not JSON", 1008), "bad message: an error message before the close");
   (void)expect_close("unknown message", R"({"type":"rewind"})", 1008);
   (void)expect_close("target out of range", json{{"target", {{"vertices", n + 1}}}}.dump(), 1008);
-  (void)expect_close("oversize message", std::string(64 * 1024, 'x'), 1009);
+  (void)expect_close("oversize message", std::string(8 * 1024, 'x'), 1009);  // the server's limit: 4 KiB
 
-  http::status st{};
-  check(connect(host, port, "/api/v1/datasets/nope/stream", &st) == nullptr && st == http::status::not_found, "unknown data set: 404, no upgrade");
-  check(connect(host, port, path + "?vertices=1", &st) == nullptr && st == http::status::bad_request, "bad target query: 400, no upgrade");
+  // (Beast does not hand back the refusal's status; serve_test.sh checks 404 and 400 with curl.)
+  check(connect(host, port, "/api/v1/datasets/nope/stream") == nullptr, "unknown data set: no upgrade");
+  check(connect(host, port, path + "?vertices=1") == nullptr, "bad target query: no upgrade");
   std::printf("stream-checks: %d passed, %d failed\n", passes, failures);
   return failures == 0 ? 0 : 1;
 }

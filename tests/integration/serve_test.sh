@@ -23,6 +23,7 @@ check() {  # check NAME CONDITION...
 # get URL [curl args...]: body in $WORK/body, headers in $WORK/headers, status in $code
 get() {
   local url="$1"; shift
+  rm -f "$WORK/body" "$WORK/headers"
   code=$(curl -s -o "$WORK/body" -D "$WORK/headers" -w '%{http_code}' "$@" "$URL${url#/}")
 }
 header() { grep -i "^$1:" "$WORK/headers" | head -1 | cut -d' ' -f2- | tr -d '\r'; }
@@ -76,7 +77,7 @@ echo "server at $URL"
 
 get /healthz; check "healthz 200" [ "$code" = 200 ]
 get /readyz; check "readyz 200 when loaded" [ "$code" = 200 ]
-check "the broken file is logged with the reason" grep -q '"status":"skipped".*broken.lod.*"reason"' "$WORK/log"
+check "the broken file is logged with the reason" bash -c "grep '\"status\":\"skipped\"' '$WORK/log' | grep broken.lod | grep -q '\"reason\"'"
 get /api/v1/datasets
 check "list: 200 JSON" [ "$code" = 200 ]
 check "list has tiny, not broken" bash -c "grep -q '\"id\":\"tiny\"' '$WORK/body' && ! grep -q broken '$WORK/body'"
@@ -171,18 +172,25 @@ check "raw ../ request refused" bash -c "! curl -s --path-as-is '${URL}../secret
 
 # The stream, decoded and compared with mesh_at.
 "$CLIENT" stream-checks "$HOST" "$PORT" tiny "$WORK/data/tiny.lod" >"$WORK/ws.out" 2>&1
-check "websocket stream checks ($(tail -1 "$WORK/ws.out"))" [ $? -eq 0 ]
+rc=$?
+check "websocket stream checks ($(tail -1 "$WORK/ws.out"))" [ $rc -eq 0 ]
 grep FAIL "$WORK/ws.out"
+WSH=(-H "Connection: Upgrade" -H "Upgrade: websocket" -H "Sec-WebSocket-Version: 13" -H "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==")
+get /api/v1/datasets/nope/stream "${WSH[@]}"
+check "stream of an unknown id: 404 JSON, no upgrade" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body'"
+get "/api/v1/datasets/tiny/stream?vertices=1" "${WSH[@]}"
+check "stream with a bad target: 400 with the valid range" bash -c "[ $code = 400 ] && grep -q '(base) to' '$WORK/body'"
 "$CLIENT" slowloris "$HOST" "$PORT" 2.5 >"$WORK/slow.out" 2>&1
-check "slowloris cut off after the request timeout ($(cat "$WORK/slow.out"))" [ $? -eq 0 ]
+rc=$?
+check "slowloris cut off after the request timeout ($(cat "$WORK/slow.out"))" [ $rc -eq 0 ]
 
 get /metrics
 check "metrics: requests by route and status" grep -q 'lodglobe_http_requests_total{route="mesh",status="200"}' "$WORK/body"
 check "metrics: latency histogram" grep -q 'lodglobe_http_request_duration_seconds_bucket{route="mesh",le="+Inf"}' "$WORK/body"
 check "metrics: cache hits and misses" bash -c "grep -q '^lodglobe_mesh_cache_hits_total [1-9]' '$WORK/body' && grep -q '^lodglobe_mesh_cache_misses_total [1-9]' '$WORK/body'"
 check "metrics: websocket sessions and records" bash -c "grep -q '^lodglobe_ws_sessions_open ' '$WORK/body' && grep -q '^lodglobe_ws_records_sent_total [1-9]' '$WORK/body'"
-check "log: one JSON line per request" grep -q '"type":"http".*"route":"mesh".*' "$WORK/log"
-check "log: one JSON line per session" grep -q '"type":"ws".*"close_code":1009' "$WORK/log"
+check "log: one JSON line per request" bash -c "grep '\"type\":\"http\"' '$WORK/log' | grep -q '\"route\":\"mesh\"'"
+check "log: one JSON line per session" bash -c "grep '\"type\":\"ws\"' '$WORK/log' | grep -q '\"close_code\":1009'"
 
 # A second server configured from the environment (flags win), at most 2 connections.
 LODGLOBE_DATA="$WORK/data" LODGLOBE_LISTEN=not-an-address LODGLOBE_MAX_CONNECTIONS=2 LODGLOBE_SHUTDOWN_TIMEOUT=3 \
