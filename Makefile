@@ -1,5 +1,5 @@
 # lodglobe — the two commands of the README, plus the pieces they are made of.
-#   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it
+#   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it (prints the URL)
 #   make test   install dependencies, build, run every test
 BUILD    ?= build
 JOBS     ?= $(shell nproc)
@@ -34,9 +34,14 @@ $(DEMO_LOD): | build
 	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
 	  --locks tiered --base-vertices 4000 --out $(DEMO_LOD)
 
+DEMO_LISTEN ?= 127.0.0.1:8080
+# The browser globe, when it has been built (web/, issue 5); the API is served either way.
+DEMO_WEB := $(firstword $(wildcard $(BUILD)/web/site $(BUILD)/web/dist))
+
 demo: build $(DEMO_LOD)
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
-	@echo "demo: hierarchy built at $(DEMO_LOD); the server (issue 4) will serve it."
+	@echo "demo: serving $(DEMO_LOD) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
+	$(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $(if $(DEMO_WEB),--web $(DEMO_WEB))
 
 bench: build
 	bash tests/bench/run-all.sh $(BUILD)

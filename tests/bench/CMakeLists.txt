@@ -6,3 +6,9 @@ target_link_libraries(bench_rd PRIVATE lodglobe_codec lodglobe_warnings)
 
 add_executable(bench_build bench_build.cpp)
 target_link_libraries(bench_build PRIVATE lodglobe_codec OpenMeshTools lodglobe_warnings)
+
+# bench_serve: `lodglobe serve` under concurrent WebSocket and HTTP load, nginx beside it.
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
+add_executable(bench_serve bench_serve.cpp)
+target_link_libraries(bench_serve PRIVATE lodglobe_core Boost::headers Threads::Threads lodglobe_warnings)

@@ -12,7 +12,7 @@ BIN="$BUILD_DIR/tests/bench"
 OUT="$BUILD_DIR/bench"
 GRID=${ETOPO:-/usr/share/ferret-vis/data/etopo5.cdf}:ROSE
 
-for exe in bench_rd bench_build; do
+for exe in bench_rd bench_build bench_serve; do
   if [[ ! -x "$BIN/$exe" ]]; then
     echo "run-all.sh: $BIN/$exe not found; build first (make build, or cmake --build $BUILD_DIR)" >&2
     exit 2
@@ -37,5 +37,14 @@ echo "== bench_rd (tables also in $OUT/bench_rd.txt)"
 echo
 echo "== bench_build (tables also in $OUT/bench_build.txt)"
 "$BIN/bench_build" "$OUT" --grid "$GRID" "${BUILD_FLAGS[@]}" | tee "$OUT/bench_build.txt"
+echo
+echo "== bench_serve (tables also in $OUT/bench_serve.txt)"
+# ETOPO5 on the level-7 icosphere (163,842 vertices, ~1.3 MB): built once, kept in $OUT.
+SERVE_LOD="$OUT/bench_serve-etopo5-l7.lod"
+if [[ ! -s "$SERVE_LOD" ]]; then
+  "$BUILD_DIR/server/lodglobe" build --grid "$GRID" --icosphere 7 --keep-isovalue 0 --locks tiered \
+    --base-vertices 2000 --quiet --out "$SERVE_LOD"
+fi
+"$BIN/bench_serve" "$OUT" --lodglobe "$BUILD_DIR/server/lodglobe" --lod "$SERVE_LOD" | tee "$OUT/bench_serve.txt"
 echo
 echo "run-all.sh: results in $OUT"

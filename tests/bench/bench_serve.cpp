@@ -1,0 +1,374 @@
+// bench_serve: `lodglobe serve` under load, with nginx serving the same pieces beside it.
+//   bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx]
+// Starts the server (2 network threads) on the data set, then measures
+//   - N concurrent WebSocket clients streaming the whole data set: clients/s, MB/s, MB per server
+//     CPU-second ("per core"), p50/p99 time from connect to the base mesh received;
+//   - /mesh requests/s on one keep-alive connection per client thread: cached (the same N every
+//     time) and uncached (a new N every request, format ply);
+//   - the pieces (base + every chunk) over HTTP keep-alive from lodglobe and from nginx (when
+//     installed) serving the same bytes as static files, and wrk's figures when wrk is installed.
+// Prints a table and writes OUT_DIR/bench_serve.csv. Clients are threads of synchronous Beast
+// clients: simple, and on 2 cores the server, not the client, is what is measured... mostly (the
+// clients share the cores; the figures are for comparison between rows, not absolute capacity).
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "lodglobe/lod_file.hpp"
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+extern char** environ;
+
+namespace {
+
+double secs(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, size_t(p * double(v.size() - 1) + 0.5))];
+}
+
+// CPU seconds (user + system) of a process, from /proc.
+double cpu_seconds(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string s((std::istreambuf_iterator<char>(f)), {});
+  const size_t close = s.rfind(')');
+  std::istringstream in(s.substr(close + 2));
+  std::string field;
+  double ut = 0, st = 0;
+  for (int i = 3; i <= 15 && in >> field; ++i) {
+    if (i == 14) ut = std::stod(field);
+    if (i == 15) st = std::stod(field);
+  }
+  return (ut + st) / double(sysconf(_SC_CLK_TCK));
+}
+
+struct Process {
+  pid_t pid = -1;
+  int out = -1;
+};
+Process spawn(const std::vector<std::string>& args) {
+  int fds[2];
+  if (pipe(fds) != 0) throw std::runtime_error("pipe");
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addclose(&fa, fds[0]);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  Process p;
+  if (posix_spawn(&p.pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) throw std::runtime_error("cannot start " + args[0]);
+  posix_spawn_file_actions_destroy(&fa);
+  close(fds[1]);
+  p.out = fds[0];
+  return p;
+}
+void stop(Process& p) {
+  if (p.pid <= 0) return;
+  kill(p.pid, SIGTERM);
+  int st = 0;
+  waitpid(p.pid, &st, 0);
+  p.pid = -1;
+}
+
+struct WsResult {
+  double to_base = 0, total = 0;
+  uint64_t bytes = 0;
+  bool ok = false;
+};
+
+WsResult stream_once(const std::string& port, const std::string& target) {
+  WsResult r;
+  const auto t0 = Clock::now();
+  try {
+    net::io_context ioc;
+    websocket::stream<tcp::socket> ws(ioc);
+    ws.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))));
+    ws.read_message_max(64u << 20);
+    ws.handshake("127.0.0.1:" + port, target);
+    beast::flat_buffer b;
+    for (;;) {
+      b.clear();
+      r.bytes += ws.read(b);
+      if (ws.got_binary() && r.to_base == 0) r.to_base = secs(t0, Clock::now());
+      if (ws.got_text() && beast::buffers_to_string(b.data()).find("\"done\"") != std::string::npos) break;
+    }
+    ws.close(websocket::close_code::normal);
+    r.ok = true;
+  } catch (const std::exception&) {
+  }
+  r.total = secs(t0, Clock::now());
+  return r;
+}
+
+// One keep-alive connection issuing GETs for `seconds`; `next_target(i)` names request i.
+struct HttpLoad {
+  uint64_t requests = 0, bytes = 0, errors = 0;
+  std::vector<double> latency;
+};
+HttpLoad http_loop(const std::string& port, double seconds, const std::function<std::string(uint64_t)>& next_target,
+                   uint64_t max_requests = UINT64_MAX) {
+  HttpLoad l;
+  net::io_context ioc;
+  tcp::socket s(ioc);
+  beast::error_code cec;
+  s.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))), cec);
+  if (cec) {
+    l.errors++;
+    return l;
+  }
+  beast::flat_buffer b;
+  const auto t0 = Clock::now();
+  for (uint64_t i = 0; i < max_requests && secs(t0, Clock::now()) < seconds; ++i) {
+    http::request<http::empty_body> req(http::verb::get, next_target(i), 11);
+    req.set(http::field::host, "127.0.0.1");
+    const auto r0 = Clock::now();
+    http::response_parser<http::string_body> p;
+    p.body_limit(1u << 30);
+    beast::error_code ec;
+    http::write(s, req, ec);
+    if (!ec) http::read(s, b, p, ec);
+    if (ec) {
+      l.errors++;
+      break;
+    }
+    l.latency.push_back(secs(r0, Clock::now()));
+    if (p.get().result_int() >= 400) l.errors++;
+    l.requests++;
+    l.bytes += p.get().body().size();
+  }
+  return l;
+}
+
+template <class F>
+std::vector<std::invoke_result_t<F, int>> in_threads(int n, F f) {
+  std::vector<std::invoke_result_t<F, int>> out(static_cast<size_t>(n));
+  std::vector<std::thread> ts;
+  for (int i = 0; i < n; ++i) ts.emplace_back([&, i] { out[size_t(i)] = f(i); });
+  for (auto& t : ts) t.join();
+  return out;
+}
+
+std::string read_line(int fd) {
+  std::string s;
+  char c;
+  while (read(fd, &c, 1) == 1 && c != '\n') s += c;
+  return s;
+}
+
+bool have(const char* prog) { return std::system((std::string("command -v ") + prog + " >/dev/null 2>&1").c_str()) == 0; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out_dir = "build/bench", lodglobe, lod;
+  std::vector<int> clients = {1, 8, 32, 64};
+  double seconds = 3;
+  bool nginx = true;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto val = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
+    if (a == "--lodglobe") lodglobe = val();
+    else if (a == "--lod") lod = val();
+    else if (a == "--seconds") seconds = std::stod(val());
+    else if (a == "--no-nginx") nginx = false;
+    else if (a == "--clients") {
+      clients.clear();
+      std::stringstream ss(val());
+      for (std::string x; std::getline(ss, x, ',');) clients.push_back(std::stoi(x));
+    } else out_dir = a;
+  }
+  if (lodglobe.empty() || lod.empty()) {
+    std::fprintf(stderr, "usage: bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx]\n");
+    return 2;
+  }
+  signal(SIGPIPE, SIG_IGN);
+  setvbuf(stdout, nullptr, _IOLBF, 0);
+  fs::create_directories(out_dir);
+  const fs::path work = fs::absolute(fs::path(out_dir) / "bench_serve_work");  // nginx wants absolute paths
+  fs::remove_all(work);
+  fs::create_directories(work / "data");
+  const std::string id = "bench";
+  fs::copy_file(lod, work / "data" / "bench.lod");
+  const lodglobe::LodFile file = lodglobe::LodFile::open(lod);
+  std::printf("bench_serve: %s: n = %llu, m = %llu, %zu chunks, %.2f MB; server: --threads 2; %u cores\n", lod.c_str(),
+              (unsigned long long)file.n(), (unsigned long long)file.m(), file.chunk_count(), double(file.bytes().size()) / 1e6,
+              std::thread::hardware_concurrency());
+
+  Process srv = spawn({lodglobe, "serve", "--data", (work / "data").string(), "--listen", "127.0.0.1:0", "--threads", "2",
+                       "--max-connections", "4096", "--cache-mb", "512"});
+  const std::string line = read_line(srv.out);
+  const std::string port = line.substr(line.rfind(':') + 1, line.size() - line.rfind(':') - 2);
+  for (int i = 0; i < 100; ++i) {  // wait for /readyz
+    auto l = http_loop(port, 1, [](uint64_t) { return std::string("/readyz"); }, 1);
+    if (l.errors == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::ofstream csv(fs::path(out_dir) / "bench_serve.csv");
+  csv << "test,server,clients,seconds,count,per_second,mb_per_second,mb_per_cpu_second,p50_ms,p99_ms,errors\n";
+  auto row = [&](const std::string& test, const std::string& server, int n, double wall, uint64_t count, uint64_t bytes,
+                 double cpu, const std::vector<double>& lat, uint64_t errors) {
+    const double p50 = percentile(lat, 0.5) * 1e3, p99 = percentile(lat, 0.99) * 1e3;
+    const double mbs = double(bytes) / 1e6 / wall, mbcpu = cpu > 0 ? double(bytes) / 1e6 / cpu : 0;
+    std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f ms  p99 %7.2f ms%s\n", test.c_str(),
+                server.c_str(), n, double(count) / wall, mbs, mbcpu, p50, p99, errors ? "  ERRORS" : "");
+    csv << test << "," << server << "," << n << "," << wall << "," << count << "," << double(count) / wall << "," << mbs << ","
+        << mbcpu << "," << p50 << "," << p99 << "," << errors << "\n";
+  };
+
+  std::printf("\nWebSocket: N clients at once, each streaming the whole data set (hello, base, every chunk, done) again and again\n"
+              "for %.0f s; /s = streams completed per second, p = time from connect to the base mesh\n", seconds);
+  for (int n : clients) {
+    const double c0 = cpu_seconds(srv.pid);
+    const auto t0 = Clock::now();
+    // Each client streams again and again until `seconds` have passed (at least once).
+    auto rs = in_threads(n, [&](int) {
+      std::vector<WsResult> mine;
+      do mine.push_back(stream_once(port, "/api/v1/datasets/" + id + "/stream"));
+      while (secs(t0, Clock::now()) < seconds);
+      return mine;
+    });
+    const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
+    uint64_t bytes = 0, errors = 0, streams = 0;
+    std::vector<double> to_base;
+    for (auto& mine : rs)
+      for (auto& r : mine) {
+        bytes += r.bytes;
+        errors += !r.ok;
+        streams++;
+        to_base.push_back(r.to_base);
+      }
+    row("ws_stream", "lodglobe", n, wall, streams, bytes, cpu, to_base, errors);
+  }
+
+  std::printf("\n/mesh on keep-alive connections for %.0f s (format ply)\n", seconds);
+  const uint64_t m = file.m(), nn = file.n();
+  const std::string cached_target = "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string((m + nn) / 2) + "&format=ply";
+  (void)http_loop(port, 60, [&](uint64_t) { return cached_target; }, 1);  // computed once, before the clock
+  for (int n : {1, 4}) {
+    for (bool cached : {true, false}) {
+      std::atomic<uint64_t> counter{0};
+      const double c0 = cpu_seconds(srv.pid);
+      const auto t0 = Clock::now();
+      auto ls = in_threads(n, [&](int) {
+        return http_loop(port, seconds, [&](uint64_t) {
+          // Uncached: a vertex count never asked before (walks m..n; distinct per request).
+          if (cached) return cached_target;
+          const uint64_t v = m + 1 + (counter++ * 7919) % (nn - m - 1);
+          return "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string(v) + "&format=ply";
+        });
+      });
+      const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
+      uint64_t req = 0, bytes = 0, errors = 0;
+      std::vector<double> lat;
+      for (auto& l : ls) {
+        req += l.requests;
+        bytes += l.bytes;
+        errors += l.errors;
+        lat.insert(lat.end(), l.latency.begin(), l.latency.end());
+      }
+      row(cached ? "mesh_cached" : "mesh_uncached", "lodglobe", n, wall, req, bytes, cpu, lat, errors);
+    }
+  }
+
+  // The pieces as static files, for nginx; and the same pieces from lodglobe over HTTP.
+  fs::create_directories(work / "www" / "bench" / "chunks");
+  {
+    std::ofstream(work / "www" / "bench" / "base", std::ios::binary)
+        .write(reinterpret_cast<const char*>(file.base_bytes().data()), std::streamsize(file.base_bytes().size()));
+    for (size_t i = 0; i < file.chunk_count(); ++i)
+      std::ofstream(work / "www" / "bench" / "chunks" / std::to_string(i), std::ios::binary)
+          .write(reinterpret_cast<const char*>(file.chunk_bytes(i).data()), std::streamsize(file.chunk_bytes(i).size()));
+  }
+  const size_t pieces = file.chunk_count() + 1;
+  auto piece_target = [&](const std::string& prefix) {
+    return [prefix, pieces](uint64_t i) { return i % pieces == 0 ? prefix + "/base" : prefix + "/chunks/" + std::to_string(i % pieces - 1); };
+  };
+  Process ngx;
+  std::string nport;
+  if (nginx && have("nginx")) {
+    nport = "18731";
+    const fs::path conf = work / "nginx.conf";
+    std::ofstream(conf) << "daemon off; worker_processes 2; pid " << (work / "nginx.pid").string() << "; error_log "
+                        << (work / "nginx.err").string() << ";\nevents { worker_connections 4096; }\nhttp { access_log off; "
+                        << "client_body_temp_path " << work.string() << "; proxy_temp_path " << work.string()
+                        << "; fastcgi_temp_path " << work.string() << "; uwsgi_temp_path " << work.string() << "; scgi_temp_path "
+                        << work.string() << "; sendfile on; keepalive_requests 1000000;\n  server { listen 127.0.0.1:" << nport
+                        << "; root " << (work / "www").string() << "; location / { add_header Cache-Control \"public, max-age=31536000, immutable\"; } } }\n";
+    ngx = spawn({"/usr/sbin/nginx", "-c", conf.string(), "-p", work.string()});
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    if (http_loop(nport, 1, [](uint64_t) { return std::string("/bench/base"); }, 1).errors) {
+      std::ifstream err(work / "nginx.err");
+      std::printf("\n(nginx did not start: %s)\n", std::string((std::istreambuf_iterator<char>(err)), {}).c_str());
+      stop(ngx);
+    }
+  } else {
+    std::printf("\n(nginx not installed or --no-nginx: apt-get install nginx-light for the side-by-side rows)\n");
+  }
+  std::printf("\nThe pieces (base + %zu chunks, in turn) over HTTP keep-alive for %.0f s\n", file.chunk_count(), seconds);
+  for (int n : {1, 8}) {
+    for (const std::string server : {"lodglobe", "nginx"}) {
+      if (server == "nginx" && ngx.pid <= 0) continue;
+      const std::string p = server == "nginx" ? nport : port;
+      const std::string prefix = server == "nginx" ? "/bench" : "/api/v1/datasets/" + id;
+      const pid_t cpu_pid = server == "nginx" ? -1 : srv.pid;
+      const double c0 = cpu_pid > 0 ? cpu_seconds(cpu_pid) : 0;
+      const auto t0 = Clock::now();
+      auto ls = in_threads(n, [&](int) { return http_loop(p, seconds, piece_target(prefix)); });
+      const double wall = secs(t0, Clock::now()), cpu = cpu_pid > 0 ? cpu_seconds(cpu_pid) - c0 : 0;
+      uint64_t req = 0, bytes = 0, errors = 0;
+      std::vector<double> lat;
+      for (auto& l : ls) {
+        req += l.requests;
+        bytes += l.bytes;
+        errors += l.errors;
+        lat.insert(lat.end(), l.latency.begin(), l.latency.end());
+      }
+      row("http_pieces", server, n, wall, req, bytes, cpu, lat, errors);
+    }
+  }
+  if (have("wrk")) {
+    std::printf("\nwrk -t2 -c32 -d%.0fs (an external load generator; its own summary lines)\n", seconds);
+    auto wrk = [&](const std::string& label, const std::string& url) {
+      const std::string cmd = "wrk -t2 -c32 -d" + std::to_string(int(seconds)) + "s '" + url + "' 2>&1 | grep -E 'Requests/sec|Transfer/sec|Latency'";
+      std::printf("  %s  %s\n", label.c_str(), url.c_str());
+      std::fflush(stdout);
+      if (std::system(cmd.c_str()) != 0) std::printf("  (wrk failed)\n");
+    };
+    wrk("lodglobe /mesh cached", "http://127.0.0.1:" + port + "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string((m + nn) / 2) + "&format=ply");
+    wrk("lodglobe chunk 0    ", "http://127.0.0.1:" + port + "/api/v1/datasets/" + id + "/chunks/0");
+    if (ngx.pid > 0) wrk("nginx chunk 0       ", "http://127.0.0.1:" + nport + "/bench/chunks/0");
+  }
+  stop(ngx);
+  stop(srv);
+  fs::remove_all(work);
+  std::printf("\nbench_serve: CSV in %s\n", (fs::path(out_dir) / "bench_serve.csv").string().c_str());
+  return 0;
+}
