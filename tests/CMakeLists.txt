@@ -9,10 +9,11 @@ add_executable(lodglobe_unit_tests
   unit/test_planar.cpp
   unit/test_ply.cpp
   unit/test_error_metric.cpp
+  unit/test_serve.cpp
   unit/test_stream.cpp
   unit/test_lod_file.cpp
 )
-target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_codec Catch2::Catch2 lodglobe_warnings)
+target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_serve lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
 
@@ -23,3 +24,11 @@ set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 600)
 if(LODGLOBE_BENCH)
   add_subdirectory(bench)
 endif()
+
+# `lodglobe serve` over real sockets: curl for HTTP, serve_client (Beast) for the WebSocket stream.
+find_package(Boost 1.74 REQUIRED)
+add_executable(serve_client integration/serve_client.cpp)
+target_link_libraries(serve_client PRIVATE lodglobe_codec Boost::headers lodglobe_warnings)
+add_test(NAME serve_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh
+         $<TARGET_FILE:lodglobe> $<TARGET_FILE:serve_client>)
+set_tests_properties(serve_end_to_end PROPERTIES TIMEOUT 300)
