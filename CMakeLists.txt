@@ -35,6 +35,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(Catch2 REQUIRED)
+find_package(draco REQUIRED)  # Debian libdraco-dev: target draco::draco
 
 enable_testing()
 add_subdirectory(codec)

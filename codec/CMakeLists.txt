@@ -23,9 +23,10 @@ add_library(lodglobe_codec STATIC
   src/grid_netcdf.cpp
   src/planar_random.cpp
   src/ply.cpp
+  src/draco_io.cpp
 )
 target_link_libraries(lodglobe_codec PUBLIC lodglobe_core OpenMeshCore netCDF::netcdf
-  nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL lodglobe_warnings)
+  nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL draco::draco lodglobe_warnings)
 # OpenMesh's headers trip -Wpedantic / -Wshadow; keep our warnings on our code.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

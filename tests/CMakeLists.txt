@@ -9,6 +9,7 @@ add_executable(lodglobe_unit_tests
   unit/test_planar.cpp
   unit/test_ply.cpp
   unit/test_error_metric.cpp
+  unit/test_draco_io.cpp
 )
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

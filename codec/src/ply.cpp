@@ -495,9 +495,8 @@ bool valid_name(const std::string& s) {
   return !s.empty() && std::none_of(s.begin(), s.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); });
 }
 
-}  // namespace
-
-void write_ply(const std::string& path, const ScalarMesh& m, const PlyWriteOptions& o) {
+// Refuses what write_ply cannot write, before anything is created or written.
+void check_ply_writable(const ScalarMesh& m, const PlyWriteOptions& o) {
   const size_t nv = m.positions.size();
   if (m.values.size() != nv) throw std::invalid_argument("write_ply: values and positions differ in size");
   if (!m.keep.empty() && m.keep.size() != nv) throw std::invalid_argument("write_ply: keep and positions differ in size");
@@ -512,9 +511,13 @@ void write_ply(const std::string& path, const ScalarMesh& m, const PlyWriteOptio
     for (size_t i = 0; i < nv; ++i)
       if (std::abs(m.values[i]) > std::numeric_limits<float>::max())
         throw InputError("value " + num(m.values[i]) + " at vertex " + std::to_string(i) + " does not fit a float; write with double precision");
+}
 
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError("cannot write '" + path + "': " + std::strerror(errno) + "; check that the directory exists and is writable");
+// Produces the PLY bytes in pieces of about 1 MiB handed to `sink`, so that a file is written
+// without ever holding all of it in memory.
+template <class Sink>
+void emit_ply(const ScalarMesh& m, const PlyWriteOptions& o, Sink&& sink) {
+  const size_t nv = m.positions.size();
   const char* ftype = o.double_precision ? "double" : "float";
   std::string s = "ply\nformat ";
   s += o.binary ? "binary_little_endian 1.0\n" : "ascii 1.0\n";
@@ -532,7 +535,7 @@ void write_ply(const std::string& path, const ScalarMesh& m, const PlyWriteOptio
 
   auto flush = [&](bool force) {
     if (force || s.size() >= (size_t{1} << 20)) {
-      out.write(s.data(), static_cast<std::streamsize>(s.size()));
+      sink(s);
       s.clear();
     }
   };
@@ -566,8 +569,24 @@ void write_ply(const std::string& path, const ScalarMesh& m, const PlyWriteOptio
     flush(false);
   }
   flush(true);
+}
+
+}  // namespace
+
+void write_ply(const std::string& path, const ScalarMesh& m, const PlyWriteOptions& o) {
+  check_ply_writable(m, o);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw InputError("cannot write '" + path + "': " + std::strerror(errno) + "; check that the directory exists and is writable");
+  emit_ply(m, o, [&](const std::string& piece) { out.write(piece.data(), static_cast<std::streamsize>(piece.size())); });
   out.close();
   if (!out) throw InputError("writing '" + path + "' failed (disk full or I/O error)");
+}
+
+std::vector<uint8_t> write_ply_bytes(const ScalarMesh& m, const PlyWriteOptions& o) {
+  check_ply_writable(m, o);
+  std::vector<uint8_t> bytes;
+  emit_ply(m, o, [&](const std::string& piece) { bytes.insert(bytes.end(), piece.begin(), piece.end()); });
+  return bytes;
 }
 
 void write_ply(const std::string& path, const ScalarMesh& mesh, bool binary, const std::string& property) {

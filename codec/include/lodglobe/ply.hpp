@@ -2,7 +2,9 @@
 // big-endian) and writer.
 #pragma once
 #include <optional>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "lodglobe/mesh.hpp"
 
@@ -39,5 +41,8 @@ struct PlyWriteOptions {
 // be written or a value does not fit the chosen precision, std::invalid_argument for an inconsistent mesh.
 void write_ply(const std::string& path, const ScalarMesh& mesh, const PlyWriteOptions& options);
 void write_ply(const std::string& path, const ScalarMesh& mesh, bool binary = true, const std::string& property = "value");
+// The same bytes as write_ply writes, in memory (for responses and other containers). Throws as
+// write_ply does, except that there is no file to fail on.
+std::vector<uint8_t> write_ply_bytes(const ScalarMesh& mesh, const PlyWriteOptions& options = {});
 
 }  // namespace lodglobe
