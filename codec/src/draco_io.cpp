@@ -29,6 +29,9 @@ namespace {
 constexpr const char* kDomainKey = "lodglobe_domain";
 constexpr const char* kRadiusKey = "lodglobe_radius";
 constexpr int kMaxBits = 30;  // Draco's own limit for quantization bits
+// Draco's entropy coder builds a histogram of 4 bytes per possible symbol: 2^30 symbols take 4 GiB
+// and 25 s (measured with 1.5.5). Above 2^22 (16 MiB) integers are stored raw instead.
+constexpr int kMaxEntropyBits = 22;
 
 std::string num(double v) {
   char buf[40];
@@ -46,14 +49,17 @@ class Grid {
     quantizer_.Init(range, max_q_);
     dequantizer_.Init(range, max_q_);
   }
-  // False when x is outside [origin, origin + range] by more than half a step.
+  // False when x is outside [origin, origin + range] by more than half a step. q may be max_q + 1:
+  // at high bits float rounds (2^bits - 1) / range up, so the far edge lands one step beyond, and
+  // Draco (which does not clamp) encodes and decodes that value like any other.
   bool quantize(float x, int c, int32_t& q) const {
     // Checked in double first: a far-away x would overflow Draco's float-to-int conversion.
     const double d = double(x) - double(origin_[c]);
     if (!(d > -double(range_) && d < 2 * double(range_))) return false;
     q = quantizer_.QuantizeFloat(x - origin_[c]);
-    return q >= 0 && q <= max_q_;
+    return q >= 0 && q <= max_q_ + 1;
   }
+  int32_t max_q() const { return max_q_; }
   float dequantize(int32_t q, int c) const { return dequantizer_.DequantizeFloat(q) + origin_[c]; }
 
  private:
@@ -258,6 +264,13 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   }
   const bool values_quantized = !ints && o.value_bits > 0;
   if (values_quantized) enc.SetAttributeQuantization(draco::GeometryAttribute::GENERIC, o.value_bits);
+  int symbol_bits = std::max(o.position_bits, values_quantized ? o.value_bits : 0);
+  if (ints) {
+    const auto [lo, hi] = std::minmax_element(p.int_values.begin(), p.int_values.end());
+    // + 1: prediction residuals reach +-span, zigzag-coded up to twice it.
+    symbol_bits = std::max(symbol_bits, 1 + static_cast<int>(std::bit_width(static_cast<uint64_t>(int64_t{*hi} - int64_t{*lo}))));
+  }
+  if (symbol_bits > kMaxEntropyBits) enc.options().SetGlobalBool("use_built_in_attribute_compression", false);
   draco::EncoderBuffer buf;
   const draco::Status st = enc.EncodeMeshToBuffer(dm, &buf);
   if (!st.ok()) throw std::runtime_error("Draco encoding failed: " + st.error_msg_string());
@@ -470,7 +483,6 @@ DracoDecoded decode_draco(std::span<const uint8_t> bytes, const std::string& wha
 std::vector<Vec3> snap_to_draco_grid(std::span<const Vec3> positions, int bits, const std::array<float, 3>& origin, float range) {
   check_grid(bits, origin, range);
   const Grid g(bits, origin.data(), range);
-  const int32_t max_q = (int32_t{1} << bits) - 1;
   std::vector<Vec3> out(positions.size());
   for (size_t i = 0; i < positions.size(); ++i)
     for (int c = 0; c < 3; ++c) {
@@ -490,7 +502,7 @@ std::vector<Vec3> snap_to_draco_grid(std::span<const Vec3> positions, int bits, 
       for (int32_t dq : {0, -1, 1, -2, 2}) {
         const int32_t q = q0 + dq;
         int32_t back;
-        if (q < 0 || q > max_q) continue;
+        if (q < 0 || q > g.max_q() + 1) continue;
         const float s = g.dequantize(q, c);
         if (!g.quantize(s, c, back) || back != q) continue;
         if (!found || std::abs(double(s) - x) < std::abs(double(f) - x)) f = s, found = true;

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
+
 #include "lodglobe/draco_io.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/ply.hpp"
@@ -236,6 +238,25 @@ TEST_CASE("draco: unquantized positions are exact floats; quantized values stay 
   }
   CHECK(d.units == "m");
   CHECK(d.mesh.domain == Domain::sphere);
+}
+
+TEST_CASE("draco: 30-bit quantization and wide integer spans stay cheap (no entropy histogram)", "[draco]") {
+  // Draco's entropy coder would allocate 4 bytes per possible symbol: 4 GiB for 30 bits.
+  const ScalarMesh m = globe(3);
+  DracoEncodeOptions o;
+  o.position_bits = 30;
+  o.value_bits = 30;
+  std::vector<uint32_t> order;
+  const DracoDecoded d = decode_draco(encode_draco(m, o, nullptr, &order), "fine.drc");
+  for (size_t i = 0; i < d.mesh.vertex_count(); ++i)
+    for (int c = 0; c < 3; ++c) REQUIRE(std::abs(d.mesh.positions[i][c] - m.positions[order[i]][c]) <= 2e-7);
+  std::vector<int32_t> ints(m.vertex_count());
+  for (size_t i = 0; i < ints.size(); ++i) ints[i] = int32_t(i % 7) * ((1 << 30) / 4) - (1 << 30);
+  const DracoDecoded di = decode_draco(encode_draco(m, {}, &ints, &order), "wide.drc");
+  for (size_t i = 0; i < di.mesh.vertex_count(); ++i) REQUIRE(di.int_values[i] == ints[order[i]]);
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  CHECK(usage.ru_maxrss < 1024 * 1024);  // KiB: the whole test process stayed under 1 GiB
 }
 
 TEST_CASE("draco: two vertices on one grid point make the decoded order ambiguous", "[draco]") {

@@ -31,7 +31,9 @@ struct DracoEncodeOptions {
 // decode_draco restores them; mesh.keep is not stored.
 // `decoded_order` (optional) receives, for each vertex in the order a Draco decoder returns them, the
 // index of the input vertex (edgebreaker re-orders vertices; it is found by decoding the result and
-// matching quantized positions and values). Deterministic: same input, same bytes.
+// matching quantized positions and values). Deterministic: same input, same bytes. Beyond 22 bits of
+// quantization or integer span, integers are stored without entropy coding (bigger files): Draco's
+// entropy coder needs 4 bytes of memory per possible symbol, 4 GiB at 30 bits.
 // Throws InputError for options out of range, a position outside the explicit grid, a mesh without
 // triangles, integer values spanning more than 2^31 - 2 (Draco's integer coder fails beyond), or (with decoded_order) two vertices that quantize to the same position and value, so
 // that the order cannot be told; std::invalid_argument for an inconsistent mesh (sizes, indices,
