@@ -1,6 +1,6 @@
 # lodglobe — the two commands of the README, plus the pieces they are made of.
 #   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it
-#   make test   install dependencies, build, run every test
+#   make test   install dependencies (apt, and npm for the glTF validator), build, run every test
 BUILD    ?= build
 JOBS     ?= $(shell nproc)
 CMAKE_FLAGS ?=
@@ -9,12 +9,16 @@ DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 WERROR   := $(if $(CI),ON,OFF)
 
-.PHONY: all deps configure build test demo bench clean
+.PHONY: all deps npm-deps configure build test demo bench clean
 
 all: build
 
 deps:
 	@bash deploy/install-deps.sh all
+
+# The Node test tools (the Khronos glTF validator), pinned in tests/tools/package-lock.json.
+npm-deps: deps
+	@bash deploy/install-npm.sh
 
 $(BUILD)/build.ninja:
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)
@@ -24,7 +28,7 @@ configure: deps $(BUILD)/build.ninja
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
-test: build
+test: build npm-deps
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
 
 # The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take

@@ -24,6 +24,8 @@ add_library(lodglobe_codec STATIC
   src/planar_random.cpp
   src/ply.cpp
   src/draco_io.cpp
+  src/mesh_formats.cpp
+  src/gltf.cpp
 )
 target_link_libraries(lodglobe_codec PUBLIC lodglobe_core OpenMeshCore netCDF::netcdf
   nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL draco::draco lodglobe_warnings)

@@ -16,8 +16,10 @@ build_pkgs=(
 )
 # Data: the real fields lodglobe is demonstrated and tested on (never committed to the repo).
 data_pkgs=( ferret-datasets proj-data netcdf-bin )
-# Test and benchmark tools.
+# Test and benchmark tools. npm installs the glTF validator (deploy/install-npm.sh); NodeSource's
+# nodejs package bundles npm and conflicts with Debian's, so npm is asked for only when missing.
 test_pkgs=( gnuplot-nox time )
+command -v npm >/dev/null 2>&1 || test_pkgs+=( npm )
 # Runtime-only libraries (the container's slim stage).
 runtime_pkgs=( libnetcdf19 libzstd1 libdraco7 libopenmesh1 libspdlog1.10 ca-certificates )
 

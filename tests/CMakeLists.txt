@@ -10,6 +10,7 @@ add_executable(lodglobe_unit_tests
   unit/test_ply.cpp
   unit/test_error_metric.cpp
   unit/test_draco_io.cpp
+  unit/test_mesh_formats.cpp
 )
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -18,6 +19,13 @@ catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
 # The command line end to end on the real ETOPO data.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:lodglobe>)
 set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 600)
+
+# glb output against the Khronos glTF validator (npm gltf-validator, pinned in tools/package-lock.json,
+# installed by deploy/install-npm.sh). Always registered: without node the test fails and says why.
+add_executable(write_gltf_samples tools/write_gltf_samples.cpp)
+target_link_libraries(write_gltf_samples PRIVATE lodglobe_codec lodglobe_warnings)
+add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.sh $<TARGET_FILE:write_gltf_samples>)
+set_tests_properties(gltf_validator PROPERTIES TIMEOUT 600)
 
 if(LODGLOBE_BENCH)
   add_subdirectory(bench)

@@ -1,0 +1,46 @@
+// One ScalarMesh, five output formats, for files and for responses: PLY, Draco, glTF 2.0 binary with
+// or without Draco compression, and JSON.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "lodglobe/mesh.hpp"
+
+namespace lodglobe {
+
+enum class MeshFormat {
+  ply,               // "ply": write_ply's binary (or ascii) PLY, physical units
+  drc,               // "drc": encode_draco; unit-sphere or plane positions, radius in the metadata
+  glb,               // "glb": glTF 2.0 binary, KHR_draco_mesh_compression (required)
+  gltf_uncompressed, // "glb-raw": the same glTF without compression, for every viewer
+  json               // "json": every number round-trip exact, for scripts and tests
+};
+
+// "ply", "drc", "glb", "glb-raw", "json"; anything else throws InputError listing these.
+MeshFormat parse_mesh_format(const std::string& s);
+const char* to_string(MeshFormat f);
+const char* content_type(MeshFormat f);    // HTTP Content-Type
+const char* file_extension(MeshFormat f);  // with the dot: ".glb" (for both glb variants)
+
+struct MeshFormatOptions {
+  int position_bits = 16;      // drc and glb: Draco quantization over the mesh's box (0 = exact float32)
+  int value_bits = 0;          // drc and glb: Draco quantization of the value (0 = exact float32)
+  bool ascii_ply = false;      // ply: ascii instead of binary little-endian
+  std::string value_name = "value";  // ply property, Draco attribute name, glTF/JSON metadata
+  std::string units;           // of the value, e.g. "m": Draco metadata, glTF extras, JSON
+};
+
+// The whole file in memory. Throws InputError for options out of range or a value that does not fit
+// the format (a float), std::invalid_argument for an inconsistent mesh.
+//
+// glb / glb-raw: one mesh, one TRIANGLES primitive. POSITION is float32 in glTF's frame (+Y up): a
+// lodglobe point (x, y, z) is written (x, z, -y), a rotation, so the sphere's pole axis is up and a
+// plane lies flat facing up; sphere positions are in metres (unit vector times radius) so the globe
+// has its real size. The scalar is the application-specific float attribute _VALUE, COLOR_0 is a
+// topography/bathymetry colour map (value <= 0 blues, > 0 greens to browns to white, each side scaled
+// to its extreme) so generic viewers show the field; the material is non-metallic. Mesh extras hold
+// domain, radius, value name, units and value range.
+std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const MeshFormatOptions& o = {});
+
+}  // namespace lodglobe

@@ -1,0 +1,260 @@
+// glTF 2.0 binary (.glb) of a ScalarMesh, with or without KHR_draco_mesh_compression.
+#include "gltf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "draco_payload.hpp"
+#include "json_writer.hpp"
+
+namespace lodglobe::detail {
+namespace {
+
+// glTF constants (the spec's numeric enums).
+constexpr int kFloat = 5126, kUnsignedShort = 5123, kUnsignedInt = 5125;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963, kTriangles = 4;
+
+struct Stop {
+  double at;
+  double r, g, b;  // sRGB 0..255
+};
+// Sea from the shore (light) to the deepest value (navy); land from the shore (green) through tan and
+// brown to the highest value (white): the usual hypsometric reading, with the break at 0.
+constexpr Stop kSea[] = {{0.0, 198, 236, 255}, {0.3, 110, 180, 230}, {0.7, 35, 95, 175}, {1.0, 10, 30, 90}};
+constexpr Stop kLand[] = {{0.0, 40, 130, 60}, {0.2, 120, 170, 80}, {0.45, 220, 200, 130}, {0.7, 150, 100, 60}, {1.0, 255, 255, 255}};
+
+template <size_t N>
+std::array<double, 3> ramp(const Stop (&stops)[N], double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  size_t k = 1;
+  while (k + 1 < N && stops[k].at < t) ++k;
+  const Stop& a = stops[k - 1];
+  const Stop& b = stops[k];
+  const double u = (t - a.at) / (b.at - a.at);
+  return {a.r + u * (b.r - a.r), a.g + u * (b.g - a.g), a.b + u * (b.b - a.b)};
+}
+
+double srgb_to_linear(double c255) {
+  const double c = c255 / 255;
+  return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
+
+void put_u32(std::vector<uint8_t>& out, uint32_t v) {
+  for (int k = 0; k < 4; ++k) out.push_back(static_cast<uint8_t>(v >> (8 * k)));
+}
+
+// Little-endian bytes of a trivially copyable array, independent of the host's byte order.
+template <class T>
+void append_le(std::vector<uint8_t>& out, const T* data, size_t count) {
+  static_assert(sizeof(T) == 2 || sizeof(T) == 4);
+  for (size_t i = 0; i < count; ++i) {
+    uint32_t bits = 0;
+    if constexpr (sizeof(T) == 4) std::memcpy(&bits, &data[i], 4);
+    else {
+      uint16_t b16;
+      std::memcpy(&b16, &data[i], 2);
+      bits = b16;
+    }
+    for (size_t k = 0; k < sizeof(T); ++k) out.push_back(static_cast<uint8_t>(bits >> (8 * k)));
+  }
+}
+
+void pad4(std::vector<uint8_t>& v, uint8_t fill) {
+  while (v.size() % 4) v.push_back(fill);
+}
+
+}  // namespace
+
+std::array<uint16_t, 4> topo_color(double value, double vmin, double vmax) {
+  const std::array<double, 3> srgb = value <= 0 ? ramp(kSea, vmin < 0 ? value / vmin : 0.0) : ramp(kLand, value / vmax);
+  std::array<uint16_t, 4> out{0, 0, 0, 65535};
+  for (int c = 0; c < 3; ++c) out[c] = static_cast<uint16_t>(std::lround(srgb_to_linear(srgb[c]) * 65535));
+  return out;
+}
+
+std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o, bool draco) {
+  const size_t n = m.positions.size();
+  if (m.values.size() != n) throw std::invalid_argument("encode_glb: values and positions differ in size");
+  for (const Triangle& t : m.triangles)
+    if (t[0] >= n || t[1] >= n || t[2] >= n) throw std::invalid_argument("encode_glb: triangle index out of range");
+  if (m.domain == Domain::sphere && !(m.radius > 0 && std::isfinite(m.radius)))
+    throw std::invalid_argument("encode_glb: a sphere mesh needs a positive radius");
+  if (n == 0 || m.triangles.empty()) throw InputError("glTF: cannot write a mesh without triangles");
+  if (n > std::numeric_limits<uint32_t>::max()) throw InputError("glTF: too many vertices");
+
+  // glTF is +Y up: (x, y, z) -> (x, z, -y) is a rotation, so orientation (CCW from outside) is kept.
+  const double scale = m.domain == Domain::sphere ? m.radius : 1.0;
+  std::vector<std::array<float, 3>> pos(n);
+  std::vector<float> val(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Vec3& p = m.positions[i];
+    pos[i] = {static_cast<float>(p[0] * scale), static_cast<float>(p[2] * scale), static_cast<float>(-p[1] * scale)};
+    for (float x : pos[i])
+      if (!std::isfinite(x)) throw InputError("glTF: position " + std::to_string(i) + " is not finite or does not fit a float");
+    if (!(std::abs(m.values[i]) <= std::numeric_limits<float>::max()))
+      throw InputError("glTF: value at vertex " + std::to_string(i) + " is not finite or does not fit a float");
+    val[i] = static_cast<float>(m.values[i]);
+  }
+  const auto [lo, hi] = std::minmax_element(m.values.begin(), m.values.end());
+  const double vmin = *lo, vmax = *hi;
+  std::vector<std::array<uint16_t, 4>> col(n);
+  for (size_t i = 0; i < n; ++i) col[i] = topo_color(m.values[i], vmin, vmax);
+
+  // Buffer views and accessors, written into the JSON below.
+  struct View {
+    size_t offset, length;
+    int target;  // 0: none (the Draco data is no vertex or index buffer)
+  };
+  struct Accessor {
+    int view;  // -1: none (Draco: filled by the decoder)
+    int component;
+    bool normalized;
+    size_t count;
+    const char* type;
+    bool bounds;
+    std::array<float, 3> min, max;
+  };
+  std::vector<View> views;
+  std::vector<Accessor> acc;  // POSITION, COLOR_0, _VALUE, indices, in this order
+  std::vector<uint8_t> bin;
+  int position_id = 0, color_id = 0, value_id = 0;
+
+  if (!draco) {
+    std::array<float, 3> pmin, pmax;
+    pmin.fill(std::numeric_limits<float>::infinity());
+    pmax.fill(-std::numeric_limits<float>::infinity());
+    for (const auto& p : pos)
+      for (int c = 0; c < 3; ++c) pmin[c] = std::min(pmin[c], p[c]), pmax[c] = std::max(pmax[c], p[c]);
+    auto view = [&](size_t offset, int target) {
+      views.push_back({offset, bin.size() - offset, target});
+      return static_cast<int>(views.size() - 1);
+    };
+    // Each view starts 4-aligned: 12 n, 8 n and 4 n bytes keep it so, the indices are padded last.
+    size_t at = bin.size();
+    append_le(bin, &pos[0][0], 3 * n);
+    acc.push_back({view(at, kArrayBuffer), kFloat, false, n, "VEC3", true, pmin, pmax});
+    at = bin.size();
+    append_le(bin, &col[0][0], 4 * n);
+    acc.push_back({view(at, kArrayBuffer), kUnsignedShort, true, n, "VEC4", false, {}, {}});
+    at = bin.size();
+    append_le(bin, val.data(), n);
+    acc.push_back({view(at, kArrayBuffer), kFloat, false, n, "SCALAR", false, {}, {}});
+    at = bin.size();
+    // 16-bit indices while they fit; 65535 is excluded, it is the primitive-restart value.
+    const bool small = n <= 65535;
+    if (small) {
+      std::vector<uint16_t> idx;
+      idx.reserve(3 * m.triangles.size());
+      for (const Triangle& t : m.triangles)
+        for (uint32_t v : t) idx.push_back(static_cast<uint16_t>(v));
+      append_le(bin, idx.data(), idx.size());
+    } else {
+      append_le(bin, &m.triangles[0][0], 3 * m.triangles.size());
+    }
+    acc.push_back({view(at, kElementArrayBuffer), small ? kUnsignedShort : kUnsignedInt, false, 3 * m.triangles.size(), "SCALAR", false, {}, {}});
+    pad4(bin, 0);
+  } else {
+    DracoPayload p;
+    p.positions = pos;
+    p.triangles = m.triangles;
+    p.values = val;
+    p.colors = col;
+    p.lodglobe_metadata = false;  // glTF carries it in extras
+    DracoEncodeOptions d;
+    d.position_bits = o.position_bits;
+    d.value_bits = o.value_bits;
+    const DracoEncoded e = encode_draco_payload(p, d, false);
+    bin = e.bytes;
+    pad4(bin, 0);  // Draco's data needs no alignment, but the chunk does
+    views.push_back({0, e.bytes.size(), 0});
+    // The accessors describe what the decoder returns (edgebreaker may add vertices), without views.
+    const size_t count = e.decoded_points;
+    acc.push_back({-1, kFloat, false, count, "VEC3", true, e.position_min, e.position_max});
+    acc.push_back({-1, kUnsignedShort, true, count, "VEC4", false, {}, {}});
+    acc.push_back({-1, kFloat, false, count, "SCALAR", false, {}, {}});
+    acc.push_back({-1, count <= 65535 ? kUnsignedShort : kUnsignedInt, false, 3 * size_t{e.decoded_faces}, "SCALAR", false, {}, {}});
+    position_id = e.position_id, color_id = e.color_id, value_id = e.value_id;
+  }
+
+  constexpr const char* kDraco = "KHR_draco_mesh_compression";
+  JsonWriter w;
+  w.begin_object();
+  w.key("asset").begin_object().field("version", "2.0").field("generator", "lodglobe").end_object();
+  if (draco) {
+    w.key("extensionsUsed").begin_array().value(kDraco).end_array();
+    w.key("extensionsRequired").begin_array().value(kDraco).end_array();
+  }
+  w.field("scene", 0);
+  w.key("scenes").begin_array().begin_object().key("nodes").begin_array().value(0).end_array().end_object().end_array();
+  w.key("nodes").begin_array().begin_object().field("mesh", 0).field("name", o.value_name).end_object().end_array();
+  // Non-metallic: glTF's default material is fully metallic, which renders black without an environment.
+  w.key("materials").begin_array().begin_object().field("name", "lodglobe").key("pbrMetallicRoughness").begin_object();
+  w.key("baseColorFactor").begin_array().value(1).value(1).value(1).value(1).end_array();
+  w.field("metallicFactor", 0).field("roughnessFactor", 1).end_object().end_object().end_array();
+
+  w.key("meshes").begin_array().begin_object().field("name", o.value_name);
+  w.key("primitives").begin_array().begin_object();
+  w.key("attributes").begin_object().field("POSITION", 0).field("COLOR_0", 1).field("_VALUE", 2).end_object();
+  w.field("indices", 3).field("mode", kTriangles).field("material", 0);
+  if (draco) {
+    w.key("extensions").begin_object().key(kDraco).begin_object().field("bufferView", 0);
+    w.key("attributes").begin_object().field("POSITION", position_id).field("COLOR_0", color_id).field("_VALUE", value_id).end_object();
+    w.end_object().end_object();
+  }
+  w.end_object().end_array();
+  w.key("extras").begin_object();
+  w.field("domain", to_string(m.domain)).field("radius", m.domain == Domain::sphere ? m.radius : 1.0);
+  w.field("value_name", o.value_name).field("units", o.units).field("value_min", vmin).field("value_max", vmax);
+  w.field("frame", "glTF +Y up: lodglobe (x, y, z) is written (x, z, -y)");
+  w.field("position_units", m.domain == Domain::sphere && m.radius != 1 ? "m" : "as the mesh");
+  w.end_object();
+  w.end_object().end_array();
+
+  w.key("accessors").begin_array();
+  for (const Accessor& a : acc) {
+    w.begin_object();
+    if (a.view >= 0) w.field("bufferView", a.view);
+    w.field("componentType", a.component);
+    if (a.normalized) w.field("normalized", true);
+    w.field("count", uint64_t{a.count}).field("type", a.type);
+    if (a.bounds) {
+      // Written as doubles: the shortest text of a float's exact value, so the bounds equal the data.
+      w.key("min").begin_array().value(double(a.min[0])).value(double(a.min[1])).value(double(a.min[2])).end_array();
+      w.key("max").begin_array().value(double(a.max[0])).value(double(a.max[1])).value(double(a.max[2])).end_array();
+    }
+    w.end_object();
+  }
+  w.end_array();
+  w.key("bufferViews").begin_array();
+  for (const View& v : views) {
+    w.begin_object().field("buffer", 0).field("byteOffset", uint64_t{v.offset}).field("byteLength", uint64_t{v.length});
+    if (v.target) w.field("target", v.target);
+    w.end_object();
+  }
+  w.end_array();
+  w.key("buffers").begin_array().begin_object().field("byteLength", uint64_t{bin.size()}).end_object().end_array();
+  w.end_object();
+
+  std::string& text = w.text();
+  while (text.size() % 4) text.push_back(' ');  // the JSON chunk is padded with spaces
+  const size_t total = 12 + 8 + text.size() + 8 + bin.size();
+  if (total > std::numeric_limits<uint32_t>::max()) throw InputError("glTF: the mesh is too large for one glb (over 4 GiB)");
+  std::vector<uint8_t> out;
+  out.reserve(total);
+  put_u32(out, 0x46546C67);  // "glTF"
+  put_u32(out, 2);
+  put_u32(out, static_cast<uint32_t>(total));
+  put_u32(out, static_cast<uint32_t>(text.size()));
+  put_u32(out, 0x4E4F534A);  // "JSON"
+  out.insert(out.end(), text.begin(), text.end());
+  put_u32(out, static_cast<uint32_t>(bin.size()));
+  put_u32(out, 0x004E4942);  // "BIN\0"
+  out.insert(out.end(), bin.begin(), bin.end());
+  return out;
+}
+
+}  // namespace lodglobe::detail

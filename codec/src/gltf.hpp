@@ -1,0 +1,19 @@
+// The glb writer behind encode_mesh (private to codec/).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "lodglobe/mesh.hpp"
+#include "lodglobe/mesh_formats.hpp"
+
+namespace lodglobe::detail {
+
+// glTF 2.0 binary of `mesh` as mesh_formats.hpp documents; `draco`: KHR_draco_mesh_compression.
+std::vector<uint8_t> encode_glb(const ScalarMesh& mesh, const MeshFormatOptions& o, bool draco);
+
+// The COLOR_0 colour map: linear-light RGBA, normalized to 0..65535 (glTF vertex colours are linear).
+// value <= 0 is sea, scaled by vmin (< 0); value > 0 is land, scaled by vmax (> 0).
+std::array<uint16_t, 4> topo_color(double value, double vmin, double vmax);
+
+}  // namespace lodglobe::detail

@@ -1,0 +1,60 @@
+// Writes the glb files that tests/tools/validate_gltf.sh hands to the Khronos glTF validator: a
+// sphere (Earth radius, a field of both signs) and a plane, each compressed and uncompressed, and an
+// icosphere of more than 65,535 vertices for 32-bit indices.
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <string>
+
+#include "../support/small_meshes.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/mesh_formats.hpp"
+
+using namespace lodglobe;
+
+namespace {
+
+ScalarMesh globe(int level) {
+  ScalarMesh m = make_icosphere(level);
+  for (size_t i = 0; i < m.positions.size(); ++i) {
+    const Vec3& p = m.positions[i];
+    m.values[i] = 5000 * std::sin(4 * p[0]) * std::cos(3 * p[1]) - 2000 * p[2];  // metres, land and sea
+  }
+  return m;
+}
+
+void write(const std::string& dir, const std::string& name, const ScalarMesh& m, MeshFormat f) {
+  MeshFormatOptions o;
+  o.value_name = "elevation";
+  o.units = "m";
+  const std::vector<uint8_t> bytes = encode_mesh(m, f, o);
+  const std::string path = dir + "/" + name;
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  if (!out) throw std::runtime_error("cannot write " + path);
+  std::printf("%s: %zu vertices, %zu triangles, %zu bytes\n", path.c_str(), m.vertex_count(), m.triangle_count(), bytes.size());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: write_gltf_samples DIR\n");
+    return 2;
+  }
+  try {
+    const std::string dir = argv[1];
+    const ScalarMesh sphere = globe(4);
+    const ScalarMesh plane = testing::jittered_grid(24, 5);
+    write(dir, "sphere.glb", sphere, MeshFormat::glb);
+    write(dir, "sphere-raw.glb", sphere, MeshFormat::gltf_uncompressed);
+    write(dir, "plane.glb", plane, MeshFormat::glb);
+    write(dir, "plane-raw.glb", plane, MeshFormat::gltf_uncompressed);
+    write(dir, "sphere-l7-raw.glb", globe(7), MeshFormat::gltf_uncompressed);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "write_gltf_samples: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,294 @@
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "../support/small_meshes.hpp"
+#include "../support/temp_dir.hpp"
+#include "lodglobe/draco_io.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/mesh_formats.hpp"
+#include "lodglobe/ply.hpp"
+
+using namespace lodglobe;
+using nlohmann::json;
+
+namespace {
+
+ScalarMesh globe(int level, double radius = kEarthRadius) {
+  ScalarMesh m = make_icosphere(level);
+  m.radius = radius;
+  for (size_t i = 0; i < m.positions.size(); ++i) {
+    const Vec3& p = m.positions[i];
+    m.values[i] = 5000 * std::sin(4 * p[0]) * std::cos(3 * p[1]) - 2000 * p[2] + 1e-9 * double(i);
+  }
+  return m;
+}
+
+uint32_t u32(const uint8_t* p) { return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24; }
+
+struct Glb {
+  json doc;
+  std::vector<uint8_t> bin;
+};
+
+// Splits a glb into its JSON and BIN chunks, checking the container as the spec requires.
+Glb parse_glb(const std::vector<uint8_t>& b) {
+  REQUIRE(b.size() >= 28);
+  REQUIRE(u32(&b[0]) == 0x46546C67);  // "glTF"
+  REQUIRE(u32(&b[4]) == 2);
+  REQUIRE(u32(&b[8]) == b.size());
+  const uint32_t json_len = u32(&b[12]);
+  REQUIRE(u32(&b[16]) == 0x4E4F534A);  // "JSON"
+  REQUIRE(json_len % 4 == 0);
+  REQUIRE(20 + size_t(json_len) + 8 <= b.size());
+  Glb g;
+  g.doc = json::parse(b.begin() + 20, b.begin() + 20 + json_len);
+  const size_t at = 20 + json_len;
+  const uint32_t bin_len = u32(&b[at]);
+  REQUIRE(u32(&b[at + 4]) == 0x004E4942);  // "BIN\0"
+  REQUIRE(bin_len % 4 == 0);
+  REQUIRE(at + 8 + bin_len == b.size());
+  g.bin.assign(b.begin() + static_cast<ptrdiff_t>(at + 8), b.end());
+  REQUIRE(g.doc["buffers"].size() == 1);
+  REQUIRE(g.doc["buffers"][0]["byteLength"] == bin_len);
+  return g;
+}
+
+// The elements of accessor `a` (tightly packed), as T.
+template <class T>
+std::vector<T> accessor_data(const Glb& g, int a, size_t components) {
+  const json& acc = g.doc["accessors"][a];
+  const json& view = g.doc["bufferViews"][acc["bufferView"].get<int>()];
+  const size_t offset = view["byteOffset"].get<size_t>() + acc.value("byteOffset", size_t{0});
+  const size_t count = acc["count"].get<size_t>() * components;
+  REQUIRE(offset % 4 == 0);
+  REQUIRE(offset + count * sizeof(T) <= view["byteOffset"].get<size_t>() + view["byteLength"].get<size_t>());
+  std::vector<T> out(count);
+  std::memcpy(out.data(), g.bin.data() + offset, count * sizeof(T));
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("mesh formats: names, content types and extensions", "[formats]") {
+  for (const char* name : {"ply", "drc", "glb", "glb-raw", "json"}) CHECK(std::string(to_string(parse_mesh_format(name))) == name);
+  CHECK(parse_mesh_format("glb-raw") == MeshFormat::gltf_uncompressed);
+  CHECK(std::string(content_type(MeshFormat::glb)) == "model/gltf-binary");
+  CHECK(std::string(content_type(MeshFormat::gltf_uncompressed)) == "model/gltf-binary");
+  CHECK(std::string(content_type(MeshFormat::json)) == "application/json");
+  CHECK(std::string(file_extension(MeshFormat::drc)) == ".drc");
+  CHECK(std::string(file_extension(MeshFormat::gltf_uncompressed)) == ".glb");
+  CHECK(std::string(file_extension(MeshFormat::ply)) == ".ply");
+  CHECK_THROWS_AS(parse_mesh_format("gltf"), InputError);
+  CHECK_THROWS_WITH(parse_mesh_format("GLB"), Catch::Contains("'GLB'") && Catch::Contains("ply, drc, glb, glb-raw, json"));
+}
+
+TEST_CASE("mesh formats: json holds every double exactly", "[formats]") {
+  ScalarMesh m = globe(2);
+  m.values[0] = 0.1 + 0.2;
+  m.values[1] = -1e-300;
+  m.values[2] = std::numeric_limits<double>::max();
+  m.values[3] = std::nextafter(1.0, 2.0);
+  MeshFormatOptions o;
+  o.value_name = "h\"eight\n";
+  o.units = "m";
+  const std::vector<uint8_t> bytes = encode_mesh(m, MeshFormat::json, o);
+  const json j = json::parse(bytes.begin(), bytes.end());
+  CHECK(j["domain"] == "sphere");
+  CHECK(j["radius"].get<double>() == m.radius);
+  CHECK(j["vertex_count"] == m.vertex_count());
+  CHECK(j["triangle_count"] == m.triangle_count());
+  CHECK(j["value_name"] == o.value_name);
+  CHECK(j["units"] == "m");
+  REQUIRE(j["positions"].size() == 3 * m.vertex_count());
+  REQUIRE(j["triangles"].size() == 3 * m.triangle_count());
+  REQUIRE(j["values"].size() == m.vertex_count());
+  for (size_t i = 0; i < m.vertex_count(); ++i) {
+    REQUIRE(j["values"][i].get<double>() == m.values[i]);
+    for (int c = 0; c < 3; ++c) REQUIRE(j["positions"][3 * i + size_t(c)].get<double>() == m.positions[i][c]);
+  }
+  for (size_t t = 0; t < m.triangle_count(); ++t)
+    for (int k = 0; k < 3; ++k) REQUIRE(j["triangles"][3 * t + size_t(k)].get<uint32_t>() == m.triangles[t][k]);
+
+  const ScalarMesh p = testing::jittered_grid(5, 2);
+  const std::vector<uint8_t> pb = encode_mesh(p, MeshFormat::json);
+  const json pj = json::parse(pb.begin(), pb.end());
+  CHECK(pj["domain"] == "plane");
+  CHECK(pj["radius"].get<double>() == 1);
+
+  ScalarMesh bad = p;
+  bad.values[3] = std::nan("");
+  CHECK_THROWS_AS(encode_mesh(bad, MeshFormat::json), std::invalid_argument);
+}
+
+TEST_CASE("mesh formats: ply is write_ply's file, byte for byte", "[formats]") {
+  testing::TempDir dir("formats");
+  const ScalarMesh m = globe(2);
+  for (bool ascii : {false, true}) {
+    MeshFormatOptions o;
+    o.ascii_ply = ascii;
+    o.value_name = "elevation";
+    write_ply(dir.file("m.ply"), m, !ascii, "elevation");
+    CHECK(encode_mesh(m, MeshFormat::ply, o) == dir.read("m.ply"));
+  }
+  MeshFormatOptions o;
+  o.value_name = "elevation";
+  PlyReadOptions r;
+  r.property = "elevation";
+  const ScalarMesh back = read_ply(dir.write("b.ply", encode_mesh(m, MeshFormat::ply, o)), r);
+  CHECK(back.vertex_count() == m.vertex_count());
+  CHECK(back.radius == m.radius);
+}
+
+TEST_CASE("mesh formats: drc carries the value name and units", "[formats]") {
+  const ScalarMesh m = globe(2);
+  MeshFormatOptions o;
+  o.value_name = "elevation";
+  o.units = "m";
+  o.value_bits = 14;
+  const DracoDecoded d = decode_draco(encode_mesh(m, MeshFormat::drc, o), "m.drc");
+  CHECK(d.value_name == "elevation");
+  CHECK(d.units == "m");
+  CHECK(d.mesh.vertex_count() == m.vertex_count());
+  CHECK(d.mesh.radius == m.radius);
+  CHECK(d.mesh.domain == Domain::sphere);
+}
+
+TEST_CASE("mesh formats: glb-raw holds the mesh, Y up, in metres", "[formats]") {
+  const ScalarMesh m = globe(3);
+  MeshFormatOptions o;
+  o.value_name = "elevation";
+  o.units = "m";
+  const Glb g = parse_glb(encode_mesh(m, MeshFormat::gltf_uncompressed, o));
+  const json& d = g.doc;
+  CHECK(d["asset"]["version"] == "2.0");
+  CHECK(d["asset"]["generator"] == "lodglobe");
+  CHECK(!d.contains("extensionsUsed"));
+  const json& prim = d["meshes"][0]["primitives"][0];
+  CHECK(prim["mode"] == 4);
+  for (const json& v : d["bufferViews"]) CHECK(v["byteOffset"].get<size_t>() % 4 == 0);
+
+  const int pa = prim["attributes"]["POSITION"], va = prim["attributes"]["_VALUE"], ca = prim["attributes"]["COLOR_0"];
+  const std::vector<float> pos = accessor_data<float>(g, pa, 3);
+  const std::vector<float> val = accessor_data<float>(g, va, 1);
+  const std::vector<uint16_t> col = accessor_data<uint16_t>(g, ca, 4);
+  const std::vector<uint16_t> idx = accessor_data<uint16_t>(g, prim["indices"], 1);  // 642 vertices: 16-bit
+  REQUIRE(d["accessors"][prim["indices"].get<int>()]["componentType"] == 5123);
+  REQUIRE(pos.size() == 3 * m.vertex_count());
+  REQUIRE(idx.size() == 3 * m.triangle_count());
+  std::array<float, 3> lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
+  for (size_t i = 0; i < m.vertex_count(); ++i) {
+    const Vec3& p = m.positions[i];
+    REQUIRE(pos[3 * i] == float(p[0] * m.radius));
+    REQUIRE(pos[3 * i + 1] == float(p[2] * m.radius));
+    REQUIRE(pos[3 * i + 2] == float(-p[1] * m.radius));
+    REQUIRE(val[i] == float(m.values[i]));
+    REQUIRE(col[4 * i + 3] == 65535);
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], pos[3 * i + size_t(c)]), hi[c] = std::max(hi[c], pos[3 * i + size_t(c)]);
+  }
+  const json& acc = d["accessors"][pa];
+  for (int c = 0; c < 3; ++c) {
+    CHECK(acc["min"][c].get<double>() == lo[size_t(c)]);
+    CHECK(acc["max"][c].get<double>() == hi[size_t(c)]);
+  }
+  for (size_t t = 0; t < m.triangle_count(); ++t)
+    for (int k = 0; k < 3; ++k) REQUIRE(idx[3 * t + size_t(k)] == m.triangles[t][k]);
+
+  // The colour map: sea is blue (b > r), the highest land white, the deepest sea dark.
+  const auto [mn, mx] = std::minmax_element(m.values.begin(), m.values.end());
+  const size_t deep = size_t(mn - m.values.begin()), high = size_t(mx - m.values.begin());
+  CHECK(col[4 * deep + 2] > col[4 * deep]);
+  CHECK(col[4 * deep + 2] < 20000);
+  CHECK(col[4 * high] == 65535);
+  for (size_t i = 0; i < m.vertex_count(); ++i)
+    if (m.values[i] < 0) REQUIRE(col[4 * i + 2] > col[4 * i]);
+
+  const json& extras = d["meshes"][0]["extras"];
+  CHECK(extras["value_min"].get<double>() == *mn);
+  CHECK(extras["value_max"].get<double>() == *mx);
+  CHECK(extras["units"] == "m");
+  CHECK(extras["radius"].get<double>() == m.radius);
+  CHECK(extras["domain"] == "sphere");
+
+  SECTION("more than 65,535 vertices: 32-bit indices") {
+    const ScalarMesh big = globe(7);
+    const Glb gb = parse_glb(encode_mesh(big, MeshFormat::gltf_uncompressed));
+    const json& pb = gb.doc["meshes"][0]["primitives"][0];
+    REQUIRE(gb.doc["accessors"][pb["indices"].get<int>()]["componentType"] == 5125);
+    const std::vector<uint32_t> ib = accessor_data<uint32_t>(gb, pb["indices"], 1);
+    REQUIRE(ib.size() == 3 * big.triangle_count());
+    CHECK(ib.back() == big.triangles.back()[2]);
+  }
+}
+
+TEST_CASE("mesh formats: glb's Draco data decodes to what its accessors declare", "[formats]") {
+  for (double radius : {kEarthRadius, 1.0}) {
+    INFO("radius " << radius);
+    const ScalarMesh m = globe(3, radius);
+    const Glb g = parse_glb(encode_mesh(m, MeshFormat::glb));
+    const json& d = g.doc;
+    CHECK(d["extensionsUsed"] == json::array({"KHR_draco_mesh_compression"}));
+    CHECK(d["extensionsRequired"] == json::array({"KHR_draco_mesh_compression"}));
+    const json& prim = d["meshes"][0]["primitives"][0];
+    const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+    const json& view = d["bufferViews"][ext["bufferView"].get<int>()];
+    const size_t off = view["byteOffset"], len = view["byteLength"];
+    REQUIRE(off + len <= g.bin.size());
+    const DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb");
+
+    std::vector<int> ids;
+    for (const char* a : {"POSITION", "COLOR_0", "_VALUE"}) {
+      const json& acc = d["accessors"][prim["attributes"][a].get<int>()];
+      CHECK(!acc.contains("bufferView"));
+      CHECK(acc["count"] == dec.mesh.vertex_count());
+      ids.push_back(ext["attributes"][a]);
+    }
+    std::sort(ids.begin(), ids.end());
+    CHECK(ids == std::vector<int>{0, 1, 2});
+    CHECK(d["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
+    CHECK(dec.mesh.vertex_count() == m.vertex_count());
+
+    const json& pacc = d["accessors"][prim["attributes"]["POSITION"].get<int>()];
+    for (int c = 0; c < 3; ++c) {
+      double lo = 1e300, hi = -1e300;
+      for (const Vec3& p : dec.mesh.positions) lo = std::min(lo, p[size_t(c)]), hi = std::max(hi, p[size_t(c)]);
+      CHECK(pacc["min"][c].get<double>() == lo);
+      CHECK(pacc["max"][c].get<double>() == hi);
+      // Within 16-bit quantization of the glTF positions (the box side is the diameter).
+      CHECK(std::abs(hi - radius) <= 2 * radius / 65535);
+    }
+    // Values are stored exactly (value_bits = 0), in another order.
+    std::vector<double> want, got = dec.mesh.values;
+    for (double v : m.values) want.push_back(double(float(v)));
+    std::sort(want.begin(), want.end());
+    std::sort(got.begin(), got.end());
+    CHECK(got == want);
+    // No lodglobe metadata in glTF's Draco data: the domain is detected from |p|.
+    CHECK(dec.mesh.domain == (radius == 1 ? Domain::sphere : Domain::plane));
+  }
+}
+
+TEST_CASE("mesh formats: what cannot be written is refused", "[formats]") {
+  ScalarMesh empty;
+  for (MeshFormat f : {MeshFormat::glb, MeshFormat::gltf_uncompressed, MeshFormat::drc})
+    CHECK_THROWS_AS(encode_mesh(empty, f), InputError);
+  ScalarMesh m = globe(1);
+  m.values[4] = 1e39;  // beyond float
+  for (MeshFormat f : {MeshFormat::glb, MeshFormat::gltf_uncompressed, MeshFormat::drc, MeshFormat::ply})
+    CHECK_THROWS_AS(encode_mesh(m, f), InputError);
+  CHECK_NOTHROW(encode_mesh(m, MeshFormat::json));  // doubles are fine there
+  m = globe(1);
+  m.triangles[0][0] = 10000;
+  for (MeshFormat f : {MeshFormat::glb, MeshFormat::gltf_uncompressed, MeshFormat::drc, MeshFormat::ply, MeshFormat::json})
+    CHECK_THROWS_AS(encode_mesh(m, f), std::invalid_argument);
+  MeshFormatOptions o;
+  o.position_bits = 40;
+  CHECK_THROWS_AS(encode_mesh(globe(1), MeshFormat::glb, o), InputError);
+}
