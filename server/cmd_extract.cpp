@@ -1,24 +1,34 @@
 // `lodglobe extract` (the mesh at a chosen resolution) and `lodglobe info` (what a file holds).
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "commands.hpp"
 #include "lodglobe/lod_dataset.hpp"
-#include "lodglobe/ply.hpp"
+#include "lodglobe/lod_file.hpp"
+#include "lodglobe/mesh_formats.hpp"
 
 namespace lodglobe::cli {
 
 namespace {
 
 struct ExtractArgs {
-  std::string file, out;
+  std::string file, out, format;
   long long vertices = -1;
   double fraction = -1, error = -1;
   bool subsample = false, ascii = false;
 };
 
 int run_extract(const ExtractArgs& a) {
-  if (a.out.empty()) throw InputError("--out FILE.ply is required");
+  if (a.out.empty()) throw InputError("--out FILE is required (.ply, .drc, .glb or .json; or give --format)");
+  // The format from --format, else from the file's extension.
+  std::string fmt = a.format;
+  if (fmt.empty()) {
+    const std::string ext = std::filesystem::path(a.out).extension().string();
+    if (ext == ".ply" || ext == ".drc" || ext == ".glb" || ext == ".json") fmt = ext.substr(1);
+    else throw InputError("cannot tell the format from '" + a.out + "': use a .ply, .drc, .glb or .json name, or --format ply|drc|glb|glb-raw|json");
+  }
+  const MeshFormat format = parse_mesh_format(fmt);
   if (int(a.vertices >= 0) + int(a.fraction >= 0) + int(a.error >= 0) != 1)
     throw InputError("give exactly one of --vertices N, --fraction F or --error E");
   const LodDataset d = LodDataset::open(a.file);
@@ -32,10 +42,13 @@ int run_extract(const ExtractArgs& a) {
     throw InputError("--vertices " + std::to_string(n) + " is out of range for " + a.file + ": valid is " +
                      std::to_string(d.m()) + " (base) to " + std::to_string(d.n()) + " (full)");
   const ScalarMesh m = a.subsample ? d.subsample_at(uint64_t(n)) : d.mesh_at(uint64_t(n));
-  PlyWriteOptions o;
-  o.binary = !a.ascii;
-  write_ply(a.out, m, o);
-  std::printf("wrote %s: %zu vertices, %zu triangles (%s)\n", a.out.c_str(), m.vertex_count(), m.triangle_count(),
+  MeshFormatOptions o;
+  o.ascii_ply = a.ascii;
+  if (a.ascii && format != MeshFormat::ply) throw InputError("--ascii applies to PLY only");
+  const std::vector<uint8_t> bytes = encode_mesh(m, format, o);
+  write_file_atomically(a.out, bytes);
+  std::printf("wrote %s (%s, %zu bytes): %zu vertices, %zu triangles (%s)\n", a.out.c_str(), to_string(format),
+              bytes.size(), m.vertex_count(), m.triangle_count(),
               a.subsample ? "sub-sampled final values" : "L2 approximation");
   return 0;
 }
@@ -98,7 +111,8 @@ Run add_extract(CLI::App& app) {
   c->add_option("--vertices", a->vertices, "vertex count, between the base size m and the full size n");
   c->add_option("--fraction", a->fraction, "vertex count as a fraction of n");
   c->add_option("--error", a->error, "the smallest vertex count whose relative L2 error (error curve) is at most E");
-  c->add_option("--out", a->out, "output PLY file (float property 'value')");
+  c->add_option("--out", a->out, "output file: .ply (float property 'value'), .drc, .glb (glTF + Draco) or .json");
+  c->add_option("--format", a->format, "ply, drc, glb, glb-raw (glTF without compression) or json (default: from --out)");
   c->add_flag("--subsample", a->subsample, "same mesh, final values at its vertices (plain sub-sampling, for comparison)");
   c->add_flag("--ascii", a->ascii, "ASCII PLY instead of binary");
   return [a] { return run_extract(*a); };

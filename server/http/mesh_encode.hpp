@@ -1,7 +1,5 @@
-// The one seam between /mesh and the mesh writers: format names, Content-Types and encoding.
-// Until codec's mesh_formats.hpp (encode_mesh, branch draco-io) reaches main, this encodes ply
-// (through write_ply, so the bytes equal `lodglobe extract`) and json itself and reports drc, glb
-// and gltf as not available (501); then only mesh_encode.cpp changes.
+// The one seam between /mesh and the mesh writers (codec's mesh_formats.hpp): format names,
+// Content-Types and encoding, with the same options as `lodglobe extract` so the bytes are equal.
 #pragma once
 #include <optional>
 #include <string>

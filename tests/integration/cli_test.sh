@@ -52,6 +52,16 @@ check "extract PLY has the value property" grep -aq "property float value" "$WOR
 check "subsample ASCII PLY" grep -q "format ascii" "$WORK/s.ply"
 "$LODGLOBE" extract "$WORK/a.lod" --fraction 1 --out "$WORK/full.ply" >/dev/null
 check "extract full" grep -aq "element vertex 2562" "$WORK/full.ply"
+"$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --out "$WORK/m.drc" >/dev/null
+check "extract .drc is Draco" bash -c "head -c 5 '$WORK/m.drc' | grep -q DRACO"
+check "Debian's draco_decoder reads it" bash -c "draco_decoder -i '$WORK/m.drc' -o '$WORK/m-drc.ply' >/dev/null"
+check "with 1000 vertices" grep -aq "element vertex 1000" "$WORK/m-drc.ply"
+"$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --out "$WORK/m.glb" >/dev/null
+check "extract .glb is glTF binary" bash -c "head -c 4 '$WORK/m.glb' | grep -q glTF"
+"$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --format json --out "$WORK/m.txt" >/dev/null
+check "extract --format json" grep -q '"vertex_count":1000' "$WORK/m.txt"
+"$LODGLOBE" extract "$WORK/a.lod" --error 0.5 --out "$WORK/e.ply" >/dev/null
+check "extract --error picks a prefix from the error curve" grep -aq "element vertex" "$WORK/e.ply"
 # A PLY written by extract builds again (mesh input path).
 "$LODGLOBE" build --mesh "$WORK/full.ply" --out "$WORK/again.lod" --base-vertices 500 >/dev/null 2>&1
 check "build from PLY" [ $? -eq 0 ]
@@ -64,6 +74,7 @@ expect_exit2 "no input" "exactly one" build --out "$WORK/x.lod"
 expect_exit2 "bad cost" "cost" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost fancy --out "$WORK/x.lod"
 expect_exit2 "bad K" "k" build --grid "$DATA/etopo60.cdf" --icosphere 2 --k 0 --out "$WORK/x.lod"
 expect_exit2 "N out of range says the range" "valid is 300 .*2562" extract "$WORK/a.lod" --vertices 10 --out "$WORK/x.ply"
+expect_exit2 "unknown output format" "format" extract "$WORK/a.lod" --vertices 400 --out "$WORK/x.obj"
 expect_exit2 "N too large" "out of range" extract "$WORK/a.lod" --vertices 999999 --out "$WORK/x.ply"
 expect_exit2 "unknown subcommand" "subcommand|extras|not expected" frobnicate
 head -c 1000 "$WORK/a.lod" >"$WORK/trunc.lod"

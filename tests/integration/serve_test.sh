@@ -97,7 +97,20 @@ for V in "$M" $(((M + N) / 2)) "$N"; do
   get "/api/v1/datasets/tiny/mesh?vertices=$V&format=ply"
   check "mesh ply at $V: 200" [ "$code" = 200 ]
   check "mesh ply at $V equals lodglobe extract" cmp -s "$WORK/body" "$WORK/x-$V.ply"
+  "$LODGLOBE" extract "$WORK/data/tiny.lod" --vertices "$V" --out "$WORK/x-$V.drc" >/dev/null
+  get "/api/v1/datasets/tiny/mesh?vertices=$V&format=drc"
+  check "mesh drc at $V equals lodglobe extract" cmp -s "$WORK/body" "$WORK/x-$V.drc"
 done
+# glTF from /mesh passes the Khronos validator (uncompressed: fully, no warning; Draco: see
+# tests/tools/validate_gltf.sh for what the validator can check).
+TOOLS="$(cd "$(dirname "$0")/../tools" && pwd)"
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=glb-raw"
+cp "$WORK/body" "$WORK/m-raw.glb"
+check "mesh glb-raw: model/gltf-binary" grep -qi "content-type: model/gltf-binary" "$WORK/headers"
+check "mesh glb-raw passes gltf-validator" node "$TOOLS/validate-gltf.js" --strict "$WORK/m-raw.glb"
+get "/api/v1/datasets/tiny/mesh?vertices=$N&format=glb"
+cp "$WORK/body" "$WORK/m.glb"
+check "mesh glb (Draco) passes gltf-validator" node "$TOOLS/validate-gltf.js" "$WORK/m.glb"
 get "/api/v1/datasets/tiny/mesh?vertices=$M&format=ply"
 check "mesh Content-Length" [ "$(header Content-Length)" = "$(stat -c %s "$WORK/x-$M.ply")" ]
 check "mesh Content-Type" [ -n "$(header Content-Type)" ]
