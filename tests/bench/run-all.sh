@@ -12,7 +12,7 @@ BIN="$BUILD_DIR/tests/bench"
 OUT="$BUILD_DIR/bench"
 GRID=${ETOPO:-/usr/share/ferret-vis/data/etopo5.cdf}:ROSE
 
-for exe in bench_rd bench_build bench_serve; do
+for exe in bench_rd bench_build bench_size bench_serve; do
   if [[ ! -x "$BIN/$exe" ]]; then
     echo "run-all.sh: $BIN/$exe not found; build first (make build, or cmake --build $BUILD_DIR)" >&2
     exit 2
@@ -37,6 +37,13 @@ echo "== bench_rd (tables also in $OUT/bench_rd.txt)"
 echo
 echo "== bench_build (tables also in $OUT/bench_build.txt)"
 "$BIN/bench_build" "$OUT" --grid "$GRID" "${BUILD_FLAGS[@]}" | tee "$OUT/bench_build.txt"
+echo
+echo "== bench_size (tables also in $OUT/bench_size.txt)"
+if [[ -n "${BENCH_QUICK:-}" ]]; then SIZE_FLAGS=(--level 6 --planar-n 5000); else SIZE_FLAGS=(); fi
+"$BIN/bench_size" "$OUT" --grid "$GRID" "${SIZE_FLAGS[@]}" | tee "$OUT/bench_size.txt"
+echo
+echo "== bench_wasm (also in $OUT/bench_wasm.txt)"
+bash "$(dirname "$0")/bench_wasm.sh" "$BUILD_DIR" 2>/dev/null | tee "$OUT/bench_wasm.txt"
 echo
 echo "== bench_serve (tables also in $OUT/bench_serve.txt)"
 # ETOPO5 on the level-7 icosphere (163,842 vertices, ~1.3 MB): built once, kept in $OUT.
