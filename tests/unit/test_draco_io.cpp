@@ -207,7 +207,7 @@ TEST_CASE("draco: positions snapped to the grid come back bit-identical", "[drac
   }
 }
 
-TEST_CASE("draco: same input, same bytes; every speed decodes", "[draco]") {
+TEST_CASE("draco: same input, same bytes, and every speed decodes", "[draco]") {
   const ScalarMesh m = globe(3);
   DracoEncodeOptions o;
   CHECK(encode_draco(m, o) == encode_draco(m, o));
@@ -221,7 +221,7 @@ TEST_CASE("draco: same input, same bytes; every speed decodes", "[draco]") {
   }
 }
 
-TEST_CASE("draco: unquantized positions are exact floats; quantized values stay within half a step", "[draco]") {
+TEST_CASE("draco: unquantized positions are exact floats, quantized values within half a step", "[draco]") {
   const ScalarMesh m = globe(2);
   DracoEncodeOptions o;
   o.position_bits = 0;
@@ -348,7 +348,7 @@ TEST_CASE("draco: garbage, truncated and corrupted bytes throw InputError, never
   CHECK(refused > 0);
 }
 
-TEST_CASE("draco: Debian's draco_decoder reads our files; draco_encoder's are refused without a scalar", "[draco]") {
+TEST_CASE("draco: Debian's draco_decoder reads our files, draco_encoder's are refused without a scalar", "[draco]") {
   TempDir dir("draco");
   const ScalarMesh m = globe(2);
   const std::vector<uint8_t> bytes = encode_draco(m, {});
