@@ -299,7 +299,7 @@ TEST_CASE("poles: cell-centred rows interpolate to the row mean, a pole row is i
   CHECK(q.sample(-60.0, 90.0) == Approx((1.5 + 11.0) / 2));  // the pole row counts as its mean
 }
 
-TEST_CASE("3-D variables take an index; lon-major layouts are transposed", "[grid]") {
+TEST_CASE("3-D variables take an index, and lon-major layouts are transposed", "[grid]") {
   TempDir dir;
   TestFile t;
   t.lat = {-45, 0, 45};
@@ -325,7 +325,7 @@ TEST_CASE("3-D variables take an index; lon-major layouts are transposed", "[gri
     for (size_t c = 0; c < 4; ++c) CHECK(h.at(r, c) == float(10 * r + c));
 }
 
-TEST_CASE("missing_value, valid_range and NaN are missing; the policy limits them", "[grid]") {
+TEST_CASE("missing_value, valid_range and NaN are missing, and the policy limits them", "[grid]") {
   TempDir dir;
   TestFile t;
   t.lat = range(-75, 30, 6);
@@ -410,7 +410,7 @@ TEST_CASE("duplicated wrap column, shifted and regional longitudes", "[grid]") {
   CHECK(k.at(0, 11) == 0.0f);
 }
 
-TEST_CASE("CF detection by standard_name, axis and names; failures name what is missing", "[grid]") {
+TEST_CASE("CF detection by standard_name, axis and names, and failures name what is missing", "[grid]") {
   TempDir dir;
   TestFile t;
   t.lat = {-45, 45};

@@ -95,7 +95,7 @@ TEST_CASE("stream: lossless on integer data reproduces every value exactly, plan
   }
 }
 
-TEST_CASE("stream: --max-error bounds the final values; intermediate meshes track the exact hierarchy") {
+TEST_CASE("stream: --max-error bounds the final values, and intermediate meshes track the exact hierarchy") {
   StreamEncodeOptions so;
   so.chunk_records = 50;
   so.max_error = 2.5;
