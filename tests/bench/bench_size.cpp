@@ -41,7 +41,7 @@ struct Row {
   std::string name;
   size_t n = 0, m = 0;
   uint64_t stream_bytes = 0, base_bytes = 0, final_bytes = 0;
-  double conn_bits = 0, pos_bits = 0, detail_bits = 0;  // per record
+  double conn_bits = 0, pos_bits = 0, detail_bits = 0, corr_bits = 0;  // per record
   uint64_t draco0 = 0, draco3 = 0, raw = 0, zstd_values = 0;
   double decode_rate = 0, max_error = 0;
 };
@@ -77,6 +77,7 @@ void run(const std::string& name, ScalarMesh mesh, const std::string& out_dir, s
   r.conn_bits = w.stream.stats.connectivity_bits / R;
   r.pos_bits = w.stream.stats.position_bits / R;
   r.detail_bits = w.stream.stats.detail_bits / R;
+  r.corr_bits = w.stream.stats.correction_bits / R;
   r.max_error = w.stream.max_final_error;
 
   // Draco single-rate at the same precision.
@@ -169,20 +170,20 @@ int main(int argc, char** argv) {
     run("planar-" + std::to_string(planar), std::move(p), out, rows, 500);
   }
   std::printf("\nbench_size — stream vs single-rate, 16-bit positions, final values within 0.5 m\n");
-  std::printf("%-14s %9s %7s | %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s | %6s %6s | %10s\n", "data", "n", "m",
-              "conn", "pos", "detail", "final", "stream B", "base B", "draco-s0", "draco-s3", "raw f32", "zstd vals",
+  std::printf("%-14s %9s %7s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s | %6s %6s | %10s\n", "data", "n", "m",
+              "conn", "pos", "detail", "drift", "final", "stream B", "base B", "draco-s0", "draco-s3", "raw f32", "zstd vals",
               "/d-s0", "/d-s3", "dec rec/s");
   std::ofstream csv(out + "/bench_size.csv");
-  csv << "data,n,m,conn_bits,pos_bits,detail_bits,final_bits,stream_bytes,base_bytes,draco_s0,draco_s3,raw_f32,zstd19_values,ratio_s0,ratio_s3,decode_records_per_s,max_final_error\n";
+  csv << "data,n,m,conn_bits,pos_bits,detail_bits,drift_correction_bits,final_bits,stream_bytes,base_bytes,draco_s0,draco_s3,raw_f32,zstd19_values,ratio_s0,ratio_s3,decode_records_per_s,max_final_error\n";
   for (const Row& r : rows) {
     const double R = double(r.n - r.m);
     const double fin = 8.0 * double(r.final_bytes) / R;
-    std::printf("%-14s %9zu %7zu | %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu | %6.3f %6.3f | %10.0f\n",
-                r.name.c_str(), r.n, r.m, r.conn_bits, r.pos_bits, r.detail_bits, fin,
+    std::printf("%-14s %9zu %7zu | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu | %6.3f %6.3f | %10.0f\n",
+                r.name.c_str(), r.n, r.m, r.conn_bits, r.pos_bits, r.detail_bits, r.corr_bits, fin,
                 (unsigned long long)r.stream_bytes, (unsigned long long)r.base_bytes, (unsigned long long)r.draco0,
                 (unsigned long long)r.draco3, (unsigned long long)r.raw, (unsigned long long)r.zstd_values,
                 double(r.stream_bytes) / double(r.draco0), double(r.stream_bytes) / double(r.draco3), r.decode_rate);
-    csv << r.name << "," << r.n << "," << r.m << "," << r.conn_bits << "," << r.pos_bits << "," << r.detail_bits << ","
+    csv << r.name << "," << r.n << "," << r.m << "," << r.conn_bits << "," << r.pos_bits << "," << r.detail_bits << "," << r.corr_bits << ","
         << fin << "," << r.stream_bytes << "," << r.base_bytes << "," << r.draco0 << "," << r.draco3 << "," << r.raw
         << "," << r.zstd_values << "," << double(r.stream_bytes) / double(r.draco0) << ","
         << double(r.stream_bytes) / double(r.draco3) << "," << r.decode_rate << "," << r.max_error << "\n";
