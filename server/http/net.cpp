@@ -4,6 +4,7 @@
 // turns into a websocket_session on upgrade, explicit timeouts on every operation, limits on every
 // input. Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
 // only moves bytes, enforces limits and time, and keeps the books.
+#include <optional>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/signal_set.hpp>
@@ -189,7 +190,14 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     }
     const std::string text = beast::buffers_to_string(rbuf_.data());
     rbuf_.consume(rbuf_.size());
-    if (auto why = cursor_.on_message(text)) {
+    std::optional<std::string> why;
+    try {
+      why = cursor_.on_message(text);
+    } catch (const std::exception& e) {
+      close_with(websocket::close_code::internal_error, std::string("internal error: ") + e.what());
+      return;
+    }
+    if (why) {
       refuse(websocket::close_code::policy_error, *why);
       return;
     }
@@ -223,7 +231,12 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
       ws_.async_close(close_reason_, beast::bind_front_handler(&WebSocketSession::on_close, shared_from_this()));
       return;
     } else {
-      out_ = cursor_.next();
+      try {
+        out_ = cursor_.next();
+      } catch (const std::exception& e) {  // never expected: the files were validated at load time
+        close_with(websocket::close_code::internal_error, std::string("internal error: ") + e.what());
+        return;
+      }
       if (!out_) return;  // paused or done: a client message or stop() will pump again
     }
     writing_ = true;
