@@ -6,13 +6,15 @@ set -euo pipefail
 
 profile="${1:-all}"
 
-# Build: compiler toolchain and the C++ libraries the codec and server link against.
+# Build: compiler toolchain and the C++ libraries the codec and server link against (clang-14 and
+# its runtime libraries only for the libFuzzer targets of tests/fuzz, which need clang).
 build_pkgs=(
   build-essential cmake ninja-build ccache pkg-config git
   libboost-dev libeigen3-dev libopenmesh-dev libdraco-dev draco
   nlohmann-json3-dev catch2 libnetcdf-dev libzstd-dev libcli11-dev libspdlog-dev
   libbenchmark-dev libmeshoptimizer-dev libcgal-dev libgmp-dev libmpfr-dev
   emscripten nodejs
+  clang-14 libclang-rt-14-dev
 )
 # Data: the real fields lodglobe is demonstrated and tested on (never committed to the repo).
 data_pkgs=( ferret-datasets proj-data netcdf-bin )

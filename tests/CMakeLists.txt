@@ -20,6 +20,15 @@ catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:lodglobe>)
 set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 600)
 
+# libFuzzer targets (clang-14, ASan + UBSan) on the .lod container and the stream decoder, for a
+# bounded time; tests/fuzz/run.sh builds them itself because the main build uses GCC. Seconds per
+# target: 60, or LODGLOBE_FUZZ_SECONDS from the environment (run.sh reads it, so that the time can
+# change without re-running cmake).
+add_test(NAME fuzz_lod
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR} $<TARGET_FILE:lodglobe>
+          $<TARGET_FILE:refine_probe> 60)
+set_tests_properties(fuzz_lod PROPERTIES TIMEOUT 400)
+
 if(LODGLOBE_BENCH)
   add_subdirectory(bench)
 endif()
