@@ -130,7 +130,7 @@ status=0
 replay() {  # replay TARGET DIR
   local t="$1" dir="$2"
   [ -d "$dir" ] && [ -n "$(ls -A "$dir")" ] || return 0
-  if "$OUT/$t" -runs=1 "$dir"/* >"$OUT/replay-$t.log" 2>&1; then
+  if "$OUT/$t" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 "$dir"/* >"$OUT/replay-$t.log" 2>&1; then
     echo "fuzz: $t replayed $(ls "$dir" | wc -l) regression inputs: ok"
   else
     echo "fuzz: $t FAILED on a regression input:"; tail -40 "$OUT/replay-$t.log"; status=1
