@@ -58,8 +58,19 @@ struct InfoArgs {
   bool json = false;
 };
 
+int print_info(const InfoArgs& a, const LodFile& f);
+
 int run_info(const InfoArgs& a) {
   const LodFile f = LodFile::open(a.file);
+  try {
+    return print_info(a, f);
+  } catch (const nlohmann::json::exception& e) {
+    // The container is valid (its CRCs match) but a descriptive field has an unexpected type.
+    throw InputError(a.file + ": a metadata field has an unexpected type (" + e.what() + ")");
+  }
+}
+
+int print_info(const InfoArgs& a, const LodFile& f) {
   const auto& md = f.metadata();
   if (a.json) {
     std::printf("%s\n", md.dump(2).c_str());
@@ -73,7 +84,7 @@ int run_info(const InfoArgs& a) {
   std::printf("  domain      %s (radius %.0f)\n", str("domain").c_str(), num(md, "radius"));
   std::printf("  vertices    n = %llu (full), m = %llu (base), %llu records in %zu chunks (+ final corrections)\n",
               (unsigned long long)f.n(), (unsigned long long)f.m(), (unsigned long long)f.record_count(), f.chunk_count() - 1);
-  std::printf("  method      K = %d, cost %s", md.value("k", 0), str("cost").c_str());
+  std::printf("  method      K = %s, cost %s", md.contains("k") ? md["k"].dump().c_str() : "-", str("cost").c_str());
   if (md.contains("locks") && md["locks"].is_object()) {
     std::printf(", locks %s", md["locks"].value("mode", std::string("-")).c_str());
     if (md["locks"].contains("isovalues"))
@@ -85,9 +96,9 @@ int run_info(const InfoArgs& a) {
                 num(md["values"], "mean"), num(md["values"], "std"));
   if (md.contains("quantization") && md["quantization"].is_object()) {
     const auto& q = md["quantization"];
-    std::printf("  precision   positions %d bits (step %.3g), values step %g, %s, measured max error %g\n",
-                q.value("position_bits", 0), num(q, "position_step"), num(q, "value_step"),
-                q.value("lossless", false) ? "lossless" : ("max error " + std::to_string(num(q, "max_error"))).c_str(),
+    std::printf("  precision   positions %g bits (step %.3g), values step %g, %s, measured max error %g\n",
+                num(q, "position_bits"), num(q, "position_step"), num(q, "value_step"),
+                q.contains("lossless") && q["lossless"].is_boolean() && q["lossless"].get<bool>() ? "lossless" : ("max error " + std::to_string(num(q, "max_error"))).c_str(),
                 num(q, "measured_max_error"));
   }
   std::printf("  base mesh   %zu bytes (Draco)\n", f.base_bytes().size());

@@ -57,7 +57,9 @@ uint64_t LodDataset::vertices_for_error(double relative_l2) const {
   uint64_t best = n();
   if (md.contains("error_curve") && md["error_curve"].is_array())
     for (const auto& p : md["error_curve"]) {
-      if (!p.is_object() || !p.contains("vertices") || !p.contains("relative_l2")) continue;
+      if (!p.is_object() || !p.contains("vertices") || !p.contains("relative_l2") || !p["vertices"].is_number_unsigned() ||
+          !p["relative_l2"].is_number())
+        continue;
       const uint64_t v = p["vertices"].get<uint64_t>();
       if (p["relative_l2"].get<double>() <= relative_l2 && v < best && v >= m()) best = v;
     }

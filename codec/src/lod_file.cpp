@@ -244,6 +244,14 @@ void LodFile::validate() {
     if (c.offset != expected_offset || c.size > size_ - c.offset) fail("chunk " + std::to_string(i) + ": offset or size out of range");
     if (c.first_record != first || c.record_count != count) fail("chunk " + std::to_string(i) + ": record range does not match the stream");
     if (crc32c(d + c.offset, c.size) != c.crc32c) fail("chunk " + std::to_string(i) + ": CRC mismatch");
+    // Counts bounded by bytes, so that a small file cannot declare a huge mesh (a decoder allocates
+    // for n vertices): every record spends at least one raw bit on its seed face (8 per byte; 64 is
+    // the margin), and a final correction at least ~1/100 bit (a saturated adaptive bit).
+    if (c.size < 4) fail("chunk " + std::to_string(i) + ": " + std::to_string(c.size) + " bytes is shorter than any coded chunk");
+    if (!final_chunk && uint64_t(c.record_count) > 64 * uint64_t(c.size))
+      fail("chunk " + std::to_string(i) + ": " + std::to_string(c.record_count) + " records cannot fit in " + std::to_string(c.size) + " bytes");
+    if (final_chunk && params.n > 1024 * uint64_t(c.size) + 4096)
+      fail("final chunk: corrections for " + std::to_string(params.n) + " vertices cannot fit in " + std::to_string(c.size) + " bytes");
     expected_offset = c.offset + c.size;
   }
   if (expected_offset != size_) fail("trailing bytes after the last chunk");
