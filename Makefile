@@ -36,16 +36,16 @@ test: build npm-deps
 $(DEMO_LOD): | build
 	@mkdir -p $(dir $(DEMO_LOD))
 	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
-	  --locks tiered --base-vertices 4000 --out $(DEMO_LOD)
+	  --locks tiered --base-vertices 4000 --max-error 0.5 --out $(DEMO_LOD)
 
 DEMO_LISTEN ?= 127.0.0.1:8080
-# The browser globe, when it has been built (web/, issue 5); the API is served either way.
-DEMO_WEB := $(firstword $(wildcard $(BUILD)/web/site $(BUILD)/web/dist))
-
+# The browser globe, when it has been built (web/); the API is served either way. Looked up when the
+# recipe runs, after `build` has made it (a $(wildcard) would be evaluated before).
 demo: build $(DEMO_LOD)
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
 	@echo "demo: serving $(DEMO_LOD) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
-	$(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $(if $(DEMO_WEB),--web $(DEMO_WEB))
+	@web=""; for d in $(BUILD)/web/dist $(BUILD)/web/site; do if [ -f "$$d/index.html" ]; then web="--web $$d"; break; fi; done; \
+	  exec $(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$web
 
 bench: build
 	bash tests/bench/run-all.sh $(BUILD)
