@@ -32,16 +32,18 @@ test: build npm-deps
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
 
 # The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take
-# at once. Rebuilt only when missing (`make clean` or delete it to rebuild).
-$(DEMO_LOD): | build
+# at once. Rebuilt only when missing or unreadable (e.g. an older format): delete it to rebuild.
+.PHONY: demo-data
+demo-data: build
 	@mkdir -p $(dir $(DEMO_LOD))
+	@$(BUILD)/server/lodglobe info $(DEMO_LOD) >/dev/null 2>&1 || \
 	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
 	  --locks tiered --base-vertices 4000 --max-error 0.5 --out $(DEMO_LOD)
 
 DEMO_LISTEN ?= 127.0.0.1:8080
 # The browser globe, when it has been built (web/); the API is served either way. Looked up when the
 # recipe runs, after `build` has made it (a $(wildcard) would be evaluated before).
-demo: build $(DEMO_LOD)
+demo: build demo-data
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
 	@echo "demo: serving $(DEMO_LOD) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
 	@web=""; for d in $(BUILD)/web/dist $(BUILD)/web/site; do if [ -f "$$d/index.html" ]; then web="--web $$d"; break; fi; done; \
