@@ -1,33 +1,53 @@
 #!/usr/bin/env bash
 # Installs every build, test and data dependency of lodglobe from Debian 12's apt.
 # Idempotent: packages already present are skipped, so `make test` can call it every time.
-# Usage: deploy/install-deps.sh [build|runtime|all]   (default: all)
+# Usage: deploy/install-deps.sh [build|image-build|web|runtime|data|test|all]   (default: all)
+#   build        everything to compile and test the tree (image-build + web + tools)
+#   image-build  what the container's build stage needs for the `lodglobe` target alone (deploy/Dockerfile)
+#   web          emscripten and node, for the wasm refiner and the browser client
+#   runtime      the shared libraries `lodglobe` links (the container's slim stages; checked with ldd by
+#                deploy/Dockerfile and the container test)
+#   data         the real fields (ETOPO, COADS, ...)
+#   test         test tools, podman and debootstrap for the container test
 set -euo pipefail
 
 profile="${1:-all}"
 
-# Build: compiler toolchain and the C++ libraries the codec and server link against.
+# Build: compiler toolchain and the C++ libraries the codec and server link against. The image's
+# build stage takes only the first list: emscripten (with its own clang/LLVM) and the tools would
+# add hundreds of MB to every cold image build for a target the image does not compile.
+image_build_pkgs=(
+  build-essential cmake ninja-build ccache
+  libboost-dev libeigen3-dev libopenmesh-dev libdraco-dev
+  nlohmann-json3-dev catch2 libnetcdf-dev libcli11-dev libcgal-dev libgmp-dev libmpfr-dev zlib1g-dev
+)
+web_pkgs=( emscripten nodejs )
 build_pkgs=(
-  build-essential cmake ninja-build ccache pkg-config git
-  libboost-dev libeigen3-dev libopenmesh-dev libdraco-dev draco
-  nlohmann-json3-dev catch2 libnetcdf-dev libzstd-dev libcli11-dev libspdlog-dev
-  libbenchmark-dev libmeshoptimizer-dev libcgal-dev libgmp-dev libmpfr-dev
-  emscripten nodejs
+  "${image_build_pkgs[@]}" "${web_pkgs[@]}"
+  pkg-config git draco libzstd-dev libspdlog-dev libbenchmark-dev libmeshoptimizer-dev
 )
 # Data: the real fields lodglobe is demonstrated and tested on (never committed to the repo).
 data_pkgs=( ferret-datasets proj-data netcdf-bin )
 # Test and benchmark tools. npm installs the glTF validator (deploy/install-npm.sh); NodeSource's
 # nodejs package bundles npm and conflicts with Debian's, so npm is asked for only when missing.
-test_pkgs=( gnuplot-nox time )
+# podman (with runc: crun fails here) and debootstrap build and run the container image in the
+# deploy test, with base images made from Debian's mirror instead of a registry.
+test_pkgs=( gnuplot-nox time podman runc debootstrap )
 command -v npm >/dev/null 2>&1 || test_pkgs+=( npm )
-# Runtime-only libraries (the container's slim stage).
-runtime_pkgs=( libnetcdf19 libzstd1 libdraco7 libopenmesh1 libspdlog1.10 ca-certificates )
+# Runtime-only libraries (the container's slim stages): the NEEDED entries of `lodglobe`
+# (readelf -d) by package; their own dependencies come with them. libc, libgcc and libstdc++ are in
+# every Debian base, named so that the list says what the binary needs.
+runtime_pkgs=( libnetcdf19 libdraco7 libopenmesh1 libgmp10 zlib1g libstdc++6 )
 
 case "$profile" in
   build)   want=( "${build_pkgs[@]}" ) ;;
+  image-build) want=( "${image_build_pkgs[@]}" ) ;;
+  web)     want=( "${web_pkgs[@]}" ) ;;
   runtime) want=( "${runtime_pkgs[@]}" ) ;;
+  data)    want=( "${data_pkgs[@]}" ) ;;
+  test)    want=( "${test_pkgs[@]}" ) ;;
   all)     want=( "${build_pkgs[@]}" "${data_pkgs[@]}" "${test_pkgs[@]}" ) ;;
-  *) echo "install-deps.sh: unknown profile '$profile' (expected build, runtime or all)" >&2; exit 2 ;;
+  *) echo "install-deps.sh: unknown profile '$profile' (expected build, image-build, web, runtime, data, test or all)" >&2; exit 2 ;;
 esac
 
 missing=()
