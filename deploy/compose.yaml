@@ -25,7 +25,7 @@ services:
         build() {
           local id="$$1"; shift
           if [ -s "/data/$$id.lod" ]; then echo "$$id: present, kept"; return; fi
-          lodglobe build "$$@" --quiet --out "/data/.$$id.tmp"
+          lodglobe build "$$@" --name "$$id" --quiet --out "/data/.$$id.tmp"
           mv "/data/.$$id.tmp" "/data/$$id.lod"
           echo "$$id: built"
         }

@@ -42,7 +42,7 @@ echo "base images: $(since "$t0") s"
 t0=$(now)
 podman build --format docker --layers -f "$ROOT/deploy/Dockerfile" -t "$IMAGE" \
   --build-arg DATA_GRID=/usr/share/ferret-vis/data/etopo20.cdf --build-arg DATA_LEVEL=4 --build-arg DATA_ID=$ID \
-  --build-arg "DATA_FLAGS=--keep-isovalue 0 --base-vertices 500" --build-arg WEB=off --build-arg JOBS=2 \
+  --build-arg "DATA_FLAGS=--keep-isovalue 0 --base-vertices 500 --chunk-records 256" --build-arg WEB=off --build-arg JOBS=2 \
   "$ROOT" >"$WORK/build.log" 2>&1
 rc=$?
 build_s=$(since "$t0")

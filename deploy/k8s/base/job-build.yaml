@@ -38,7 +38,7 @@ spec:
               id="${line%% *}"; flags="${line#* }"
               if [ -s "/data/$id.lod" ]; then echo "$id: present, kept"; exit 0; fi
               # Not *.lod until complete: a server starting meanwhile never opens half a file.
-              lodglobe build $flags --quiet --out "/data/.$id.tmp"
+              lodglobe build $flags --name "$id" --quiet --out "/data/.$id.tmp"
               lodglobe info "/data/.$id.tmp"
               mv "/data/.$id.tmp" "/data/$id.lod"
           securityContext:
