@@ -22,13 +22,17 @@ ARG WEB=auto
 RUN --mount=type=bind,source=deploy/install-deps.sh,target=/tmp/install-deps.sh \
     --mount=type=cache,target=/var/cache/apt/archives,id=lodglobe-apt-archives,sharing=locked \
     bash /tmp/install-deps.sh image-build
-# Only what CMake configures (tests/ and web/ are add_subdirectory'd; only `lodglobe` is compiled),
+# Only what CMake configures (tests/, web/ and deploy/ are add_subdirectory'd; only `lodglobe` is compiled),
 # so a change to deploy/ or the docs does not invalidate the compile layer.
 COPY CMakeLists.txt /src/
 COPY codec /src/codec
 COPY server /src/server
 COPY tests /src/tests
 COPY web /src/web
+# deploy/ is add_subdirectory'd for its tests: its CMakeLists and the one file it configures, not the
+# manifests and docs.
+COPY deploy/CMakeLists.txt /src/deploy/
+COPY deploy/tests/containers.conf /src/deploy/tests/
 RUN --mount=type=bind,source=deploy/install-deps.sh,target=/tmp/install-deps.sh \
     --mount=type=cache,target=/var/cache/apt/archives,id=lodglobe-apt-archives,sharing=locked \
     --mount=type=cache,target=/root/.ccache,id=lodglobe-ccache \
@@ -54,9 +58,12 @@ RUN --mount=type=bind,source=deploy/install-deps.sh,target=/tmp/install-deps.sh 
     ccache -s | sed -n 's/^ *\(Hits\|Misses\)/ccache: &/p'
 
 FROM debian:bookworm-slim AS base
+# The apt lists (~85 MB) are dropped in the same layer: the image never runs apt again.
+# Cache mounts from here on are not sharing=locked: with podman 4.3's buildah, the first locked cache
+# mount in a second stage hung the build (seen twice here). Stages run one at a time anyway.
 RUN --mount=type=bind,source=deploy/install-deps.sh,target=/tmp/install-deps.sh \
-    --mount=type=cache,target=/var/cache/apt/archives,id=lodglobe-apt-archives,sharing=locked \
-    bash /tmp/install-deps.sh runtime
+    --mount=type=cache,target=/var/cache/apt/archives,id=lodglobe-apt-archives \
+    bash /tmp/install-deps.sh runtime && rm -rf /var/lib/apt/lists/*
 # A fixed uid/gid so that volume permissions and runAsUser (k8s) can name it.
 RUN groupadd --system --gid 10001 lodglobe \
  && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --no-create-home --shell /usr/sbin/nologin lodglobe
@@ -66,8 +73,8 @@ RUN if ldd /usr/local/bin/lodglobe | grep 'not found'; then echo "install-deps.s
 
 FROM base AS builder
 RUN --mount=type=bind,source=deploy/install-deps.sh,target=/tmp/install-deps.sh \
-    --mount=type=cache,target=/var/cache/apt/archives,id=lodglobe-apt-archives,sharing=locked \
-    bash /tmp/install-deps.sh data
+    --mount=type=cache,target=/var/cache/apt/archives,id=lodglobe-apt-archives \
+    bash /tmp/install-deps.sh data && rm -rf /var/lib/apt/lists/*
 # /data owned by the user: an empty named volume mounted here is initialised from it (compose).
 RUN install -d -o 10001 -g 10001 /data
 USER 10001:10001

@@ -79,7 +79,7 @@ check "the listing has the baked-in data set" grep -q "\"id\":\"$ID\"" "$WORK/li
 check "runs as uid 10001, not root" [ "$(podman exec "$NAME" id -u)" = 10001 ]
 check "PID 1 is lodglobe serve (signals reach it)" bash -c "podman exec '$NAME' cat /proc/1/cmdline | tr '\0' ' ' | grep -q '^/usr/local/bin/lodglobe serve'"
 check "HEALTHCHECK passes" podman healthcheck run "$NAME"
-check "listens on 0.0.0.0:8080 (image environment)" bash -c "podman logs '$NAME' | grep -q 'listening on http://0.0.0.0:8080'"
+check "listens on 0.0.0.0:8080 (image environment)" bash -c "podman logs '$NAME' 2>&1 | grep -q 'listening on http://0.0.0.0:8080'"
 
 # One WebSocket stream to the end, and the rest of the stream checks, against the image's own file.
 podman cp "$NAME:/data/$ID.lod" "$WORK/$ID.lod"
