@@ -15,6 +15,7 @@ all: build
 
 deps:
 	@bash deploy/install-deps.sh all
+	@bash deploy/install-npm.sh
 
 $(BUILD)/build.ninja:
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)
@@ -35,13 +36,13 @@ $(DEMO_LOD): | build
 	  --locks tiered --base-vertices 4000 --out $(DEMO_LOD)
 
 DEMO_LISTEN ?= 127.0.0.1:8080
-# The browser globe, when it has been built (web/, issue 5); the API is served either way.
-DEMO_WEB := $(firstword $(wildcard $(BUILD)/web/site $(BUILD)/web/dist))
+# The browser globe (web/, built into build/web/dist by `make build`); the API is served either way.
+DEMO_WEB := $(BUILD)/web/dist
 
 demo: build $(DEMO_LOD)
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
 	@echo "demo: serving $(DEMO_LOD) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
-	$(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $(if $(DEMO_WEB),--web $(DEMO_WEB))
+	$(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$([ -d $(DEMO_WEB) ] && echo --web $(DEMO_WEB))
 
 bench: build
 	bash tests/bench/run-all.sh $(BUILD)

@@ -17,7 +17,8 @@ build_pkgs=(
 # Data: the real fields lodglobe is demonstrated and tested on (never committed to the repo).
 data_pkgs=( ferret-datasets proj-data netcdf-bin )
 # Test and benchmark tools.
-test_pkgs=( gnuplot-nox time )
+# chromium: the browser client's end-to-end test and bench_web (driven by npm playwright-core).
+test_pkgs=( gnuplot-nox time chromium )
 # Runtime-only libraries (the container's slim stage).
 runtime_pkgs=( libnetcdf19 libzstd1 libdraco7 libopenmesh1 libspdlog1.10 ca-certificates )
 

@@ -14,15 +14,15 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
   get_target_property(_core_sources lodglobe_core SOURCES)
   list(TRANSFORM _core_sources PREPEND ${PROJECT_SOURCE_DIR}/codec/)
   set(_wasm_sources ${_core_sources} ${CMAKE_CURRENT_SOURCE_DIR}/wasm/refiner_api.cpp)
-  set(_exports "['_lg_open','_lg_init','_lg_set_base','_lg_begin_chunk','_lg_step','_lg_in_chunk','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_complete','_lg_refine_to','_lg_snapshot','_lg_values','_lg_positions','_lg_triangle_count','_lg_triangles','_malloc','_free']")
+  set(_exports "['_lg_open','_lg_init','_lg_set_base','_lg_begin_chunk','_lg_step','_lg_in_chunk','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_complete','_lg_refine_to','_lg_snapshot','_lg_values','_lg_positions','_lg_triangle_count','_lg_triangles','_lg_sync','_lg_mirror_vertices','_lg_mirror_values','_lg_mirror_positions','_lg_mirror_faces','_lg_value_runs','_lg_value_run_count','_lg_face_runs','_lg_face_run_count','_lg_raycast','_lg_raycast_result','_malloc','_free']")
   add_custom_command(
     OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
     COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs
             ${LODGLOBE_EMXX} -std=c++20 -O2 -fexceptions -DNDEBUG -DEIGEN_DONT_VECTORIZE
             -I${PROJECT_SOURCE_DIR}/codec/include -I/usr/include/eigen3 -I${_inc}
             ${_wasm_sources}
-            -sMODULARIZE=1 -sEXPORT_ES6=1 -sENVIRONMENT=web -sALLOW_MEMORY_GROWTH=1
-            -sEXPORTED_FUNCTIONS=${_exports} -sEXPORTED_RUNTIME_METHODS=['UTF8ToString','stringToUTF8','lengthBytesUTF8','HEAPU8','HEAPF64','HEAP32','HEAPU32']
+            -sMODULARIZE=1 -sEXPORT_ES6=1 -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1
+            -sEXPORTED_FUNCTIONS=${_exports} -sEXPORTED_RUNTIME_METHODS=['UTF8ToString','stringToUTF8','lengthBytesUTF8','HEAPU8','HEAPF64','HEAPF32','HEAP32','HEAPU32']
             -o ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs
     DEPENDS ${_wasm_sources}
     COMMENT "em++: lodglobe_core -> refiner.wasm"
@@ -34,4 +34,38 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
   set_tests_properties(wasm_refiner_matches_native PROPERTIES TIMEOUT 600)
 else()
   message(WARNING "em++ or node not found: the WebAssembly refiner and its test are skipped (run deploy/install-deps.sh)")
+endif()
+
+# The browser client: web/src plus the pieces it loads from npm packages (three's ES module,
+# draco3d's decoder) and the wasm refiner, copied into build/web/dist, which `lodglobe serve --web`
+# serves as is (no bundler: an import map resolves `three`). The npm packages are installed by
+# deploy/install-npm.sh (make deps); without them the client and its tests are skipped.
+set(LODGLOBE_WEB_DIST ${CMAKE_CURRENT_BINARY_DIR}/dist)
+set(_npm ${CMAKE_CURRENT_SOURCE_DIR}/node_modules)
+if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/draco3d/package.json)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_npm}/.package-lock.json)
+  file(GLOB_RECURSE _client_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*)
+  add_custom_command(
+    OUTPUT ${LODGLOBE_WEB_DIST}/.built
+    COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/src -DNPM=${_npm} -DWASM_DIR=${CMAKE_CURRENT_BINARY_DIR}
+            -DDIST=${LODGLOBE_WEB_DIST} -P ${CMAKE_CURRENT_SOURCE_DIR}/build_client.cmake
+    DEPENDS ${_client_sources} ${CMAKE_CURRENT_SOURCE_DIR}/build_client.cmake ${_npm}/.package-lock.json
+            ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
+    COMMENT "web client -> ${LODGLOBE_WEB_DIST}"
+    VERBATIM)
+  add_custom_target(web_client ALL DEPENDS ${LODGLOBE_WEB_DIST}/.built)
+
+  find_program(LODGLOBE_CHROMIUM chromium PATHS /usr/bin)
+  if(LODGLOBE_CHROMIUM AND EXISTS ${_npm}/playwright-core/package.json)
+    # End to end: a real `lodglobe serve` and headless Chromium (tests/e2e/web_e2e.mjs).
+    add_test(NAME web_e2e
+      COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/e2e/web_e2e.mjs
+              --lodglobe $<TARGET_FILE:lodglobe> --web ${LODGLOBE_WEB_DIST} --chromium ${LODGLOBE_CHROMIUM}
+              --out ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(web_e2e PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
+  else()
+    message(WARNING "chromium or playwright-core missing: the web end-to-end test is skipped (make deps)")
+  endif()
+else()
+  message(WARNING "web/node_modules missing: the browser client is not built (deploy/install-npm.sh)")
 endif()

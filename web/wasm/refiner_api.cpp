@@ -5,6 +5,7 @@
 // Streaming use (the browser): lg_init(stream parameters from the server's hello), lg_set_base (the
 // base mesh as a Draco decoder returned it), then lg_begin_chunk + lg_step for each chunk received.
 // File use (tests): lg_open(a whole .lod) + lg_set_base, then lg_refine_to(N).
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -23,6 +24,35 @@ struct State {
   lodglobe::ScalarMesh mesh;  // the last snapshot handed out
 };
 State g;
+
+// What the browser's GPU buffers hold, as float32 (values, positions) and u32 (face slots), and the
+// runs of entries that changed at the last lg_sync. A record changes the values of its whole stencil
+// (synthesis and drift corrections) and rewrites a few face slots, scattered over the arrays, so
+// the browser uploads only these runs instead of whole buffers. Comparing against the mirror (rather
+// than tracking record by record) also covers the final-corrections chunk, which changes everything.
+struct GpuMirror {
+  std::vector<float> values, positions;
+  std::vector<uint32_t> faces;  // 3 per slot; a free slot is (0, 0, 0), a degenerate triangle
+  size_t vertices = 0, slots = 0;
+  std::vector<uint32_t> value_runs, face_runs;  // (first, count) pairs
+};
+GpuMirror gm;
+
+// Appends index i to runs, joining it to the last run when the gap is at most `join` entries
+// (uploading a few unchanged entries costs less than another bufferSubData call).
+void add_to_runs(std::vector<uint32_t>& runs, uint32_t i, uint32_t join) {
+  if (!runs.empty()) {
+    const uint32_t end = runs[runs.size() - 2] + runs.back();
+    if (i < end + join) {
+      runs.back() = i + 1 - runs[runs.size() - 2];
+      return;
+    }
+  }
+  runs.push_back(i);
+  runs.push_back(1);
+}
+
+double raycast_out[8];  // t, barycentric b0 b1 b2, vertex ids a b c, value
 
 template <class F>
 int guarded(F f) {
@@ -122,5 +152,104 @@ const double* lg_values() { return g.mesh.values.data(); }
 const double* lg_positions() { return g.mesh.positions.empty() ? nullptr : g.mesh.positions[0].data(); }
 size_t lg_triangle_count() { return g.mesh.triangles.size(); }
 const uint32_t* lg_triangles() { return g.mesh.triangles.empty() ? nullptr : g.mesh.triangles[0].data(); }
+
+// Brings the GPU mirror up to the decoder's state and lists what changed (lg_value_runs, lg_face_runs;
+// new vertices are lg_mirror_vertices() before the call .. after). Returns the slot count or -1.
+long lg_sync() {
+  long slots = -1;
+  guarded([&] {
+    need_decoder();
+    const lodglobe::Refiner& r = g.decoder->refiner();
+    const size_t n = r.capacity(), nv = r.vertex_count(), ns = r.face_slots();
+    if (gm.values.size() != n) {
+      gm = GpuMirror{};
+      gm.values.assign(n, 0.0f);
+      gm.positions.assign(3 * n, 0.0f);
+    }
+    gm.value_runs.clear();
+    gm.face_runs.clear();
+    for (size_t v = gm.vertices; v < nv; ++v)
+      for (int c = 0; c < 3; ++c) gm.positions[3 * v + c] = float(r.position(uint32_t(v))[c]);
+    for (size_t v = 0; v < nv; ++v) {
+      const float x = float(r.value(uint32_t(v)));
+      if (x != gm.values[v] || v >= gm.vertices) {
+        gm.values[v] = x;
+        add_to_runs(gm.value_runs, uint32_t(v), 16);
+      }
+    }
+    gm.vertices = nv;
+    if (gm.faces.size() < 3 * ns) gm.faces.resize(3 * ns + 3 * 1024, 0);
+    for (size_t f = 0; f < std::max(ns, gm.slots); ++f) {
+      lodglobe::Triangle t{0, 0, 0};
+      if (f < ns && r.face_alive(uint32_t(f))) t = r.face(uint32_t(f));
+      uint32_t* m = &gm.faces[3 * f];
+      if (m[0] != t[0] || m[1] != t[1] || m[2] != t[2] || f >= gm.slots) {
+        m[0] = t[0], m[1] = t[1], m[2] = t[2];
+        add_to_runs(gm.face_runs, uint32_t(f), 16);
+      }
+    }
+    gm.slots = ns;
+    slots = long(ns);
+  });
+  return slots;
+}
+size_t lg_mirror_vertices() { return gm.vertices; }
+const float* lg_mirror_values() { return gm.values.data(); }
+const float* lg_mirror_positions() { return gm.positions.data(); }
+const uint32_t* lg_mirror_faces() { return gm.faces.data(); }
+const uint32_t* lg_value_runs() { return gm.value_runs.data(); }
+size_t lg_value_run_count() { return gm.value_runs.size() / 2; }
+const uint32_t* lg_face_runs() { return gm.face_runs.data(); }
+size_t lg_face_run_count() { return gm.face_runs.size() / 2; }
+
+// The nearest triangle hit by the ray origin + t dir (t > 0), on the surface as drawn: each vertex
+// lifted by `lift` x value (sphere: radius 1 + lift x value; plane: z = lift x value), as the vertex
+// shader does. Returns the face slot (-1: no hit); lg_raycast_result() gives t, the barycentric
+// coordinates, the three vertex ids and the value interpolated from the decoder's doubles.
+// Brute force (Moller-Trumbore over every slot): a few ms at a million triangles in wasm, and it
+// runs in the worker, so the page does not wait for it.
+long lg_raycast(double ox, double oy, double oz, double dx, double dy, double dz, double lift) {
+  if (!g.decoder) return -1;
+  const lodglobe::Refiner& r = g.decoder->refiner();
+  const bool sphere = g.decoder->params().domain == lodglobe::Domain::sphere;
+  auto lifted = [&](uint32_t v) {
+    lodglobe::Vec3 p = r.position(v);
+    const double h = lift * r.value(v);
+    if (sphere)
+      for (double& c : p) c *= 1 + h;
+    else
+      p[2] += h;
+    return p;
+  };
+  long best = -1;
+  double best_t = INFINITY, bu = 0, bv = 0;
+  for (size_t f = 0; f < r.face_slots(); ++f) {
+    if (!r.face_alive(uint32_t(f))) continue;
+    const lodglobe::Triangle& tr = r.face(uint32_t(f));
+    const lodglobe::Vec3 a = lifted(tr[0]), b = lifted(tr[1]), c = lifted(tr[2]);
+    const double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const double p[3] = {dy * e2[2] - dz * e2[1], dz * e2[0] - dx * e2[2], dx * e2[1] - dy * e2[0]};
+    const double det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2];
+    if (std::abs(det) < 1e-300) continue;
+    const double inv = 1 / det, s[3] = {ox - a[0], oy - a[1], oz - a[2]};
+    const double u = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) * inv;
+    if (u < 0 || u > 1) continue;
+    const double q[3] = {s[1] * e1[2] - s[2] * e1[1], s[2] * e1[0] - s[0] * e1[2], s[0] * e1[1] - s[1] * e1[0]};
+    const double v = (dx * q[0] + dy * q[1] + dz * q[2]) * inv;
+    if (v < 0 || u + v > 1) continue;
+    const double t = (e2[0] * q[0] + e2[1] * q[1] + e2[2] * q[2]) * inv;
+    if (t > 0 && t < best_t) best_t = t, best = long(f), bu = u, bv = v;
+  }
+  if (best >= 0) {
+    const lodglobe::Triangle& tr = r.face(uint32_t(best));
+    const double b0 = 1 - bu - bv;
+    raycast_out[0] = best_t;
+    raycast_out[1] = b0, raycast_out[2] = bu, raycast_out[3] = bv;
+    for (int i = 0; i < 3; ++i) raycast_out[4 + i] = tr[i];
+    raycast_out[7] = b0 * r.value(tr[0]) + bu * r.value(tr[1]) + bv * r.value(tr[2]);
+  }
+  return best;
+}
+const double* lg_raycast_result() { return raycast_out; }
 
 }  // extern "C"

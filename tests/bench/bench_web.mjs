@@ -1,0 +1,87 @@
+// bench_web: the browser client in headless Chromium against `lodglobe serve` on loopback, ETOPO5
+// on the level-8 icosphere (or --level L). Measures: navigation → first rendered base mesh,
+// navigation → fully refined globe, records applied per second by the browser's refiner (in the
+// worker: per second of decoding, and per second of wall time), and frame times while refining
+// (requestAnimationFrame intervals on the main thread). Prints the figures, writes CSV and two
+// screenshots (the refined globe, compare mode).
+//   node tests/bench/bench_web.mjs --lodglobe build/server/lodglobe --web build/web/dist \
+//        --chromium /usr/bin/chromium --out build/bench [--level 8] [--lod FILE]
+import fs from 'node:fs';
+import path from 'node:path';
+import { parseArgs, buildLod, startServer, launchBrowser, waitFor } from '../e2e/harness.mjs';
+
+const args = parseArgs(process.argv.slice(2));
+const level = Number(args.level ?? 8);
+const out = path.resolve(args.out ?? 'build/bench');
+const data = path.join(out, `bench_web-data-l${level}`);
+fs.mkdirSync(data, { recursive: true });
+const lod = path.join(data, `etopo5-l${level}.lod`);
+if (args.lod) fs.copyFileSync(args.lod, lod);
+if (!fs.existsSync(lod)) {
+  console.log(`building ${lod} (ETOPO5, icosphere level ${level}; minutes at level 8)`);
+  const t0 = Date.now();
+  buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/etopo5.cdf:ROSE', '--icosphere', String(level),
+    '--keep-isovalue', '0', '--locks', 'tiered', '--base-vertices', '4000', '--max-error', '0.5'], lod);
+  console.log(`  built in ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+}
+const id = path.basename(lod, '.lod');
+const server = await startServer({ lodglobe: args.lodglobe, data, web: args.web });
+const info = await (await fetch(`${server.url}/api/v1/datasets/${id}`)).json();
+const browser = await launchBrowser(args.chromium ?? '/usr/bin/chromium');
+const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+// Every animation frame's timestamp from the start, for frame times while refining.
+await page.addInitScript(() => {
+  window.__frames = [];
+  const tick = (t) => { window.__frames.push(t); requestAnimationFrame(tick); };
+  requestAnimationFrame(tick);
+});
+const state = () => page.evaluate(() => window.lodglobe.state());
+
+const t0 = Date.now();
+await page.goto(`${server.url}/?dataset=${id}`);
+const base = await waitFor('the base mesh', async () => { const s = await state(); return s.timings.baseShownMs && s; }, 60000, 20);
+const done = await waitFor('the refined globe', async () => { const s = await state(); return s.worker?.complete && s; }, 600000, 200);
+const wallS = (Date.now() - t0) / 1000;
+const frames = await page.evaluate(([from, to]) => {
+  const f = window.__frames.filter((t) => t >= from && t <= to);
+  return f.slice(1).map((t, i) => t - f[i]);
+}, [base.timings.baseShownMs, done.timings.completeMs]);
+const sorted = [...frames].sort((a, b) => a - b);
+const pct = (p) => sorted[Math.min(sorted.length - 1, Math.floor(p * sorted.length))] ?? 0;
+const records = info.n - info.m;
+const refineS = (done.timings.completeMs - base.timings.baseShownMs) / 1000;
+const fig = {
+  level,
+  n: info.n,
+  m: info.m,
+  stream_bytes: info.bytes,
+  base_shown_ms: base.timings.baseShownMs,
+  complete_ms: done.timings.completeMs,
+  refine_s: refineS,
+  records,
+  records_per_s_wall: records / refineS,
+  records_per_s_decoder: done.worker.decodeRecordsPerSecond,
+  frames: frames.length,
+  frame_mean_ms: frames.reduce((a, b) => a + b, 0) / Math.max(1, frames.length),
+  frame_p50_ms: pct(0.5),
+  frame_p95_ms: pct(0.95),
+  frame_max_ms: sorted[sorted.length - 1] ?? 0,
+  navigation_to_done_wall_s: wallS,
+};
+await page.waitForTimeout(500);
+await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.png`) });
+await page.selectOption('#compare', 'split');
+await waitFor('compare values', async () => (await state()).finalValuesLoaded, 120000);
+await page.waitForTimeout(500);
+await page.screenshot({ path: path.join(out, `bench_web-compare-l${level}.png`) });
+await browser.close();
+await server.stop();
+
+console.log(`bench_web: ETOPO5 level ${level}, n = ${fig.n.toLocaleString()}, base m = ${fig.m.toLocaleString()}, stream ${(fig.stream_bytes / 1e6).toFixed(2)} MB`);
+console.log(`  navigation → base mesh drawn      ${fig.base_shown_ms.toFixed(0)} ms`);
+console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
+console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
+console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);
+const csv = path.join(out, 'bench_web.csv');
+fs.writeFileSync(csv, `${Object.keys(fig).join(',')}\n${Object.values(fig).map((v) => (typeof v === 'number' ? +v.toFixed(3) : v)).join(',')}\n`);
+console.log(`  CSV: ${csv}`);

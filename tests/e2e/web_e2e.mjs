@@ -1,0 +1,193 @@
+// End to end: the browser client (build/web/dist) against a real `lodglobe serve` on loopback, in
+// headless Debian Chromium. Builds two small data sets (ETOPO20 on the level-4 icosphere, a planar
+// random set), then checks: the page loads with WebGL2, the base mesh is drawn (coloured pixels),
+// a target is reached exactly and the refiner's values equal the server's /mesh at that count,
+// pause holds, a killed server is survived by resuming from the last record (restart on the same
+// port), the stream completes with the vertex count shown = n, compare mode, the hover readout, the
+// flat view, and the messages for an unknown data set and an unreachable server.
+//   node web_e2e.mjs --lodglobe BIN --web DIST --chromium /usr/bin/chromium --out DIR
+import fs from 'node:fs';
+import path from 'node:path';
+import { parseArgs, buildLod, startServer, launchBrowser, waitFor, Checks } from './harness.mjs';
+
+const args = parseArgs(process.argv.slice(2));
+const out = path.resolve(args.out ?? 'build/web');
+const shots = path.join(out, 'screenshots');
+const data = path.join(out, 'e2e-data');
+fs.mkdirSync(shots, { recursive: true });
+fs.rmSync(data, { recursive: true, force: true });
+fs.mkdirSync(data, { recursive: true });
+const checks = new Checks();
+const grid = '/usr/share/ferret-vis/data/etopo20.cdf:ROSE';
+
+console.log('building the test data sets');
+buildLod(args.lodglobe, ['--grid', grid, '--icosphere', '4', '--keep-isovalue', '0', '--locks', 'tiered',
+  '--base-vertices', '300', '--chunk-records', '256'], path.join(data, 'tiny.lod'));
+buildLod(args.lodglobe, ['--grid', grid, '--planar-random', '1500', '--window=-30,30,-20,20', '--keep-isovalue', '0',
+  '--chunk-records', '256'], path.join(data, 'plane.lod'));
+
+const serverLog = [];
+let server = await startServer({ lodglobe: args.lodglobe, data, web: args.web, log: (s) => serverLog.push(s) });
+const port = server.port;
+const base = server.url;
+const browser = await launchBrowser(args.chromium ?? '/usr/bin/chromium');
+const context = await browser.newContext({ viewport: { width: 1100, height: 700 } });
+const page = await context.newPage();
+const pageErrors = [];
+page.on('pageerror', (e) => pageErrors.push(String(e)));
+page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
+
+const state = (values = false) => page.evaluate((v) => window.lodglobe.state({ values: v }), values);
+const fetchMesh = async (id, n) => {
+  const r = await fetch(`${base}/api/v1/datasets/${id}/mesh?vertices=${n}&format=json`);
+  return r.json();
+};
+const info = await (await fetch(`${base}/api/v1/datasets/tiny`)).json();
+const { n, m } = info;
+const range = info.metadata.values.max - info.metadata.values.min;
+console.log(`tiny: n = ${n}, m = ${m}, ${info.chunk_count} chunks; server at ${base}`);
+
+function maxDifference(a, b) {
+  if (a.length !== b.length) return Infinity;
+  let worst = 0;
+  for (let i = 0; i < a.length; ++i) worst = Math.max(worst, Math.abs(a[i] - b[i]));
+  return worst;
+}
+const atVertices = (count) => async () => {
+  const s = await state();
+  return s.worker && s.worker.vertices === count && s.worker.atTarget && s;
+};
+
+await checks.step('base mesh', async () => {
+  await page.goto(`${base}/?dataset=tiny&target=v:${m}`);
+  const webgl2 = await page.evaluate(() => !!window.lodglobe.app.view?.renderer.getContext().getParameter);
+  checks.ok(webgl2 && await page.evaluate(() => window.lodglobe.app.view.renderer.capabilities.isWebGL2), 'WebGL2 context exists');
+  await waitFor('the base mesh', atVertices(m), 30000);
+  await page.waitForTimeout(300);
+  const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
+  checks.ok(px.coloured > 0.05 * px.total, 'base mesh rendered (coloured pixels)', `${px.coloured} of ${px.total}`);
+  await page.screenshot({ path: path.join(shots, 'base.png') });
+  const s = await state(true);
+  const server0 = await fetchMesh('tiny', m);
+  const d = maxDifference(s.worker.values, server0.values);
+  checks.ok(d <= 1e-9 * range, 'base values equal the server mesh at m', `max |difference| ${d}`);
+});
+
+const mid = Math.round((m + n) / 2);
+await checks.step('target', async () => {
+  await page.fill('#target-value', String(mid));
+  await page.click('#target-go');
+  const s = await waitFor(`the target ${mid}`, atVertices(mid), 30000);
+  checks.ok(s.worker.vertices === mid, 'stops exactly at the target', `${s.worker.vertices}`);
+  const vs = await state(true);
+  const serverMid = await fetchMesh('tiny', mid);
+  const d = maxDifference(vs.worker.values, serverMid.values);
+  checks.ok(d <= 1e-9 * range, `refiner values at N = ${mid} equal /mesh?vertices=${mid}`, `max |difference| ${d}`);
+  await page.waitForTimeout(200);
+  await page.screenshot({ path: path.join(shots, 'midway.png') });
+  checks.ok(new URL(page.url()).searchParams.get('target') === `v:${mid}`, 'the target is in the URL', page.url());
+});
+
+await checks.step('pause, server killed, resume', async () => {
+  await page.click('#pause');
+  await page.selectOption('#target-kind', 'v');
+  await page.fill('#target-value', String(n));
+  await page.click('#target-go');
+  const v1 = (await state()).worker.vertices;
+  await page.waitForTimeout(800);
+  const v2 = (await state()).worker.vertices;
+  checks.ok(v1 === v2 && v2 < n, 'pause holds the refinement', `${v1} → ${v2}`);
+  await server.kill();
+  const lost = await waitFor('the connection-lost message', async () => {
+    const s = await state();
+    return s.messages.find((x) => x.key === 'connection' && /lost/i.test(x.text));
+  }, 15000);
+  checks.ok(!!lost, 'connection loss is shown', lost?.text);
+  await page.waitForTimeout(600);
+  server = await startServer({ lodglobe: args.lodglobe, data, web: args.web, port, log: (s) => serverLog.push(s) });
+  await page.click('#resume');
+  const s = await waitFor('the complete stream', async () => {
+    const st = await state();
+    return st.worker?.complete && st;
+  }, 60000);
+  checks.ok(s.worker.reconnects >= 1 && s.worker.lastFrom > 0, 'resumed with from = last record received', `reconnects ${s.worker.reconnects}, from ${s.worker.lastFrom}`);
+  checks.ok(!s.messages.some((x) => x.key === 'connection'), 'the connection message is cleared');
+  const shown = Number(s.shownVertices.split('/')[0].replace(/[^0-9]/g, ''));
+  checks.ok(shown === n, 'the vertex count shown equals n', s.shownVertices);
+  const full = await fetchMesh('tiny', n);
+  const vs = await state(true);
+  const d = maxDifference(vs.worker.values, full.values);
+  checks.ok(d <= 1e-9 * range, 'final values equal /mesh?vertices=n', `max |difference| ${d}`);
+  await page.waitForTimeout(200);
+  await page.screenshot({ path: path.join(shots, 'full.png') });
+});
+
+await checks.step('compare mode', async () => {
+  await page.goto(`${base}/?dataset=tiny&target=v:${mid}`);
+  await waitFor('the target', atVertices(mid), 30000);
+  await page.selectOption('#compare', 'final');
+  await waitFor('the final values', async () => (await state()).finalValuesLoaded, 20000);
+  const s = await state(true);
+  const full = await fetchMesh('tiny', n);
+  const d = maxDifference(s.worker.finalValues, full.values.slice(0, mid));
+  checks.ok(s.compare === 'final' && d === 0, 'compare: the original values at the first N vertices', `mode ${s.compare}, max |difference| ${d}`);
+  await page.waitForTimeout(200);
+  await page.screenshot({ path: path.join(shots, 'compare.png') });
+  await page.selectOption('#compare', 'split');
+  await page.waitForTimeout(300);
+  checks.ok((await state()).compare === 'split', 'side-by-side mode');
+  await page.screenshot({ path: path.join(shots, 'compare-split.png') });
+  await page.selectOption('#compare', 'off');
+});
+
+await checks.step('hover readout', async () => {
+  const box = await page.locator('#view canvas').boundingBox();
+  await page.mouse.move(box.x + box.width / 2 + 20, box.y + box.height / 2 - 10);
+  const s = await waitFor('the readout', async () => {
+    const st = await state(true);
+    return st.hover && st.readout.includes('°') && st;
+  }, 10000);
+  const h = s.hover;
+  const interpolated = h.ids.reduce((a, v, i) => a + h.bary[i] * s.worker.values[v], 0);
+  checks.ok(Math.abs(interpolated - h.value) <= 1e-9 * range && h.bary.every((b) => b >= -1e-12),
+    'hover value is the barycentric interpolation of the triangle hit', s.readout);
+  checks.ok(Math.abs(h.lat) <= 90 && Math.abs(h.lon) <= 180 && h.finalValue != null, 'hover latitude, longitude, original value', `${h.lat}, ${h.lon}`);
+  await page.click('#wireframe');
+  await page.waitForTimeout(200);
+  const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
+  checks.ok(px.coloured > 0, 'wireframe draws');
+  await page.screenshot({ path: path.join(shots, 'wireframe.png') });
+});
+
+await checks.step('flat view (planar data set)', async () => {
+  await page.goto(`${base}/?dataset=plane`);
+  const s = await waitFor('the planar stream', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
+  await page.waitForTimeout(300);
+  const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
+  checks.ok(s.worker.vertices === s.n && px.coloured > 0.05 * px.total, 'planar data set drawn flat and complete', `${px.coloured} px`);
+  await page.screenshot({ path: path.join(shots, 'plane.png') });
+});
+
+await checks.step('unknown data set', async () => {
+  await page.goto(`${base}/?dataset=no-such-set`);
+  const msg = await waitFor('the message', async () => (await state()).messages.find((x) => x.key === 'dataset'), 10000);
+  checks.ok(/not on this server/.test(msg.text) && /tiny/.test(msg.text), 'unknown data set is reported with the available ones', msg.text);
+});
+
+await checks.step('unreachable server', async () => {
+  const p2 = await context.newPage();
+  await p2.route('**/api/v1/**', (route) => route.abort('connectionrefused'));
+  await p2.goto(`${base}/?dataset=tiny`);
+  const msg = await waitFor('the message', async () => {
+    const st = await p2.evaluate(() => window.lodglobe.state());
+    return st.messages.find((x) => x.key === 'unreachable');
+  }, 10000);
+  checks.ok(/cannot be reached/.test(msg.text), 'unreachable server is reported', msg.text);
+  await p2.close();
+});
+
+checks.ok(pageErrors.length === 0, 'no errors in the page', pageErrors.slice(0, 5).join(' | '));
+await browser.close();
+await server.stop();
+if (checks.failed) console.log(`server log (last lines):\n${serverLog.join('').split('\n').slice(-15).join('\n')}`);
+process.exit(checks.summary());

@@ -1,0 +1,35 @@
+// The server's HTTP API (server/README.md) with failures sorted into what the user should be told:
+// the server cannot be reached, the data set does not exist, or the server answered with an error.
+export class ApiError extends Error {
+  constructor(kind, message) {
+    super(message);
+    this.kind = kind;  // 'unreachable' | 'not-found' | 'server'
+  }
+}
+
+export function apiBase() {
+  return new URL('api/v1', document.baseURI).href.replace(/\/$/, '');
+}
+
+export function wsBase() {
+  const u = new URL(apiBase());
+  u.protocol = u.protocol === 'https:' ? 'wss:' : 'ws:';
+  return u.href.replace(/\/$/, '');
+}
+
+async function getJson(path) {
+  let response;
+  try {
+    response = await fetch(`${apiBase()}${path}`);
+  } catch (e) {
+    throw new ApiError('unreachable', `The lodglobe server at ${new URL(apiBase()).host} cannot be reached (${e.message}).`);
+  }
+  let body = null;
+  try { body = await response.json(); } catch { /* an error page that is not JSON */ }
+  if (response.status === 404) throw new ApiError('not-found', body?.detail ?? body?.error ?? 'not found');
+  if (!response.ok) throw new ApiError('server', `${response.status}: ${body?.error ?? response.statusText}${body?.detail ? ` (${body.detail})` : ''}`);
+  return body;
+}
+
+export const listDatasets = () => getJson('/datasets').then((j) => j.datasets);
+export const getDataset = (id) => getJson(`/datasets/${encodeURIComponent(id)}`);

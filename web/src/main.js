@@ -1,0 +1,293 @@
+// The page: picks the data set, starts the stream worker, wires the panel's controls to the view
+// and the worker, keeps the shareable URL current, and exposes window.lodglobe for tests.
+import { listDatasets, getDataset, apiBase, wsBase, ApiError } from './api.js';
+import { readUrlState, writeUrlState, parseTarget, formatTarget } from './url_state.js';
+import { StreamClient } from './stream_client.js';
+import { GlobeView } from './view/globe_view.js';
+import { ProgressPanel } from './ui/progress_panel.js';
+import { drawLegend } from './ui/legend.js';
+import { Messages } from './ui/messages.js';
+
+const $ = (id) => document.getElementById(id);
+const messages = new Messages($('messages'));
+const url = readUrlState();
+const app = {
+  dataset: null, detail: null, status: null, target: parseTarget(url.target), view: null, client: null,
+  hello: null, done: null, finalValues: null, hover: null, baseShownAt: null, firstUpdateAt: null,
+  completeAt: null, startedAt: performance.now(), fatal: null,
+};
+
+function saveUrl() {
+  writeUrlState({
+    dataset: app.dataset,
+    target: formatTarget(app.target),
+    cam: app.view?.controls?.state.join(','),
+    cmap: $('colormap').value === 'topography' ? null : $('colormap').value,
+    relief: $('relief').value === '0' ? null : $('relief').value,
+    compare: $('compare').value === 'off' ? null : $('compare').value,
+    wire: $('wireframe').checked ? 1 : null,
+  });
+}
+
+async function loadDatasets() {
+  for (;;) {
+    try {
+      const list = await listDatasets();
+      messages.clear('unreachable');
+      return list;
+    } catch (e) {
+      if (!(e instanceof ApiError) || e.kind !== 'unreachable') throw e;
+      messages.show('unreachable', 'error', `${e.message} Retrying every 3 s…`);
+      await new Promise((r) => setTimeout(r, 3000));
+    }
+  }
+}
+
+// Metres and the like: relief in true proportion to the radius; other units: the largest value
+// lifts the surface by 1 % of the radius (or 5 % of the plane's extent) at exaggeration 1.
+function liftPerUnit(meta, sphere, bounds) {
+  const { min, max } = meta.values ?? { min: -1, max: 1 };
+  const extreme = Math.max(Math.abs(min), Math.abs(max)) || 1;
+  if (sphere) return /^(m|metres?|meters?)$/i.test(meta.units ?? '') && meta.radius ? 1 / meta.radius : 0.01 / extreme;
+  return (0.05 * Math.max(bounds.maxX - bounds.minX, bounds.maxY - bounds.minY)) / (max - min || 1);
+}
+
+function planeBounds(stream) {
+  const g = stream.position_grid;
+  return { minX: g.origin[0], maxX: g.origin[0] + g.range, minY: g.origin[1], maxY: g.origin[1] + g.range };
+}
+
+function applyColours() {
+  const meta = app.detail.metadata;
+  const min = meta.values?.min ?? -1, max = meta.values?.max ?? 1;
+  const name = $('colormap').value;
+  app.view.setColormap(name, min, max);
+  drawLegend($('legend'), { name, min, max, units: meta.units, label: meta.long_name || meta.variable || 'value' });
+}
+
+function applyRelief() {
+  const x = Number($('relief').value);
+  $('relief-value').textContent = String(x);
+  app.view.setRelief(x, app.liftPerUnit);
+}
+
+function applyCompare() {
+  const mode = $('compare').value;
+  if (mode !== 'off' && !app.finalValues) {
+    messages.show('compare', 'info', 'Compare mode: loading the full-resolution values…');
+    app.client.loadFinalValues();
+  }
+  app.view.setCompare(app.finalValues ? mode : 'off');
+  $('split-labels').hidden = !(app.finalValues && mode === 'split');
+}
+
+function describe(d) {
+  const meta = d.metadata;
+  return `${meta.name ?? d.id}: ${d.n.toLocaleString()} vertices (base ${d.m.toLocaleString()}), ` +
+    `${(d.bytes / 1e6).toFixed(2)} MB, ${meta.stream.domain}${meta.units ? `, ${meta.units}` : ''}`;
+}
+
+function connectionState(msg) {
+  const where = $('st-state');
+  if (msg.state === 'open') {
+    messages.clear('connection');
+    where.textContent = 'streaming';
+  } else if (msg.state === 'connecting') {
+    where.textContent = msg.detail ? `connecting (${msg.detail})` : 'connecting';
+  } else if (msg.state === 'lost') {
+    where.textContent = 'connection lost';
+    messages.show('connection', 'warning', `Connection to the server lost: ${msg.detail}. The stream resumes from the last record received.`);
+  } else if (msg.state === 'failed') {
+    where.textContent = 'failed';
+    messages.show('connection', 'error', `Stream failed: ${msg.detail}`);
+  }
+}
+
+function onStatus(st) {
+  if (!st) return;
+  app.status = st;
+  app.panel.update(st);
+  if (st.complete && !app.completeAt) app.completeAt = performance.now();
+  if (st.atTarget && !st.paused) $('st-state').textContent = st.complete ? 'complete' : 'at target';
+  else if (st.paused) $('st-state').textContent = 'paused';
+}
+
+async function hoverAt(clientX, clientY) {
+  const { origin, dir, useFinal } = app.view.rayAt(clientX, clientY);
+  const reply = await app.client.hover(origin, dir, app.view.lift ?? 0);
+  const hit = reply.hit;
+  app.hover = hit ? { ...hit, useFinal } : null;
+  const out = $('readout');
+  if (!hit) { out.textContent = '–'; return app.hover; }
+  const units = app.detail.metadata.units ?? '';
+  const [x, y, z] = hit.point;
+  let where;
+  if (app.sphere) {
+    const r = Math.hypot(x, y, z);
+    const lat = (Math.asin(z / r) * 180) / Math.PI, lon = (Math.atan2(y, x) * 180) / Math.PI;
+    app.hover.lat = lat;
+    app.hover.lon = lon;
+    where = `${Math.abs(lat).toFixed(3)}° ${lat >= 0 ? 'N' : 'S'}, ${Math.abs(lon).toFixed(3)}° ${lon >= 0 ? 'E' : 'W'}`;
+  } else {
+    where = `x ${x.toFixed(3)}, y ${y.toFixed(3)}`;
+  }
+  const l2 = `${hit.value.toFixed(2)} ${units}`;
+  const fin = hit.finalValue != null ? `; original ${hit.finalValue.toFixed(2)} ${units}` : '';
+  out.textContent = `${where}: ${useFinal && hit.finalValue != null ? `original ${hit.finalValue.toFixed(2)} ${units} (L2 ${l2})` : `${l2}${fin}`}`;
+  out.dataset.value = String(useFinal && hit.finalValue != null ? hit.finalValue : hit.value);
+  return app.hover;
+}
+
+function wireControls() {
+  $('target-go').onclick = () => {
+    const kind = $('target-kind').value, v = Number($('target-value').value);
+    app.target = $('target-value').value === '' || !Number.isFinite(v) ? { vertices: app.detail.n }
+      : kind === 'v' ? { vertices: Math.round(v) } : { error: v };
+    app.client.setTarget(app.target);
+    saveUrl();
+  };
+  $('stop').onclick = () => {
+    app.target = { vertices: app.status?.vertices ?? app.detail.m };
+    app.client.setTarget(app.target);
+    saveUrl();
+  };
+  $('pause').onclick = () => app.client.pause();
+  $('resume').onclick = () => app.client.resume();
+  $('colormap').onchange = () => { applyColours(); saveUrl(); };
+  $('relief').oninput = () => { applyRelief(); saveUrl(); };
+  $('wireframe').onchange = () => { app.view.setWireframe($('wireframe').checked); saveUrl(); };
+  $('compare').onchange = () => { applyCompare(); saveUrl(); };
+  $('reset-camera').onclick = () => app.view.controls.reset();
+  $('dataset').onchange = () => {
+    const q = new URLSearchParams({ dataset: $('dataset').value });
+    location.assign(`${location.pathname}?${q}`);
+  };
+  let inFlight = false, queued = null;
+  app.view.canvas.addEventListener('pointermove', (e) => {
+    queued = [e.clientX, e.clientY];
+    if (inFlight) return;
+    const run = async () => {
+      inFlight = true;
+      while (queued) {
+        const [x, y] = queued;
+        queued = null;
+        await hoverAt(x, y);
+      }
+      inFlight = false;
+    };
+    run();
+  });
+}
+
+async function start() {
+  if (url.cmap) $('colormap').value = url.cmap;
+  if (url.relief) $('relief').value = url.relief;
+  if (url.compare) $('compare').value = url.compare;
+  $('wireframe').checked = url.wire === '1';
+  if (app.target?.vertices != null) { $('target-kind').value = 'v'; $('target-value').value = app.target.vertices; }
+  if (app.target?.error != null) { $('target-kind').value = 'e'; $('target-value').value = app.target.error; }
+
+  let list;
+  try {
+    list = await loadDatasets();
+  } catch (e) {
+    messages.show('datasets', 'error', `The data set list did not load: ${e.message}`);
+    return;
+  }
+  const select = $('dataset');
+  for (const d of list) select.append(new Option(`${d.name ?? d.id} (${d.n.toLocaleString()} vertices)`, d.id));
+  if (!list.length) {
+    messages.show('datasets', 'error', 'This server has no data sets (lodglobe serve --data DIR: no valid .lod in DIR).');
+    return;
+  }
+  const wanted = url.dataset ?? list[0].id;
+  if (!list.some((d) => d.id === wanted)) {
+    messages.show('dataset', 'error', `Data set "${wanted}" is not on this server. Available: ${list.map((d) => d.id).join(', ')} (pick one above).`);
+    select.value = '';
+    select.selectedIndex = -1;
+    app.missingDataset = wanted;
+    return;
+  }
+  select.value = wanted;
+  app.dataset = wanted;
+  try {
+    app.detail = await getDataset(wanted);
+  } catch (e) {
+    messages.show('dataset', 'error', e.kind === 'not-found' ? `Data set "${wanted}" was not found (${e.message}).` : e.message);
+    return;
+  }
+  const meta = app.detail.metadata, stream = meta.stream;
+  $('dataset-info').textContent = describe(app.detail);
+  app.sphere = stream.domain === 'sphere';
+  const bounds = app.sphere ? null : planeBounds(stream);
+  app.liftPerUnit = liftPerUnit(meta, app.sphere, bounds);
+  app.view = new GlobeView($('view'), saveUrl);
+  app.view.allocate({ n: app.detail.n, sphere: app.sphere, bounds, valueRange: [meta.values?.min, meta.values?.max] });
+  if (url.cam) app.view.controls.state = url.cam.split(',').map(Number);
+  app.view.setWireframe($('wireframe').checked);
+  applyColours();
+  applyRelief();
+  app.panel = new ProgressPanel({
+    vertices: $('st-vertices'), bytes: $('st-bytes'), rate: $('st-rate'), error: $('st-error'), target: $('st-target'),
+  }, $('curve'));
+  app.panel.setDataset({ n: app.detail.n, m: app.detail.m, curve: app.detail.error_curve });
+
+  app.client = new StreamClient({
+    hello: (d) => { app.hello = d.hello; onStatus(d.status); },
+    update: (u) => {
+      app.view.applyUpdate(u);
+      if (!app.firstUpdateAt) {
+        app.firstUpdateAt = performance.now();
+        // The base is on screen once the frame after this update has been drawn.
+        app.view.afterNextRender = () => { app.baseShownAt = performance.now(); };
+      }
+      onStatus(u.status);
+    },
+    status: (d) => onStatus(d.status),
+    done: (d) => { app.done = d.done; onStatus(d.status); },
+    connection: (d) => { connectionState(d); onStatus(d.status); },
+    finalValues: (d) => {
+      app.finalValues = d.values;
+      app.view.setFinalValues(d.values);
+      messages.clear('compare');
+      applyCompare();
+    },
+    warning: (d) => messages.show('compare', 'warning', d.message),
+    fatal: (d) => { app.fatal = d.message; messages.show('fatal', 'error', d.message); },
+  });
+  wireControls();
+  app.client.open(apiBase(), wsBase(), wanted, app.target ?? { vertices: app.detail.n });
+  if ($('compare').value !== 'off') applyCompare();
+}
+
+// The test and benchmark hook: the worker's view of the stream, and what the page shows.
+window.lodglobe = {
+  app,
+  async state({ values = false } = {}) {
+    const worker = app.client ? await app.client.state(values) : null;
+    return {
+      dataset: app.dataset,
+      missingDataset: app.missingDataset ?? null,
+      n: app.detail?.n ?? null,
+      m: app.detail?.m ?? null,
+      shownVertices: $('st-vertices').textContent,
+      stateText: $('st-state').textContent,
+      messages: [...document.querySelectorAll('#messages .message')].map((e) => ({ key: e.dataset.key, text: e.textContent })),
+      worker,
+      done: app.done,
+      compare: app.view?.compare ?? null,
+      finalValuesLoaded: !!app.finalValues,
+      hover: app.hover,
+      readout: $('readout').textContent,
+      fatal: app.fatal,
+      // Milliseconds since navigation started (performance.now()'s origin).
+      timings: { baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt },
+      framesRendered: app.view?.framesRendered ?? 0,
+    };
+  },
+  countColouredPixels: () => app.view?.countColouredPixels() ?? { coloured: 0, total: 0 },
+  frameStats: () => app.view?.frameStats(),
+  hoverAt,
+};
+
+start();

@@ -1,0 +1,38 @@
+// The main thread's handle on the stream worker (worker/stream_worker.js): commands out, events in,
+// and request/reply for the queries that answer (hover, state).
+export class StreamClient {
+  constructor(handlers) {
+    this.worker = new Worker(new URL('./worker/stream_worker.js', import.meta.url), { type: 'module' });
+    this.handlers = handlers;
+    this.pending = new Map();
+    this.nextId = 1;
+    this.worker.onmessage = ({ data }) => {
+      if (data.id != null && this.pending.has(data.id)) {
+        this.pending.get(data.id)(data);
+        this.pending.delete(data.id);
+        return;
+      }
+      this.handlers[data.type]?.(data);
+    };
+    this.worker.onerror = (e) => this.handlers.fatal?.({ message: `the stream worker failed: ${e.message}` });
+  }
+
+  send(msg) { this.worker.postMessage(msg); }
+
+  request(msg) {
+    const id = this.nextId++;
+    return new Promise((resolve) => {
+      this.pending.set(id, resolve);
+      this.send({ ...msg, id });
+    });
+  }
+
+  open(apiBase, wsBase, dataset, target) { this.send({ type: 'open', apiBase, wsBase, dataset, target }); }
+  setTarget(target) { this.send({ type: 'target', target }); }
+  pause() { this.send({ type: 'pause' }); }
+  resume() { this.send({ type: 'resume' }); }
+  loadFinalValues() { this.send({ type: 'compare' }); }
+  hover(origin, dir, lift) { return this.request({ type: 'hover', origin, dir, lift }); }
+  state(values) { return this.request({ type: 'state', values }).then((d) => d.state); }
+  close() { this.send({ type: 'close' }); this.worker.terminate(); }
+}

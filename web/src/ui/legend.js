@@ -1,0 +1,30 @@
+// The colour legend: the map's gradient over the value range with its units, the break (for the
+// topography map, 0: the coastline) marked where it falls.
+import { colormapGradient, COLORMAPS } from '../view/colormaps.js';
+
+const fmt = (x) => (Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-2 && x !== 0) ? x.toExponential(2) : (+x.toPrecision(4)).toString());
+
+export function drawLegend(element, { name, min, max, units, label }) {
+  const map = COLORMAPS[name];
+  const b = Math.min(Math.max(map.breakAt(min, max), min), max);
+  const breakPct = (100 * (b - min)) / (max - min || 1);
+  element.innerHTML = '';
+  const title = document.createElement('div');
+  title.className = 'legend-title';
+  title.textContent = `${label}${units ? ` (${units})` : ''}`;
+  const bar = document.createElement('div');
+  bar.className = 'legend-bar';
+  bar.style.background = colormapGradient(name, min, max);
+  const ticks = document.createElement('div');
+  ticks.className = 'legend-ticks';
+  const tick = (pct, text) => {
+    const s = document.createElement('span');
+    s.style.left = `${pct}%`;
+    s.textContent = text;
+    ticks.appendChild(s);
+  };
+  tick(0, fmt(min));
+  if (breakPct > 12 && breakPct < 88) tick(breakPct, fmt(b));
+  tick(100, fmt(max));
+  element.append(title, bar, ticks);
+}

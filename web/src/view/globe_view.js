@@ -1,0 +1,215 @@
+// The three.js side: one mesh whose buffers are allocated once for the whole stream (n vertices,
+// 2n + slack triangle slots) and then patched with the ranges the worker reports, so a batch of
+// records costs a few bufferSubData calls instead of a re-upload. Free face slots hold (0, 0, 0),
+// a degenerate triangle the rasterizer skips; the draw range covers the slots in use.
+// Also: side-by-side rendering (left: the L2 values, right: the original values at the same
+// vertices), the wireframe overlay, relief, picking rays and frame-time statistics.
+import * as THREE from 'three';
+import { createSurfaceMaterial, setColormap } from './surface_material.js';
+import { GlobeControls, FlatControls } from './camera_controls.js';
+
+const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first, so few are needed
+
+export class GlobeView {
+  constructor(container, onCameraChange) {
+    this.container = container;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true });
+    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
+    this.renderer.setClearColor(0x0b0f17);
+    container.appendChild(this.renderer.domElement);
+    this.canvas = this.renderer.domElement;
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
+    this.onCameraChange = onCameraChange;
+    this.mesh = null;
+    this.wire = null;
+    this.compare = 'off';  // off | final | split
+    this.frameTimes = [];
+    this.framesRendered = 0;
+    this.dirty = true;
+    new ResizeObserver(() => this.resize()).observe(container);
+    this.resize();
+    const loop = (t) => {
+      this.frameTimes.push(t);
+      if (this.frameTimes.length > 240) this.frameTimes.shift();
+      this.controls?.tick();
+      if (this.dirty) this.render();
+      requestAnimationFrame(loop);
+    };
+    requestAnimationFrame(loop);
+  }
+
+  get gl() { return this.renderer.getContext(); }
+
+  // Allocates the buffers for a data set of n vertices; `sphere` picks the globe or the flat view.
+  allocate({ n, sphere, bounds, valueRange }) {
+    if (this.mesh) {
+      this.scene.remove(this.mesh, this.wire);
+      this.mesh.geometry.dispose();
+    }
+    this.n = n;
+    this.sphere = sphere;
+    this.valueRange = valueRange;
+    const g = new THREE.BufferGeometry();
+    this.positions = new THREE.BufferAttribute(new Float32Array(3 * n), 3);
+    this.values = new THREE.BufferAttribute(new Float32Array(n), 1);
+    this.finalValues = new THREE.BufferAttribute(new Float32Array(n), 1);
+    this.index = new THREE.BufferAttribute(new Uint32Array(3 * (2 * n + SLOT_SLACK)), 1);
+    for (const a of [this.positions, this.values, this.finalValues, this.index]) a.setUsage(THREE.DynamicDrawUsage);
+    g.setAttribute('position', this.positions);
+    g.setAttribute('value', this.values);
+    g.setAttribute('finalValue', this.finalValues);
+    g.setIndex(this.index);
+    g.setDrawRange(0, 0);
+    // Known bounds: three would otherwise recompute them from the whole position array.
+    const r = sphere ? 2 : Math.hypot(bounds.maxX - bounds.minX, bounds.maxY - bounds.minY);
+    g.boundingSphere = new THREE.Sphere(new THREE.Vector3(sphere ? 0 : (bounds.minX + bounds.maxX) / 2,
+      sphere ? 0 : (bounds.minY + bounds.maxY) / 2, 0), r);
+    this.material = createSurfaceMaterial({ sphere });
+    this.wireMaterial = createSurfaceMaterial({ sphere, wireframe: true });
+    this.mesh = new THREE.Mesh(g, this.material);
+    this.wire = new THREE.Mesh(g, this.wireMaterial);
+    this.mesh.frustumCulled = this.wire.frustumCulled = false;
+    this.wire.visible = false;
+    this.scene.add(this.mesh, this.wire);
+    const changed = () => { this.dirty = true; this.onCameraChange?.(); };
+    if (!this.controls || (this.controls instanceof GlobeControls) !== sphere) {
+      this.controls = sphere ? new GlobeControls(this.camera, this.canvas, changed)
+        : new FlatControls(this.camera, this.canvas, bounds, changed);
+    }
+    this.dirty = true;
+  }
+
+  // One update from the worker (see stream_worker.js postUpdateFrom).
+  applyUpdate(u) {
+    if (!this.mesh) return;
+    if (u.positions.length) {
+      this.positions.array.set(u.positions, 3 * u.firstNewVertex);
+      this.positions.addUpdateRange(3 * u.firstNewVertex, u.positions.length);
+      this.positions.needsUpdate = true;
+    }
+    for (const r of u.valueRanges) {
+      this.values.array.set(r.data, r.first);
+      this.values.addUpdateRange(r.first, r.data.length);
+    }
+    if (u.valueRanges.length) this.values.needsUpdate = true;
+    if (3 * u.slots > this.index.array.length) this.growIndex(u.slots);
+    for (const r of u.faceRanges) {
+      this.index.array.set(r.data, 3 * r.first);
+      this.index.addUpdateRange(3 * r.first, r.data.length);
+    }
+    if (u.faceRanges.length) this.index.needsUpdate = true;
+    this.mesh.geometry.setDrawRange(0, 3 * u.slots);
+    this.slots = u.slots;
+    this.dirty = true;
+  }
+
+  // Not expected (a closed surface never needs more than 2n slots), but a plane's may: re-upload.
+  growIndex(slots) {
+    const bigger = new THREE.BufferAttribute(new Uint32Array(3 * (slots + SLOT_SLACK)), 1);
+    bigger.array.set(this.index.array);
+    bigger.setUsage(THREE.DynamicDrawUsage);
+    this.index = bigger;
+    this.mesh.geometry.setIndex(bigger);
+  }
+
+  setFinalValues(values) {
+    this.finalValues.array.set(values.subarray(0, this.n));
+    this.finalValues.needsUpdate = true;
+    this.dirty = true;
+  }
+
+  setColormap(name, min, max) {
+    this.colormap = { name, min, max };
+    for (const m of [this.material, this.wireMaterial]) if (m) setColormap(m, name, min, max);
+    this.dirty = true;
+  }
+
+  // Relief: exaggeration × (the value in the data's units converted to the mesh's units).
+  setRelief(exaggeration, liftPerUnit) {
+    this.lift = exaggeration * liftPerUnit;
+    for (const m of [this.material, this.wireMaterial]) if (m) m.uniforms.lift.value = this.lift;
+    this.dirty = true;
+  }
+
+  setWireframe(on) {
+    if (this.wire) this.wire.visible = on;
+    this.dirty = true;
+  }
+
+  setCompare(mode) {
+    this.compare = mode;
+    this.dirty = true;
+    this.resize();
+  }
+
+  resize() {
+    const w = this.container.clientWidth, h = this.container.clientHeight;
+    this.renderer.setSize(w, h, false);
+    this.canvas.style.width = `${w}px`;
+    this.canvas.style.height = `${h}px`;
+    this.camera.aspect = (this.compare === 'split' ? w / 2 : w) / Math.max(1, h);
+    this.camera.updateProjectionMatrix();
+    this.dirty = true;
+  }
+
+  // The viewports in CSS pixels: [{x, width, useFinal}].
+  viewports() {
+    const w = this.container.clientWidth;
+    if (this.compare === 'split') return [{ x: 0, width: w / 2, useFinal: 0 }, { x: w / 2, width: w / 2, useFinal: 1 }];
+    return [{ x: 0, width: w, useFinal: this.compare === 'final' ? 1 : 0 }];
+  }
+
+  render() {
+    this.dirty = false;
+    const h = this.container.clientHeight;
+    this.renderer.setScissorTest(true);
+    for (const vp of this.viewports()) {
+      this.renderer.setViewport(vp.x, 0, vp.width, h);
+      this.renderer.setScissor(vp.x, 0, vp.width, h);
+      for (const m of [this.material, this.wireMaterial]) if (m) m.uniforms.useFinal.value = vp.useFinal;
+      this.renderer.render(this.scene, this.camera);
+    }
+    this.renderer.setScissorTest(false);
+    this.framesRendered += 1;
+    const after = this.afterNextRender;
+    this.afterNextRender = null;
+    after?.();
+  }
+
+  // The picking ray through a point of the canvas (CSS pixels), in data coordinates, and which
+  // viewport it is in (the right half of the split view shows the original values).
+  rayAt(clientX, clientY) {
+    const rect = this.canvas.getBoundingClientRect();
+    const x = clientX - rect.left, y = clientY - rect.top;
+    const vp = this.viewports().find((v) => x >= v.x && x < v.x + v.width) ?? this.viewports()[0];
+    const ndc = new THREE.Vector2(((x - vp.x) / vp.width) * 2 - 1, -(y / rect.height) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    return { origin: ray.ray.origin.toArray(), dir: ray.ray.direction.toArray(), useFinal: vp.useFinal };
+  }
+
+  // Renders now and counts pixels that differ from the background (a test and a sanity check that
+  // the mesh is drawn; read in the same task as the render, so no preserveDrawingBuffer is needed).
+  countColouredPixels() {
+    this.render();
+    const gl = this.gl, w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+    const px = new Uint8Array(4 * w * h);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    let coloured = 0;
+    for (let i = 0; i < px.length; i += 4) {
+      const bg = Math.abs(px[i] - 11) + Math.abs(px[i + 1] - 15) + Math.abs(px[i + 2] - 23);
+      if (bg > 30) coloured += 1;
+    }
+    return { coloured, total: w * h };
+  }
+
+  // Frame intervals (ms) over the last few seconds.
+  frameStats() {
+    const t = this.frameTimes;
+    const d = t.slice(1).map((x, i) => x - t[i]);
+    if (!d.length) return { mean: 0, max: 0, p95: 0 };
+    const sorted = [...d].sort((a, b) => a - b);
+    return { mean: d.reduce((a, b) => a + b, 0) / d.length, max: sorted[sorted.length - 1], p95: sorted[Math.floor(0.95 * (sorted.length - 1))] };
+  }
+}

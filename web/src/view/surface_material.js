@@ -1,0 +1,78 @@
+// The surface shader: colour from the per-vertex value (the colour map is evaluated per fragment, so
+// the coastline's break at 0 stays sharp inside a triangle instead of being blurred by vertex-colour
+// interpolation), optional relief (each vertex lifted by lift × value: radially on the sphere, along
+// z on the plane), and facet shading from screen-space derivatives (the stream carries no normals,
+// and a lifted surface needs real ones to show its relief).
+import * as THREE from 'three';
+import { COLORMAP_GLSL, colormapUniforms } from './colormaps.js';
+
+const vertexShader = /* glsl */ `
+in float value;
+in float finalValue;
+uniform float lift;
+uniform float useFinal;
+uniform bool sphere;
+out float vValue;
+out vec3 vView;
+out vec3 vUnit;
+void main() {
+  float v = mix(value, finalValue, useFinal);
+  vec3 p = position;
+  if (sphere) p *= 1.0 + lift * v; else p.z += lift * v;
+  vValue = v;
+  vUnit = normalize(position);
+  vec4 view = modelViewMatrix * vec4(p, 1.0);
+  vView = view.xyz;
+  gl_Position = projectionMatrix * view;
+}
+`;
+
+const fragmentShader = /* glsl */ `
+precision highp float;
+${COLORMAP_GLSL}
+uniform bool sphere;
+uniform bool wireframe;
+in float vValue;
+in vec3 vView;
+in vec3 vUnit;
+out vec4 outColour;
+void main() {
+  if (wireframe) { outColour = vec4(0.05, 0.05, 0.05, 0.55); return; }
+  vec3 n = normalize(cross(dFdx(vView), dFdy(vView)));
+  // Light from above-left of the viewer, so relief reads the same whichever way the globe turns.
+  vec3 light = normalize(vec3(-0.4, 0.6, 0.7));
+  float diffuse = abs(dot(n, light));
+  vec3 c = valueColour(vValue) * (0.45 + 0.55 * diffuse);
+  outColour = vec4(c, 1.0);
+}
+`;
+
+export function createSurfaceMaterial({ sphere, wireframe = false }) {
+  const uniforms = {
+    lift: { value: 0 },
+    useFinal: { value: 0 },
+    sphere: { value: sphere },
+    wireframe: { value: wireframe },
+  };
+  const cm = colormapUniforms('topography', -1, 1);
+  for (const [k, v] of Object.entries(cm)) uniforms[k] = { value: v };
+  return new THREE.ShaderMaterial({
+    glslVersion: THREE.GLSL3,
+    uniforms,
+    vertexShader,
+    fragmentShader,
+    wireframe,
+    transparent: wireframe,
+    depthWrite: !wireframe,
+    // The wireframe is drawn over the surface at the same depth: pull the surface back a little.
+    polygonOffset: !wireframe,
+    polygonOffsetFactor: 1,
+    polygonOffsetUnits: 1,
+    side: THREE.DoubleSide,
+  });
+}
+
+export function setColormap(material, name, min, max) {
+  const cm = colormapUniforms(name, min, max);
+  for (const [k, v] of Object.entries(cm)) material.uniforms[k].value = v;
+}

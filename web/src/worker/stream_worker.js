@@ -1,0 +1,262 @@
+// The Web Worker that owns the stream: the WebSocket, the Draco base decode and the wasm refiner.
+// It decodes in time slices (so that hover queries, pause and target messages get through between
+// them) and after each slice posts only what changed for the GPU buffers. The main thread never
+// decodes, so the page stays responsive however fast the records arrive.
+import { WasmRefiner } from './refiner_module.js';
+import { decodeBaseMesh } from './draco_base.js';
+import { StreamConnection } from './stream_connection.js';
+import { sliceRuns } from './update_runs.js';
+import { verticesForError } from '../error_curve.js';
+
+const SLICE_MS = 30;       // decode time per slice, then yield to messages and post an update
+const STEP_RECORDS = 256;  // records per lg_step call inside a slice (the clock is read between)
+const MAX_RUNS = 96;       // update ranges per attribute per update
+
+const s = {
+  refiner: null,
+  connection: null,
+  apiBase: '',
+  dataset: '',
+  params: null,        // the metadata's "stream" object
+  curve: [],
+  baseSet: false,
+  chunks: new Map(),   // received, not yet begun: index → bytes
+  receivedRecords: 0,  // every record below this has been received (chunks arrive in order)
+  finalReceived: false,
+  targetVertices: 0,
+  paused: false,
+  pumpScheduled: false,
+  decodeMs: 0,
+  recordsApplied: 0,
+  recent: [],          // [time, records] of the last slices, for the current rate
+  finalValues: null,   // Float64Array(n): the full-resolution values, fetched for compare mode
+  firstRenderVertices: 0,
+};
+
+const post = (msg, transfer = []) => self.postMessage(msg, transfer);
+
+function chunkCount() { return Math.ceil((s.params.n - s.params.m) / s.params.chunk_records) + 1; }
+
+function clampTarget(target) {
+  const { m, n } = s.params;
+  if (target?.vertices != null) return Math.min(n, Math.max(m, Math.round(target.vertices)));
+  if (target?.error != null) return verticesForError(s.curve, target.error, m, n);
+  return n;
+}
+
+function schedulePump() {
+  if (s.pumpScheduled) return;
+  s.pumpScheduled = true;
+  setTimeout(pump, 0);
+}
+
+// One slice of decoding: records up to the target, then the final corrections when the target is n.
+function pump() {
+  s.pumpScheduled = false;
+  if (!s.baseSet || s.paused) return;
+  const r = s.refiner, { m, n, chunk_records: perChunk } = s.params;
+  const start = performance.now();
+  let applied = 0, changed = false, more = false;
+  try {
+    while (performance.now() - start < SLICE_MS) {
+      const v = r.vertices, want = s.targetVertices - v;
+      if (!r.inChunk) {
+        if (want > 0 && v < n) {
+          const index = Math.floor((v - m) / perChunk);
+          const bytes = s.chunks.get(index);
+          if (!bytes) break;
+          s.chunks.delete(index);
+          r.beginChunk(index, bytes);
+        } else if (v === n && s.targetVertices === n && !r.complete) {
+          const bytes = s.chunks.get(chunkCount() - 1);
+          if (!bytes) break;
+          s.chunks.delete(chunkCount() - 1);
+          r.beginChunk(chunkCount() - 1, bytes);
+          r.step(1);  // the final chunk: every correction at once
+          changed = true;
+          continue;
+        } else break;
+      }
+      if (want <= 0) {
+        if (v === n && r.inChunk) { r.step(1); continue; }  // closes the last record chunk
+        break;
+      }
+      const k = r.step(Math.min(want, STEP_RECORDS));
+      if (k === 0 && r.inChunk) throw new Error(`the decoder made no progress at ${v} vertices`);
+      applied += k;
+      changed = changed || k > 0;
+    }
+    more = performance.now() - start >= SLICE_MS;
+  } catch (e) {
+    post({ type: 'fatal', message: `decoding failed: ${e.message}` });
+    return;
+  }
+  const busy = performance.now() - start;
+  if (applied > 0) {
+    s.decodeMs += busy;
+    s.recordsApplied += applied;
+    s.recent.push([performance.now(), applied]);
+  }
+  if (changed) postUpdate();
+  if (more) schedulePump();
+}
+
+function rates() {
+  const now = performance.now();
+  while (s.recent.length && now - s.recent[0][0] > 2000) s.recent.shift();
+  const recentRecords = s.recent.reduce((a, [, k]) => a + k, 0);
+  const span = s.recent.length ? Math.max(250, now - s.recent[0][0]) : 1;
+  return {
+    recordsPerSecond: s.recent.length ? (recentRecords * 1000) / span : 0,
+    decodeRecordsPerSecond: s.decodeMs > 0 ? (s.recordsApplied * 1000) / s.decodeMs : 0,
+  };
+}
+
+function status() {
+  const r = s.refiner;
+  return {
+    vertices: r?.vertices ?? 0,
+    complete: r?.complete ?? false,
+    targetVertices: s.targetVertices,
+    atTarget: s.baseSet && r.vertices >= s.targetVertices && (s.targetVertices < s.params.n || r.complete),
+    bytes: s.connection?.bytes ?? 0,
+    reconnects: s.connection?.reconnects ?? 0,
+    lastFrom: s.connection?.lastFrom ?? null,
+    paused: s.paused,
+    recordsApplied: s.recordsApplied,
+    ...rates(),
+  };
+}
+
+function postUpdate() {
+  postUpdateFrom(s.refiner.sync());
+}
+
+const handlers = {
+  onHello(hello) {
+    if (!s.params) {
+      s.params = hello.metadata.stream;
+      s.curve = hello.metadata.error_curve ?? [];
+      s.refiner.init(s.params);
+      s.targetVertices = hello.target_vertices;
+    }
+    post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
+  },
+  async onBase(bytes) {
+    if (s.baseSet) return;
+    try {
+      const base = await decodeBaseMesh(bytes);
+      s.refiner.setBase(base.positions, base.values, base.triangles);
+      s.baseSet = true;
+      postUpdate();
+      schedulePump();
+    } catch (e) {
+      post({ type: 'fatal', message: `base mesh: ${e.message}` });
+    }
+  },
+  onChunk(chunk) {
+    const applied = s.refiner?.vertices - s.params.m;
+    const isFinal = chunk.index === chunkCount() - 1;
+    if (isFinal) s.finalReceived = true;
+    else if (chunk.firstRecord + chunk.recordCount <= Math.max(applied, 0) && !s.refiner.inChunk) return;
+    s.receivedRecords = Math.max(s.receivedRecords, chunk.firstRecord + chunk.recordCount);
+    if (!s.chunks.has(chunk.index)) s.chunks.set(chunk.index, chunk.bytes);
+    schedulePump();
+  },
+  onDone(msg) {
+    post({ type: 'done', done: msg, status: status() });
+  },
+  onStatus(st) {
+    post({ type: 'connection', ...st, status: s.refiner ? status() : null });
+  },
+  resumePoint() {
+    return { base: !s.baseSet && !s.params, from: s.receivedRecords };
+  },
+};
+
+async function open({ apiBase, wsBase, dataset, target }) {
+  s.apiBase = apiBase;
+  s.dataset = dataset;
+  try {
+    s.refiner = await WasmRefiner.load();
+  } catch (e) {
+    post({ type: 'fatal', message: `the WebAssembly decoder did not load: ${e.message}` });
+    return;
+  }
+  s.connection = new StreamConnection(`${wsBase}/datasets/${encodeURIComponent(dataset)}/stream`, handlers);
+  s.connection.open(target);
+}
+
+async function fetchFinalValues() {
+  if (s.finalValues) return;
+  const url = `${s.apiBase}/datasets/${encodeURIComponent(s.dataset)}/mesh?vertices=${s.params.n}&format=json`;
+  try {
+    const response = await fetch(url);
+    if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
+    const mesh = await response.json();
+    s.finalValues = Float64Array.from(mesh.values);
+    const values = Float32Array.from(s.finalValues);
+    post({ type: 'finalValues', values }, [values.buffer]);
+  } catch (e) {
+    post({ type: 'warning', message: `compare mode: the full-resolution values did not load (${e.message})` });
+  }
+}
+
+function hover({ id, origin, dir, lift }) {
+  const hit = s.baseSet ? s.refiner.raycast(origin, dir, lift) : null;
+  if (!hit) {
+    post({ type: 'hover', id, hit: null });
+    return;
+  }
+  const u = s.refiner.sync();  // cheap when nothing changed; makes the mirror current
+  const p = [0, 0, 0];
+  hit.ids.forEach((v, i) => { for (let c = 0; c < 3; ++c) p[c] += hit.bary[i] * u.positions[3 * v + c]; });
+  const finalValue = s.finalValues ? hit.ids.reduce((a, v, i) => a + hit.bary[i] * s.finalValues[v], 0) : null;
+  post({ type: 'hover', id, hit: { ...hit, point: p, finalValue } });
+  // The sync above consumed the change runs: hand them on so the GPU does not miss them.
+  if (u.valueRuns.length || u.faceRuns.length || u.vertices > u.firstNewVertex) postUpdateFrom(u);
+}
+
+function postUpdateFrom(u) {
+  const values = sliceRuns(u.valueRuns, u.values, 1, MAX_RUNS);
+  const faces = sliceRuns(u.faceRuns, u.faces, 3, MAX_RUNS);
+  const positions = u.positions.slice(3 * u.firstNewVertex, 3 * u.vertices);
+  post({ type: 'update', slots: u.slots, firstNewVertex: u.firstNewVertex, positions,
+    valueRanges: values.ranges, faceRanges: faces.ranges, status: status() },
+  [positions.buffer, ...values.transfer, ...faces.transfer]);
+}
+
+self.onmessage = ({ data: msg }) => {
+  switch (msg.type) {
+    case 'open': open(msg); break;
+    case 'target':
+      if (!s.params) break;
+      s.targetVertices = clampTarget(msg.target);
+      s.connection.setTarget(msg.target.vertices != null ? { vertices: s.targetVertices } : msg.target);
+      post({ type: 'status', status: status() });
+      schedulePump();
+      break;
+    case 'pause':
+      s.paused = true;
+      s.connection?.pause();
+      post({ type: 'status', status: status() });
+      break;
+    case 'resume':
+      s.paused = false;
+      s.connection?.resume();
+      post({ type: 'status', status: status() });
+      schedulePump();
+      break;
+    case 'hover': hover(msg); break;
+    case 'compare': fetchFinalValues(); break;
+    case 'state': {
+      const st = status();
+      if (msg.values && s.baseSet) st.values = Array.from(s.refiner.values());
+      if (msg.values && s.finalValues) st.finalValues = Array.from(s.finalValues.subarray(0, st.vertices));
+      post({ type: 'state', id: msg.id, state: st });
+      break;
+    }
+    case 'close': s.connection?.close(); break;
+    default: break;
+  }
+};
