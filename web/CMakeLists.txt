@@ -63,6 +63,15 @@ if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/
               --lodglobe $<TARGET_FILE:lodglobe> --web ${LODGLOBE_WEB_DIST} --chromium ${LODGLOBE_CHROMIUM}
               --out ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(web_e2e PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
+    # `cmake --build build --target bench_web` (also in tests/bench/run-all.sh): ETOPO5 level 8 in
+    # the browser; LODGLOBE_BENCH_WEB_LEVEL=6 for a quick run.
+    set(LODGLOBE_BENCH_WEB_LEVEL 8 CACHE STRING "icosphere level of bench_web's ETOPO5 data set")
+    add_custom_target(bench_web
+      COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/bench/bench_web.mjs --lodglobe $<TARGET_FILE:lodglobe>
+              --web ${LODGLOBE_WEB_DIST} --chromium ${LODGLOBE_CHROMIUM} --out ${PROJECT_BINARY_DIR}/bench
+              --level ${LODGLOBE_BENCH_WEB_LEVEL}
+      DEPENDS web_client lodglobe
+      USES_TERMINAL VERBATIM)
   else()
     message(WARNING "chromium or playwright-core missing: the web end-to-end test is skipped (make deps)")
   endif()

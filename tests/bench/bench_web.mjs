@@ -27,6 +27,7 @@ if (!fs.existsSync(lod)) {
 const id = path.basename(lod, '.lod');
 const server = await startServer({ lodglobe: args.lodglobe, data, web: args.web });
 const info = await (await fetch(`${server.url}/api/v1/datasets/${id}`)).json();
+if (!info.n) throw new Error(`the server does not list ${id}: ${JSON.stringify(info)}`);
 const browser = await launchBrowser(args.chromium ?? '/usr/bin/chromium');
 const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
 // Every animation frame's timestamp from the start, for frame times while refining.

@@ -47,4 +47,13 @@ if [[ ! -s "$SERVE_LOD" ]]; then
 fi
 "$BIN/bench_serve" "$OUT" --lodglobe "$BUILD_DIR/server/lodglobe" --lod "$SERVE_LOD" | tee "$OUT/bench_serve.txt"
 echo
+echo "== bench_web (tables also in $OUT/bench_web.txt)"
+# The browser client in headless Chromium: ETOPO5 level 8 (level 6 when quick), built once, kept in $OUT.
+if [[ -d "$BUILD_DIR/web/dist" && -x /usr/bin/chromium ]]; then
+  node "$(dirname "$0")/bench_web.mjs" --lodglobe "$BUILD_DIR/server/lodglobe" --web "$BUILD_DIR/web/dist" \
+    --chromium /usr/bin/chromium --out "$OUT" --level "${BENCH_QUICK:+6}${BENCH_QUICK:-8}" | tee "$OUT/bench_web.txt"
+else
+  echo "run-all.sh: bench_web skipped ($BUILD_DIR/web/dist or /usr/bin/chromium missing: make deps, make build)"
+fi
+echo
 echo "run-all.sh: results in $OUT"

@@ -39,14 +39,16 @@ export function startServer({ lodglobe, data, web, port = 0, log }) {
       if (m) {
         clearTimeout(timer);
         const url = m[1].replace(/\/$/, '');
-        resolve({
+        // The port is open before the data sets are loaded: wait for /readyz.
+        const ready = waitFor('/readyz', () => fetch(`${url}/readyz`).then((r) => r.ok, () => false), 120000, 100);
+        ready.then(() => resolve({
           url,
           port: Number(new URL(url).port),
           proc,
           // SIGKILL: the connection drops as in a crash (no close frame).
           kill: () => new Promise((r) => { proc.once('exit', r); proc.kill('SIGKILL'); }),
           stop: () => new Promise((r) => { if (proc.exitCode != null) r(); else { proc.once('exit', r); proc.kill('SIGTERM'); } }),
-        });
+        }), reject);
       }
     });
     proc.stderr.on('data', (b) => log?.(String(b)));

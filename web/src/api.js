@@ -1,9 +1,10 @@
 // The server's HTTP API (server/README.md) with failures sorted into what the user should be told:
 // the server cannot be reached, the data set does not exist, or the server answered with an error.
 export class ApiError extends Error {
-  constructor(kind, message) {
+  constructor(kind, message, status = 0) {
     super(message);
-    this.kind = kind;  // 'unreachable' | 'not-found' | 'server'
+    this.kind = kind;  // 'unreachable' | 'not-found' | 'not-ready' | 'server'
+    this.status = status;
   }
 }
 
@@ -27,6 +28,7 @@ async function getJson(path) {
   let body = null;
   try { body = await response.json(); } catch { /* an error page that is not JSON */ }
   if (response.status === 404) throw new ApiError('not-found', body?.detail ?? body?.error ?? 'not found');
+  if (response.status === 503) throw new ApiError('not-ready', `the server is not ready: ${body?.detail ?? body?.error ?? ''}`, 503);
   if (!response.ok) throw new ApiError('server', `${response.status}: ${body?.error ?? response.statusText}${body?.detail ? ` (${body.detail})` : ''}`);
   return body;
 }

@@ -36,9 +36,11 @@ async function loadDatasets() {
       messages.clear('unreachable');
       return list;
     } catch (e) {
-      if (!(e instanceof ApiError) || e.kind !== 'unreachable') throw e;
-      messages.show('unreachable', 'error', `${e.message} Retrying every 3 s…`);
-      await new Promise((r) => setTimeout(r, 3000));
+      if (!(e instanceof ApiError) || (e.kind !== 'unreachable' && e.kind !== 'not-ready')) throw e;
+      // Unreachable: the server is down or the network is; not ready: it is still loading data.
+      if (e.kind === 'unreachable') messages.show('unreachable', 'error', `${e.message} Retrying every 3 s…`);
+      else messages.show('unreachable', 'info', `${e.message[0].toUpperCase()}${e.message.slice(1)}; retrying…`);
+      await new Promise((r) => setTimeout(r, e.kind === 'unreachable' ? 3000 : 500));
     }
   }
 }

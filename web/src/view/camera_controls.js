@@ -119,7 +119,8 @@ export class FlatControls {
   reset() {
     this.x = (this.bounds.minX + this.bounds.maxX) / 2;
     this.y = (this.bounds.minY + this.bounds.maxY) / 2;
-    this.height = this.span * 1.1;
+    // The whole plane in view: visible height at distance h is 2 h tan(fov / 2).
+    this.height = (this.span * 1.1) / (2 * Math.tan((this.camera.fov * DEG) / 2));
     this.apply();
   }
 

@@ -13,7 +13,7 @@ const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first,
 export class GlobeView {
   constructor(container, onCameraChange) {
     this.container = container;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: new URLSearchParams(location.search).get('aa') === '1' });
     this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
     this.renderer.setClearColor(0x0b0f17);
     container.appendChild(this.renderer.domElement);
@@ -26,14 +26,29 @@ export class GlobeView {
     this.compare = 'off';  // off | final | split
     this.frameTimes = [];
     this.framesRendered = 0;
-    this.dirty = true;
+    this.dirty = true;      // the view changed (camera, settings): draw on the next frame
+    this.dataDirty = false; // new records: draw when the throttle allows
+    this.lastDataRender = 0;
+    this.renderCost = 16;   // ms: the frame interval that follows a draw (SwiftShader draws on the CPU)
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
+    let renderedAt = null;
     const loop = (t) => {
+      if (renderedAt != null) this.renderCost = 0.7 * this.renderCost + 0.3 * (t - renderedAt);
+      renderedAt = null;
       this.frameTimes.push(t);
       if (this.frameTimes.length > 240) this.frameTimes.shift();
       this.controls?.tick();
-      if (this.dirty) this.render();
+      // Stream updates are drawn at most every 4 draw costs (≥ 100 ms): on a software rasterizer
+      // a draw of a million triangles takes the CPU the decoder needs, and a refinement that is
+      // drawn ten times a second looks the same as one drawn sixty times.
+      const dataDue = this.dataDirty && t - this.lastDataRender >= Math.max(100, 4 * this.renderCost);
+      if (this.dirty || dataDue) {
+        this.render();
+        renderedAt = t;
+        if (dataDue || this.dataDirty) this.lastDataRender = t;
+        this.dataDirty = false;
+      }
       requestAnimationFrame(loop);
     };
     requestAnimationFrame(loop);
@@ -101,7 +116,7 @@ export class GlobeView {
     if (u.faceRanges.length) this.index.needsUpdate = true;
     this.mesh.geometry.setDrawRange(0, 3 * u.slots);
     this.slots = u.slots;
-    this.dirty = true;
+    this.dataDirty = true;
   }
 
   // Not expected (a closed surface never needs more than 2n slots), but a plane's may: re-upload.
@@ -149,6 +164,10 @@ export class GlobeView {
     this.canvas.style.width = `${w}px`;
     this.canvas.style.height = `${h}px`;
     this.camera.aspect = (this.compare === 'split' ? w / 2 : w) / Math.max(1, h);
+    // A narrow viewport (the halves of the split view) widens the vertical field of view so that
+    // the horizontal one stays 40 degrees and the whole globe still fits.
+    const halfTan = Math.tan((20 * Math.PI) / 180);
+    this.camera.fov = this.camera.aspect < 1 ? (360 / Math.PI) * Math.atan(halfTan / this.camera.aspect) : 40;
     this.camera.updateProjectionMatrix();
     this.dirty = true;
   }

@@ -11,6 +11,9 @@ import { verticesForError } from '../error_curve.js';
 const SLICE_MS = 30;       // decode time per slice, then yield to messages and post an update
 const STEP_RECORDS = 256;  // records per lg_step call inside a slice (the clock is read between)
 const MAX_RUNS = 96;       // update ranges per attribute per update
+// lg_sync scans the whole mirror (O(n)), and every update makes the page draw a frame: while
+// records flow, sync at most this often (the last slice before a stop always syncs).
+const SYNC_MS = 200;
 
 const s = {
   refiner: null,
@@ -30,7 +33,8 @@ const s = {
   recordsApplied: 0,
   recent: [],          // [time, records] of the last slices, for the current rate
   finalValues: null,   // Float64Array(n): the full-resolution values, fetched for compare mode
-  firstRenderVertices: 0,
+  lastSync: 0,
+  unsynced: false,     // records applied since the last update was posted
 };
 
 const post = (msg, transfer = []) => self.postMessage(msg, transfer);
@@ -97,7 +101,8 @@ function pump() {
     s.recordsApplied += applied;
     s.recent.push([performance.now(), applied]);
   }
-  if (changed) postUpdate();
+  s.unsynced = s.unsynced || changed;
+  if (s.unsynced && (!more || performance.now() - s.lastSync >= SYNC_MS)) postUpdate();
   if (more) schedulePump();
 }
 
@@ -129,6 +134,8 @@ function status() {
 }
 
 function postUpdate() {
+  s.lastSync = performance.now();
+  s.unsynced = false;
   postUpdateFrom(s.refiner.sync());
 }
 
@@ -238,6 +245,7 @@ self.onmessage = ({ data: msg }) => {
       break;
     case 'pause':
       s.paused = true;
+      if (s.unsynced) postUpdate();
       s.connection?.pause();
       post({ type: 'status', status: status() });
       break;
