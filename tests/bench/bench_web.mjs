@@ -71,13 +71,7 @@ const fig = {
 };
 await page.waitForTimeout(500);
 await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.png`) });
-await page.selectOption('#compare', 'split');
-await waitFor('compare values', async () => (await state()).finalValuesLoaded, 120000);
-await page.waitForTimeout(500);
-await page.screenshot({ path: path.join(out, `bench_web-compare-l${level}.png`) });
-await browser.close();
-await server.stop();
-
+await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.jpg`), type: 'jpeg', quality: 82 });
 console.log(`bench_web: ETOPO5 level ${level}, n = ${fig.n.toLocaleString()}, base m = ${fig.m.toLocaleString()}, stream ${(fig.stream_bytes / 1e6).toFixed(2)} MB`);
 console.log(`  navigation → base mesh drawn      ${fig.base_shown_ms.toFixed(0)} ms`);
 console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
@@ -86,3 +80,20 @@ console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixe
 const csv = path.join(out, 'bench_web.csv');
 fs.writeFileSync(csv, `${Object.keys(fig).join(',')}\n${Object.values(fig).map((v) => (typeof v === 'number' ? +v.toFixed(3) : v)).join(',')}\n`);
 console.log(`  CSV: ${csv}`);
+
+// Compare mode where it shows something: a shared link to 2 % of the vertices, side by side. Slow
+// the first time at level 8: the server makes /mesh?vertices=n&format=json (78 MB) uncached.
+const compareAt = Math.round(0.02 * info.n);
+const page2 = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+await page2.goto(`${server.url}/?dataset=${id}&target=v:${compareAt}&compare=split&cam=35,15,2.4`);
+await waitFor('compare values', async () => {
+  const s2 = await page2.evaluate(() => window.lodglobe.state());
+  return s2.finalValuesLoaded && s2.worker?.atTarget;
+}, 400000, 500);
+await page2.waitForTimeout(800);
+await page2.screenshot({ path: path.join(out, `bench_web-compare-l${level}.png`) });
+await page2.screenshot({ path: path.join(out, `bench_web-compare-l${level}.jpg`), type: 'jpeg', quality: 82 });
+await browser.close();
+await server.stop();
+
+

@@ -60,9 +60,12 @@ const atVertices = (count) => async () => {
 
 await checks.step('base mesh', async () => {
   await page.goto(`${base}/?dataset=tiny&target=v:${m}`);
-  const webgl2 = await page.evaluate(() => !!window.lodglobe.app.view?.renderer.getContext().getParameter);
-  checks.ok(webgl2 && await page.evaluate(() => window.lodglobe.app.view.renderer.capabilities.isWebGL2), 'WebGL2 context exists');
   await waitFor('the base mesh', atVertices(m), 30000);
+  const webgl2 = await page.evaluate(() => {
+    const gl = window.lodglobe.app.view?.renderer.getContext();
+    return !!gl && typeof WebGL2RenderingContext !== 'undefined' && gl instanceof WebGL2RenderingContext && !gl.isContextLost();
+  });
+  checks.ok(webgl2, 'WebGL2 context exists');
   await page.waitForTimeout(300);
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(px.coloured > 0.05 * px.total, 'base mesh rendered (coloured pixels)', `${px.coloured} of ${px.total}`);

@@ -150,7 +150,8 @@ const handlers = {
     post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
   },
   async onBase(bytes) {
-    if (s.baseSet) return;
+    if (s.baseSet || s.baseReceived) return;
+    s.baseReceived = true;
     try {
       const base = await decodeBaseMesh(bytes);
       s.refiner.setBase(base.positions, base.values, base.triangles);
@@ -176,8 +177,10 @@ const handlers = {
   onStatus(st) {
     post({ type: 'connection', ...st, status: s.refiner ? status() : null });
   },
+  // Without the base (the drop came before it, or while Draco decoded it) start over: a resumed
+  // stream carries no base.
   resumePoint() {
-    return { base: !s.baseSet && !s.params, from: s.receivedRecords };
+    return { base: !s.baseSet && !s.baseReceived, from: s.receivedRecords };
   },
 };
 
