@@ -31,6 +31,10 @@ export function startServer({ lodglobe, data, web, port = 0, log }) {
   return new Promise((resolve, reject) => {
     const proc = spawn(lodglobe, ['serve', '--data', data, '--listen', `127.0.0.1:${port}`, '--web', web, '--threads', '2'],
       { stdio: ['ignore', 'pipe', 'pipe'] });
+    // A test or benchmark that throws must not leave its server behind.
+    const reap = () => { if (proc.exitCode == null) proc.kill('SIGKILL'); };
+    process.on('exit', reap);
+    proc.once('exit', () => process.off('exit', reap));
     let seen = '';
     const timer = setTimeout(() => reject(new Error(`lodglobe serve did not start: ${seen}`)), 20000);
     proc.stdout.on('data', (b) => {

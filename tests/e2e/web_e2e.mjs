@@ -141,6 +141,10 @@ await checks.step('compare mode', async () => {
   checks.ok((await state()).compare === 'split', 'side-by-side mode');
   await page.screenshot({ path: path.join(shots, 'compare-split.png') });
   await page.selectOption('#compare', 'off');
+  // A shared link that opens in compare mode (asked for before the stream's hello).
+  await page.goto(`${base}/?dataset=tiny&target=v:${mid}&compare=split`);
+  const linked = await waitFor('compare from the URL', async () => { const st = await state(); return st.finalValuesLoaded && st.worker?.atTarget && st; }, 20000);
+  checks.ok(linked.compare === 'split', 'compare mode from the URL', linked.compare);
 });
 
 await checks.step('hover readout', async () => {

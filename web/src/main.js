@@ -77,7 +77,7 @@ function applyCompare() {
   const mode = $('compare').value;
   if (mode !== 'off' && !app.finalValues) {
     messages.show('compare', 'info', 'Compare mode: loading the full-resolution values…');
-    app.client.loadFinalValues();
+    app.client.loadFinalValues(app.detail.n);
   }
   app.view.setCompare(app.finalValues ? mode : 'off');
   $('split-labels').hidden = !(app.finalValues && mode === 'split');

@@ -31,7 +31,7 @@ export class StreamClient {
   setTarget(target) { this.send({ type: 'target', target }); }
   pause() { this.send({ type: 'pause' }); }
   resume() { this.send({ type: 'resume' }); }
-  loadFinalValues() { this.send({ type: 'compare' }); }
+  loadFinalValues(n) { this.send({ type: 'compare', n }); }
   hover(origin, dir, lift) { return this.request({ type: 'hover', origin, dir, lift }); }
   state(values) { return this.request({ type: 'state', values }).then((d) => d.state); }
   close() { this.send({ type: 'close' }); this.worker.terminate(); }

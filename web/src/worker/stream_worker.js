@@ -197,9 +197,11 @@ async function open({ apiBase, wsBase, dataset, target }) {
   s.connection.open(target);
 }
 
-async function fetchFinalValues() {
-  if (s.finalValues) return;
-  const url = `${s.apiBase}/datasets/${encodeURIComponent(s.dataset)}/mesh?vertices=${s.params.n}&format=json`;
+// n comes with the request: compare mode may be asked for (from the URL) before the hello.
+async function fetchFinalValues(n) {
+  if (s.finalValues || s.fetchingFinal) return;
+  s.fetchingFinal = true;
+  const url = `${s.apiBase}/datasets/${encodeURIComponent(s.dataset)}/mesh?vertices=${n}&format=json`;
   try {
     const response = await fetch(url);
     if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
@@ -209,6 +211,8 @@ async function fetchFinalValues() {
     post({ type: 'finalValues', values }, [values.buffer]);
   } catch (e) {
     post({ type: 'warning', message: `compare mode: the full-resolution values did not load (${e.message})` });
+  } finally {
+    s.fetchingFinal = false;
   }
 }
 
@@ -259,7 +263,7 @@ self.onmessage = ({ data: msg }) => {
       schedulePump();
       break;
     case 'hover': hover(msg); break;
-    case 'compare': fetchFinalValues(); break;
+    case 'compare': fetchFinalValues(msg.n); break;
     case 'state': {
       const st = status();
       if (msg.values && s.baseSet) st.values = Array.from(s.refiner.values());
