@@ -166,6 +166,19 @@ await checks.step('hover readout', async () => {
   await page.screenshot({ path: path.join(shots, 'wireframe.png') });
 });
 
+await checks.step('error target and relief', async () => {
+  await page.goto(`${base}/?dataset=tiny&target=e:0.1`);
+  const s = await waitFor('the error target', async () => { const st = await state(); return st.done && st.worker?.atTarget && st; }, 30000);
+  checks.ok(s.worker.vertices === s.done.target_vertices && s.worker.vertices > m && s.worker.vertices < n,
+    'an error target stops where the server puts it', `${s.worker.vertices} (server ${s.done.target_vertices})`);
+  await page.locator('#relief').fill('80');
+  await page.waitForTimeout(300);
+  const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
+  const lift = await page.evaluate(() => window.lodglobe.app.view.lift);
+  checks.ok(lift > 0 && px.coloured > 0.05 * px.total, 'relief exaggeration draws', `lift ${lift}`);
+  await page.screenshot({ path: path.join(shots, 'relief.png') });
+});
+
 await checks.step('flat view (planar data set)', async () => {
   await page.goto(`${base}/?dataset=plane`);
   const s = await waitFor('the planar stream', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
