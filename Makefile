@@ -1,6 +1,6 @@
 # lodglobe — the two commands of the README, plus the pieces they are made of.
 #   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it (prints the URL)
-#   make test   install dependencies, build, run every test
+#   make test   install dependencies (apt, and npm for the glTF validator), build, run every test
 BUILD    ?= build
 JOBS     ?= $(shell nproc)
 CMAKE_FLAGS ?=
@@ -9,13 +9,17 @@ DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 WERROR   := $(if $(CI),ON,OFF)
 
-.PHONY: all deps configure build test demo bench clean
+.PHONY: all deps npm-deps configure build test demo bench clean
 
 all: build
 
 deps:
 	@bash deploy/install-deps.sh all
 	@bash deploy/install-npm.sh
+
+# The npm packages (web/: three, draco3d, playwright-core; tests/tools/: the glTF validator) come
+# with deps, before configure: CMake builds the browser client only when web/node_modules exists.
+npm-deps: deps
 
 $(BUILD)/build.ninja:
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)
@@ -25,24 +29,26 @@ configure: deps $(BUILD)/build.ninja
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
-test: build
+test: build npm-deps
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
 
 # The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take
-# at once. Rebuilt only when missing (`make clean` or delete it to rebuild).
-$(DEMO_LOD): | build
+# at once. Rebuilt only when missing or unreadable (e.g. an older format): delete it to rebuild.
+.PHONY: demo-data
+demo-data: build
 	@mkdir -p $(dir $(DEMO_LOD))
+	@$(BUILD)/server/lodglobe info $(DEMO_LOD) >/dev/null 2>&1 || \
 	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
-	  --locks tiered --base-vertices 4000 --out $(DEMO_LOD)
+	  --locks tiered --base-vertices 4000 --max-error 0.5 --out $(DEMO_LOD)
 
 DEMO_LISTEN ?= 127.0.0.1:8080
-# The browser globe (web/, built into build/web/dist by `make build`); the API is served either way.
-DEMO_WEB := $(BUILD)/web/dist
-
-demo: build $(DEMO_LOD)
+# The browser globe, when it has been built (web/); the API is served either way. Looked up when the
+# recipe runs, after `build` has made it (a $(wildcard) would be evaluated before).
+demo: build demo-data
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
 	@echo "demo: serving $(DEMO_LOD) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
-	$(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$([ -d $(DEMO_WEB) ] && echo --web $(DEMO_WEB))
+	@web=""; for d in $(BUILD)/web/dist $(BUILD)/web/site; do if [ -f "$$d/index.html" ]; then web="--web $$d"; break; fi; done; \
+	  exec $(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$web
 
 bench: build
 	bash tests/bench/run-all.sh $(BUILD)

@@ -1,25 +1,29 @@
 #!/usr/bin/env bash
-# Installs web/'s npm packages (three, draco3d, playwright-core) exactly as web/package-lock.json
-# pins them. Idempotent: nothing happens when web/node_modules already matches the lock file, so
-# `make deps` (and with it `make test`) calls it every time. Never downloads a browser: the tests
-# drive Debian's /usr/bin/chromium through playwright-core.
+# Installs the npm packages pinned by the project's lock files:
+#   web/          three, draco3d, playwright-core (the browser client, its e2e test and bench_web)
+#   tests/tools/  the Khronos glTF validator
+# Idempotent: `npm ci` runs in a folder only when its node_modules is missing or was installed from
+# another package-lock.json (a checksum stamp), so `make deps` / `make test` call it every time and
+# need the npm registry only when the pins change. Never downloads a browser: the tests drive
+# Debian's /usr/bin/chromium through playwright-core.
 set -euo pipefail
-cd "$(dirname "$0")/../web"
+root="$(cd "$(dirname "$0")/.." && pwd)"
 
-if ! command -v npm >/dev/null; then
-  if [ "$(id -u)" -ne 0 ]; then
-    echo "install-npm: npm is missing; run as root (or: sudo apt-get install npm)" >&2
+for rel in web tests/tools; do
+  dir="$root/$rel"
+  stamp="$dir/node_modules/.lodglobe-package-lock.sha256"
+  want="$(sha256sum "$dir/package-lock.json" | cut -d' ' -f1)"
+  if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+    echo "install-npm: $rel/node_modules up to date"
+    continue
+  fi
+  if ! command -v npm >/dev/null; then
+    echo "install-npm: npm not found; run deploy/install-deps.sh as root first" >&2
     exit 1
   fi
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends npm
-fi
-
-# npm ci leaves a copy of the lock it installed in node_modules/.package-lock.json.
-if [ -f node_modules/.package-lock.json ] && [ ! package-lock.json -nt node_modules/.package-lock.json ] \
-   && [ -f node_modules/three/package.json ] && [ -f node_modules/draco3d/package.json ] \
-   && [ -f node_modules/playwright-core/package.json ]; then
-  echo "install-npm: web/node_modules is up to date"
-  exit 0
-fi
-echo "install-npm: npm ci (web/package-lock.json)"
-PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error
+  echo "install-npm: npm ci in $rel"
+  # --ignore-scripts: none of these packages needs an install script, and none should run
+  # (playwright-core's would not download a browser anyway; PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD says so).
+  (cd "$dir" && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund --ignore-scripts --loglevel=error)
+  echo "$want" >"$stamp"
+done

@@ -12,6 +12,8 @@ add_executable(lodglobe_unit_tests
   unit/test_serve.cpp
   unit/test_stream.cpp
   unit/test_lod_file.cpp
+  unit/test_draco_io.cpp
+  unit/test_mesh_formats.cpp
 )
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_serve lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -20,6 +22,21 @@ catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
 # The command line end to end on the real ETOPO data.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:lodglobe>)
 set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 600)
+
+# glb output against the Khronos glTF validator (npm gltf-validator, pinned in tools/package-lock.json,
+# installed by deploy/install-npm.sh). Always registered: without node the test fails and says why.
+add_executable(write_gltf_samples tools/write_gltf_samples.cpp)
+target_link_libraries(write_gltf_samples PRIVATE lodglobe_codec lodglobe_warnings)
+add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.sh $<TARGET_FILE:write_gltf_samples>)
+set_tests_properties(gltf_validator PROPERTIES TIMEOUT 600)
+# libFuzzer targets (clang-14, ASan + UBSan) on the .lod container and the stream decoder, for a
+# bounded time; tests/fuzz/run.sh builds them itself because the main build uses GCC. Seconds per
+# target: 60, or LODGLOBE_FUZZ_SECONDS from the environment (run.sh reads it, so that the time can
+# change without re-running cmake).
+add_test(NAME fuzz_lod
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR} $<TARGET_FILE:lodglobe>
+          $<TARGET_FILE:refine_probe> 60)
+set_tests_properties(fuzz_lod PROPERTIES TIMEOUT 900)
 
 if(LODGLOBE_BENCH)
   add_subdirectory(bench)

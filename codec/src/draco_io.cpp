@@ -29,6 +29,9 @@ namespace {
 constexpr const char* kDomainKey = "lodglobe_domain";
 constexpr const char* kRadiusKey = "lodglobe_radius";
 constexpr int kMaxBits = 30;  // Draco's own limit for quantization bits
+// Draco's entropy coder builds a histogram of 4 bytes per possible symbol: 2^30 symbols take 4 GiB
+// and 25 s (measured with 1.5.5). Above 2^22 (16 MiB) integers are stored raw instead.
+constexpr int kMaxEntropyBits = 22;
 
 std::string num(double v) {
   char buf[40];
@@ -46,14 +49,17 @@ class Grid {
     quantizer_.Init(range, max_q_);
     dequantizer_.Init(range, max_q_);
   }
-  // False when x is outside [origin, origin + range] by more than half a step.
+  // False when x is outside [origin, origin + range] by more than half a step. q may be max_q + 1:
+  // at high bits float rounds (2^bits - 1) / range up, so the far edge lands one step beyond, and
+  // Draco (which does not clamp) encodes and decodes that value like any other.
   bool quantize(float x, int c, int32_t& q) const {
     // Checked in double first: a far-away x would overflow Draco's float-to-int conversion.
     const double d = double(x) - double(origin_[c]);
     if (!(d > -double(range_) && d < 2 * double(range_))) return false;
     q = quantizer_.QuantizeFloat(x - origin_[c]);
-    return q >= 0 && q <= max_q_;
+    return q >= 0 && q <= max_q_ + 1;
   }
+  int32_t max_q() const { return max_q_; }
   float dequantize(int32_t q, int c) const { return dequantizer_.DequantizeFloat(q) + origin_[c]; }
 
  private:
@@ -127,6 +133,13 @@ void validate_payload(const detail::DracoPayload& p, const DracoEncodeOptions& o
   for (size_t i = 0; i < n; ++i)
     for (float x : p.positions[i])
       if (!std::isfinite(x)) throw std::invalid_argument("encode_draco: position " + std::to_string(i) + " is not finite (or does not fit a float)");
+  if (!p.int_values.empty()) {
+    // Draco 1.5's integer coder fails (or crashes) when max - min reaches 2^31 - 1.
+    const auto [lo, hi] = std::minmax_element(p.int_values.begin(), p.int_values.end());
+    if (int64_t{*hi} - int64_t{*lo} > int64_t{std::numeric_limits<int32_t>::max()} - 1)
+      throw InputError("integer values span " + std::to_string(*lo) + ".." + std::to_string(*hi) +
+                       "; Draco encodes integer attributes spanning at most 2^31 - 2");
+  }
   for (size_t i = 0; i < p.values.size(); ++i)
     if (!std::isfinite(p.values[i])) throw std::invalid_argument("encode_draco: value " + std::to_string(i) + " is not finite (or does not fit a float)");
   for (size_t t = 0; t < p.triangles.size(); ++t) {
@@ -251,6 +264,13 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   }
   const bool values_quantized = !ints && o.value_bits > 0;
   if (values_quantized) enc.SetAttributeQuantization(draco::GeometryAttribute::GENERIC, o.value_bits);
+  int symbol_bits = std::max(o.position_bits, values_quantized ? o.value_bits : 0);
+  if (ints) {
+    const auto [lo, hi] = std::minmax_element(p.int_values.begin(), p.int_values.end());
+    // + 1: prediction residuals reach +-span, zigzag-coded up to twice it.
+    symbol_bits = std::max(symbol_bits, 1 + static_cast<int>(std::bit_width(static_cast<uint64_t>(int64_t{*hi} - int64_t{*lo}))));
+  }
+  if (symbol_bits > kMaxEntropyBits) enc.options().SetGlobalBool("use_built_in_attribute_compression", false);
   draco::EncoderBuffer buf;
   const draco::Status st = enc.EncodeMeshToBuffer(dm, &buf);
   if (!st.ok()) throw std::runtime_error("Draco encoding failed: " + st.error_msg_string());
@@ -468,21 +488,26 @@ std::vector<Vec3> snap_to_draco_grid(std::span<const Vec3> positions, int bits, 
     for (int c = 0; c < 3; ++c) {
       const double x = positions[i][c];
       if (!(std::abs(x) <= std::numeric_limits<float>::max())) throw InputError("position " + std::to_string(i) + " is not finite or does not fit a float");
-      // Draco stores float(x); a decoder returns dequantize(quantize(float(x))). That is not always
-      // a fixed point when the grid is as fine as float's spacing, so iterate until it is: then
-      // encoding the snapped value gives back exactly the snapped value.
-      float f = static_cast<float>(x);
-      bool fixed = false;
-      for (int iter = 0; iter < 8 && !fixed; ++iter) {
-        int32_t q;
-        if (!g.quantize(f, c, q))
-          throw InputError("position " + std::to_string(i) + " coordinate " + std::to_string(c) + " (" + num(x) +
-                           ") lies outside the Draco grid [" + num(origin[c]) + ", " + num(double(origin[c]) + range) + "]");
+      // Draco stores float(x) and a decoder returns s = dequantize(quantize(float(x))). Encoding s
+      // again gives s back only if quantize(s) is the same integer, which fails when the grid is
+      // nearly as fine as float's spacing; so take, among the nearest grid points, the nearest one
+      // that is such a fixed point.
+      const float fx = static_cast<float>(x);
+      int32_t q0;
+      if (!g.quantize(fx, c, q0))
+        throw InputError("position " + std::to_string(i) + " coordinate " + std::to_string(c) + " (" + num(x) +
+                         ") lies outside the Draco grid [" + num(origin[c]) + ", " + num(double(origin[c]) + range) + "]");
+      bool found = false;
+      float f = 0;
+      for (int32_t dq : {0, -1, 1, -2, 2}) {
+        const int32_t q = q0 + dq;
+        int32_t back;
+        if (q < 0 || q > g.max_q() + 1) continue;
         const float s = g.dequantize(q, c);
-        fixed = s == f;
-        f = s;
+        if (!g.quantize(s, c, back) || back != q) continue;
+        if (!found || std::abs(double(s) - x) < std::abs(double(f) - x)) f = s, found = true;
       }
-      if (!fixed) throw InputError("a " + std::to_string(bits) + "-bit Draco grid of range " + num(range) + " is finer than float resolution; use fewer bits");
+      if (!found) throw InputError("a " + std::to_string(bits) + "-bit Draco grid of range " + num(range) + " is finer than float resolution; use fewer bits");
       out[i][c] = f;
     }
   return out;

@@ -95,7 +95,7 @@ TEST_CASE("stream: lossless on integer data reproduces every value exactly, plan
   }
 }
 
-TEST_CASE("stream: --max-error bounds the final values; intermediate meshes track the exact hierarchy") {
+TEST_CASE("stream: --max-error bounds the final values, and intermediate meshes track the exact hierarchy") {
   StreamEncodeOptions so;
   so.chunk_records = 50;
   so.max_error = 2.5;
@@ -229,6 +229,14 @@ TEST_CASE("lod container: round trip, and every kind of damage is refused with a
   auto meta = bytes;
   meta[60] ^= 0x01;
   refused(meta, "header CRC");
+  // A small file that declares a huge mesh (a decoder would allocate for n vertices) is refused.
+  {
+    StreamParams big = b.s.params;
+    big.n = uint64_t(1) << 31;
+    big.chunk_records = 1u << 20;
+    std::vector<std::vector<uint8_t>> tiny(big.chunk_count(), std::vector<uint8_t>(4, 0));
+    refused(assemble_lod({{"stream", big.to_json()}}, b.s.base.bytes, tiny), "cannot fit");
+  }
   auto count = bytes;
   REQUIRE(count.size() > 64);
   for (size_t i = 28; i < 31; ++i) count.at(i) = 0xFF;

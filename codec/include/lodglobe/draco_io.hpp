@@ -31,9 +31,11 @@ struct DracoEncodeOptions {
 // decode_draco restores them; mesh.keep is not stored.
 // `decoded_order` (optional) receives, for each vertex in the order a Draco decoder returns them, the
 // index of the input vertex (edgebreaker re-orders vertices; it is found by decoding the result and
-// matching quantized positions and values). Deterministic: same input, same bytes.
+// matching quantized positions and values). Deterministic: same input, same bytes. Beyond 22 bits of
+// quantization or integer span, integers are stored without entropy coding (bigger files): Draco's
+// entropy coder needs 4 bytes of memory per possible symbol, 4 GiB at 30 bits.
 // Throws InputError for options out of range, a position outside the explicit grid, a mesh without
-// triangles, or (with decoded_order) two vertices that quantize to the same position and value, so
+// triangles, integer values spanning more than 2^31 - 2 (Draco's integer coder fails beyond), or (with decoded_order) two vertices that quantize to the same position and value, so
 // that the order cannot be told; std::invalid_argument for an inconsistent mesh (sizes, indices,
 // a triangle repeating a vertex, non-finite numbers).
 std::vector<uint8_t> encode_draco(const ScalarMesh& mesh, const DracoEncodeOptions& options,
@@ -57,12 +59,13 @@ struct DracoDecoded {
 DracoDecoded decode_draco(std::span<const uint8_t> bytes, const std::string& what);
 
 // The exact coordinates a Draco decoder returns for positions quantized on the explicit grid
-// (origin, range, bits): each coordinate goes through Draco's own float arithmetic, quantize
-// floor((float(x) - origin) * (2^bits - 1) / range + 0.5) and dequantize q * (range / (2^bits - 1))
-// + origin, repeated until it is a fixed point. Snapping positions before the hierarchy is built
-// makes them come back bit-identical from encode_draco with the same grid and decode_draco.
+// (origin, range, bits), computed with Draco's own float arithmetic: quantize
+// q = floor((float(x) - origin) * ((2^bits - 1) / range) + 0.5), dequantize q * (range / (2^bits - 1))
+// + origin. When the grid is nearly as fine as float, a dequantized value may quantize to another
+// q; then the nearest of q +- 2 whose value is a fixed point is taken. Snapping positions before the
+// hierarchy is built makes them come back bit-identical from encode_draco (same grid) and decode_draco.
 // Throws InputError for bits outside 1..30, a non-positive or non-finite range, a coordinate outside
-// [origin, origin + range], or a grid finer than float can hold (no fixed point).
+// [origin, origin + range], or a grid finer than float can hold (no fixed point near).
 std::vector<Vec3> snap_to_draco_grid(std::span<const Vec3> positions, int bits,
                                      const std::array<float, 3>& origin, float range);
 
