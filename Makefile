@@ -15,10 +15,11 @@ all: build
 
 deps:
 	@bash deploy/install-deps.sh all
-
-# The Node test tools (the Khronos glTF validator), pinned in tests/tools/package-lock.json.
-npm-deps: deps
 	@bash deploy/install-npm.sh
+
+# The npm packages (web/: three, draco3d, playwright-core; tests/tools/: the glTF validator) come
+# with deps, before configure: CMake builds the browser client only when web/node_modules exists.
+npm-deps: deps
 
 $(BUILD)/build.ninja:
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)

@@ -33,8 +33,9 @@ data_pkgs=( ferret-datasets proj-data netcdf-bin )
 # Test and benchmark tools. npm installs the glTF validator (deploy/install-npm.sh); NodeSource's
 # nodejs package bundles npm and conflicts with Debian's, so npm is asked for only when missing.
 # podman (with runc: crun fails here) and debootstrap build and run the container image in the
-# deploy test, with base images made from Debian's mirror instead of a registry.
-test_pkgs=( gnuplot-nox time podman runc debootstrap )
+# deploy test, with base images made from Debian's mirror instead of a registry; chromium runs the
+# browser client's end-to-end test and bench_web (driven by npm playwright-core).
+test_pkgs=( gnuplot-nox time podman runc debootstrap chromium )
 command -v npm >/dev/null 2>&1 || test_pkgs+=( npm )
 # Runtime-only libraries (the container's slim stages): the NEEDED entries of `lodglobe`
 # (readelf -d) by package; their own dependencies come with them. libc, libgcc and libstdc++ are in
