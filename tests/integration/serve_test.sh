@@ -205,6 +205,71 @@ check "metrics: websocket sessions and records" bash -c "grep -q '^lodglobe_ws_s
 check "log: one JSON line per request" bash -c "grep '\"type\":\"http\"' '$WORK/log' | grep -q '\"route\":\"mesh\"'"
 check "log: one JSON line per session" bash -c "grep '\"type\":\"ws\"' '$WORK/log' | grep -q '\"close_code\":1009'"
 
+# A corpus of hostile requests over raw sockets: each gets a 4xx status (or the connection is
+# closed for garbage that is not HTTP), the server never hangs on one, and a normal client is served
+# during and after.
+# raw_status REQUEST: sends the bytes (backslash escapes as in printf %b) and prints the response's status code, or
+# "closed" when the server closed without a response; bounded by 4 s.
+raw_status() {
+  timeout 4 bash -c 'exec 3<>/dev/tcp/'"$HOST"'/'"$PORT"'; printf "%b" "$1" >&3; IFS= read -r line <&3 || { echo closed; exit 0; }; echo "$line" | cut -d" " -f2' _ "$1" 2>/dev/null || echo timeout
+}
+hostile_ok=0; hostile_total=0
+hostile() {  # hostile NAME REQUEST EXPECTED-REGEX
+  local got; got=$(raw_status "$2" | tr -d '\r')
+  hostile_total=$((hostile_total + 1))
+  if [[ "$got" =~ ^($3)$ ]]; then hostile_ok=$((hostile_ok + 1)); else echo "FAIL: hostile request '$1': got '$got', want $3"; failures=$((failures + 1)); fi
+}
+( for _ in $(seq 40); do curl -s -o /dev/null -w '%{http_code}\n' "${URL}healthz"; sleep 0.05; done >"$WORK/during" ) &
+DURING=$!
+H='Host: x\r\nConnection: close\r\n'
+A=/api/v1/datasets/tiny
+for m in PUT POST DELETE PATCH OPTIONS TRACE CONNECT FOO; do hostile "method $m" "$m $A HTTP/1.1\r\n$H\r\n" "405|400"; done
+for t in "/api/v1/datasets/%zz" "/api/v1/datasets/%" "/api/v1/datasets/ti%00ny" "/%2e%2e/%2e%2e/etc/passwd" "/..%c0%af../etc/passwd" "/api/v1/datasets/tiny/../../../etc/passwd" "/api/v1/datasets/%2e%2e" "/\\\\..\\\\..\\\\etc\\\\passwd"; do
+  hostile "target $t" "GET $t HTTP/1.1\r\n$H\r\n" "400|403|404"
+done
+for v in -1 0 1 2 abc 1e3 NaN nan inf -inf 1.5 99999999999999999999 18446744073709551617 "%20" "" 0x10 "1;2" 299; do
+  hostile "vertices=$v" "GET $A/mesh?vertices=$v&format=ply HTTP/1.1\r\n$H\r\n" "400"
+done
+for q in "fraction=2" "fraction=-0.1" "fraction=NaN" "error=-1" "error=abc" "vertices=400&format=obj" "vertices=400&format=" "vertices=400&vertices=500" "format=ply" "vertices=400&fraction=0.5&error=0.1"; do
+  hostile "mesh?$q" "GET $A/mesh?$q HTTP/1.1\r\n$H\r\n" "400"
+done
+for id in "nope" "tiny.lod" "..%2Ftiny" "TINY" "tiny%20" "$(head -c 300 /dev/zero | tr '\0' x)"; do
+  hostile "dataset id $id" "GET /api/v1/datasets/$id HTTP/1.1\r\n$H\r\n" "404|400|431"
+done
+hostile "chunk -1" "GET $A/chunks/-1 HTTP/1.1\r\n$H\r\n" "400|404"
+hostile "chunk 99999999999" "GET $A/chunks/99999999999 HTTP/1.1\r\n$H\r\n" "400|404"
+hostile "bad range" "GET $A/chunks/0 HTTP/1.1\r\nRange: bytes=999999-\r\n$H\r\n" "416"
+hostile "garbage range" "GET $A/chunks/0 HTTP/1.1\r\nRange: lines=a-b\r\n$H\r\n" "200|400|416"
+hostile "HTTP/0.9" "GET /healthz\r\n\r\n" "400|closed"
+hostile "HTTP/2.0 line" "GET /healthz HTTP/2.0\r\n$H\r\n" "400|505|closed"
+hostile "no host, bad version" "GET /healthz HTTP/9.9\r\n\r\n" "400|505|closed"
+hostile "binary garbage" '\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03' "400|closed"
+hostile "header without colon" "GET /healthz HTTP/1.1\r\nHost x\r\n\r\n" "400|closed"
+hostile "negative content-length" "POST /healthz HTTP/1.1\r\nContent-Length: -5\r\n$H\r\n" "400|405|closed"
+hostile "huge content-length" "POST /healthz HTTP/1.1\r\nContent-Length: 99999999999999\r\n$H\r\n" "413|400|closed"
+hostile "bad chunked body" "POST /healthz HTTP/1.1\r\nTransfer-Encoding: chunked\r\n$H\r\nzz\r\n" "400|405|413|closed"
+hostile "websocket: wrong version" "GET $A/stream HTTP/1.1\r\nConnection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 8\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n$H\r\n" "400|426"
+hostile "websocket: no key" "GET $A/stream HTTP/1.1\r\nConnection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\n$H\r\n" "400|426"
+hostile "websocket: bad target" "GET $A/stream?from=-3 HTTP/1.1\r\nConnection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n$H\r\n" "400"
+hostile "websocket: POST" "POST $A/stream HTTP/1.1\r\nConnection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n$H\r\n" "400|405"
+# A valid handshake followed by garbage frames: the server answers the upgrade, then closes.
+hostile "websocket: garbage frames" "GET $A/stream HTTP/1.1\r\nHost: x\r\nConnection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n\xff\xff\xff\xff\xff\xff\xff\xff\x00\x01" "101"
+wait "$DURING"
+echo "  hostile corpus: $hostile_ok of $hostile_total as expected; during it $(grep -c "^200$" "$WORK/during") of 40 health checks answered 200"
+check "hostile corpus: $hostile_ok of $hostile_total answered as expected (at least 50)" [ "$hostile_total" -ge 50 ] && [ "$hostile_ok" -eq "$hostile_total" ]
+check "a normal client was served throughout the corpus" bash -c "[ \$(grep -c '^200$' '$WORK/during') -eq 40 ]"
+get /healthz; check "and after it" [ "$code" = 200 ]
+# 1,000 connect-and-abort cycles leave no descriptors and no memory behind.
+fds_before=$(ls /proc/"$MAIN_PID"/fd | wc -l)
+rss_before=$(awk '/VmRSS/ {print $2}' /proc/"$MAIN_PID"/status)
+for _ in $(seq 1000); do (exec 3<>/dev/tcp/"$HOST"/"$PORT"; exec 3>&-) 2>/dev/null; done
+sleep 1
+fds_after=$(ls /proc/"$MAIN_PID"/fd | wc -l)
+rss_after=$(awk '/VmRSS/ {print $2}' /proc/"$MAIN_PID"/status)
+echo "  1000 connect-and-abort cycles: descriptors $fds_before -> $fds_after, RSS $rss_before -> $rss_after kB"
+check "1000 connect-and-abort cycles: descriptors $fds_before -> $fds_after" [ "$fds_after" -le $((fds_before + 2)) ]
+check "1000 connect-and-abort cycles: RSS ${rss_before} -> ${rss_after} kB" [ "$rss_after" -le $((rss_before + 8192)) ]
+
 # A second server configured from the environment (flags win), at most 2 connections.
 LODGLOBE_DATA="$WORK/data" LODGLOBE_LISTEN=not-an-address LODGLOBE_MAX_CONNECTIONS=2 LODGLOBE_SHUTDOWN_TIMEOUT=3 \
   start_server "$WORK/log2" --listen 127.0.0.1:0
