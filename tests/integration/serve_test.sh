@@ -101,6 +101,8 @@ for V in "$M" $(((M + N) / 2)) "$N"; do
   get "/api/v1/datasets/tiny/mesh?vertices=$V&format=drc"
   check "mesh drc at $V equals lodglobe extract" cmp -s "$WORK/body" "$WORK/x-$V.drc"
 done
+get "/api/v1/datasets/tiny/mesh?vertices=$M&format=values"
+check "mesh values: 8 bytes per vertex, octet-stream" bash -c "[ $code = 200 ] && [ \$(stat -c %s '$WORK/body') = $((8 * M)) ] && grep -qi 'content-type: application/octet-stream' '$WORK/headers'"
 # glTF from /mesh passes the Khronos validator (uncompressed: fully, no warning; Draco: see
 # tests/tools/validate_gltf.sh for what the validator can check).
 TOOLS="$(cd "$(dirname "$0")/../tools" && pwd)"

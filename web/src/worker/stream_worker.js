@@ -201,12 +201,14 @@ async function open({ apiBase, wsBase, dataset, target }) {
 async function fetchFinalValues(n) {
   if (s.finalValues || s.fetchingFinal) return;
   s.fetchingFinal = true;
-  const url = `${s.apiBase}/datasets/${encodeURIComponent(s.dataset)}/mesh?vertices=${n}&format=json`;
+  // format=values: the values alone, float64 little-endian in stream order (8 bytes per vertex).
+  const url = `${s.apiBase}/datasets/${encodeURIComponent(s.dataset)}/mesh?vertices=${n}&format=values`;
   try {
     const response = await fetch(url);
     if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
-    const mesh = await response.json();
-    s.finalValues = Float64Array.from(mesh.values);
+    const bytes = await response.arrayBuffer();
+    if (bytes.byteLength !== 8 * n) throw new Error(`${bytes.byteLength} bytes for ${n} values`);
+    s.finalValues = new Float64Array(bytes);
     const values = Float32Array.from(s.finalValues);
     post({ type: 'finalValues', values }, [values.buffer]);
   } catch (e) {
