@@ -272,6 +272,25 @@ echo "  1000 connect-and-abort cycles: descriptors $fds_before -> $fds_after, RS
 check "1000 connect-and-abort cycles: descriptors $fds_before -> $fds_after" [ "$fds_after" -le $((fds_before + 2)) ]
 check "1000 connect-and-abort cycles: RSS ${rss_before} -> ${rss_after} kB" [ "$rss_after" -le $((rss_before + 8192)) ]
 
+# Memory per idle WebSocket session: 50 clients that took the base and wait (fraction=0); the
+# server's anonymous memory before and after, per session (target: <= 64 KiB).
+anon() { awk '/^Anonymous:/ {print $2}' /proc/"$MAIN_PID"/smaps_rollup; }
+anon_before=$(anon)
+IDLE=()
+for i in $(seq 50); do "$CLIENT" hold "$HOST" "$PORT" tiny >"$WORK/idle$i.out" 2>&1 & IDLE+=($!); done
+for _ in $(seq 100); do
+  ready=$(cat "$WORK"/idle*.out 2>/dev/null | grep -c streaming)
+  [ "$ready" -ge 50 ] && break
+  sleep 0.1
+done
+sleep 0.5
+anon_after=$(anon)
+per_session=$(( (anon_after - anon_before) / 50 ))
+echo "  idle WebSocket sessions: $ready open; server anonymous memory ${anon_before} -> ${anon_after} kB, ${per_session} KiB per session"
+check "50 idle sessions open" [ "$ready" -ge 50 ]
+check "memory per idle session ${per_session} KiB <= 64 KiB" [ "$per_session" -le 64 ]
+kill "${IDLE[@]}" 2>/dev/null; wait "${IDLE[@]}" 2>/dev/null
+
 # A second server configured from the environment (flags win), at most 2 connections.
 LODGLOBE_DATA="$WORK/data" LODGLOBE_LISTEN=not-an-address LODGLOBE_MAX_CONNECTIONS=2 LODGLOBE_SHUTDOWN_TIMEOUT=3 \
   start_server "$WORK/log2" --listen 127.0.0.1:0
