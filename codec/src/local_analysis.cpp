@@ -187,18 +187,23 @@ void LocalOperator::analyse(const double* a_f, double* a_c, double& detail) cons
   detail = bt_.dot(d);
 }
 
-void LocalOperator::synthesise(const double* a_c, double detail, double* a_f) const {
+double LocalOperator::particular_solution(const double* a_c) const {
   const int k = k_;
   Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
-  Eigen::Map<Eigen::VectorXd> af(a_f, k + 1);
-  // Every solution of A x = a_c is x = X + t w with X = [0; U1^-1 Gc a_c] (U1 = Ucf[:, 1..k], so
-  // Ucf X = Gc a_c); the detail fixes t through B x = b. Constants pass through unchanged, so work
-  // relative to the mean of a_c.
   const double base = ac.sum() / k;
   t1_ = gc_ * (ac.array() - base).matrix();
   t2_.resize(k + 1);
   t2_(0) = 0;
   f_->u1.solve(t1_.data(), t2_.data() + 1);
+  return base;
+}
+
+void LocalOperator::synthesise(const double* a_c, double detail, double* a_f) const {
+  Eigen::Map<Eigen::VectorXd> af(a_f, k_ + 1);
+  // Every solution of A x = a_c is x = X + t w with X = [0; U1^-1 Gc a_c] (U1 = Ucf[:, 1..k], so
+  // Ucf X = Gc a_c); the detail fixes t through B x = b. Constants pass through unchanged, so work
+  // relative to the mean of a_c.
+  const double base = particular_solution(a_c);
   const double t = (detail - bt_.dot(t2_)) / bt_.dot(w_);
   af = t2_ + t * w_;
   af.array() += base;
@@ -206,14 +211,8 @@ void LocalOperator::synthesise(const double* a_c, double detail, double* a_f) co
 
 void LocalOperator::synthesise_value(const double* a_c, double value_delta, double* a_f,
                                      double* predicted_m) const {
-  const int k = k_;
-  Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
-  Eigen::Map<Eigen::VectorXd> af(a_f, k + 1);
-  const double base = ac.sum() / k;
-  t1_ = gc_ * (ac.array() - base).matrix();
-  t2_.resize(k + 1);
-  t2_(0) = 0;
-  f_->u1.solve(t1_.data(), t2_.data() + 1);
+  Eigen::Map<Eigen::VectorXd> af(a_f, k_ + 1);
+  const double base = particular_solution(a_c);
   const double t0 = -bt_.dot(t2_) / bt_.dot(w_);  // t at b = 0
   if (predicted_m) *predicted_m = t0 + base;
   af = t2_ + (t0 + value_delta) * w_;
@@ -221,14 +220,8 @@ void LocalOperator::synthesise_value(const double* a_c, double value_delta, doub
 }
 
 double LocalOperator::fit_value_delta(const double* a_c, const double* target) const {
-  const int k = k_;
-  Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
-  Eigen::Map<const Eigen::VectorXd> f(target, k + 1);
-  const double base = ac.sum() / k;
-  t1_ = gc_ * (ac.array() - base).matrix();
-  t2_.resize(k + 1);
-  t2_(0) = 0;
-  f_->u1.solve(t1_.data(), t2_.data() + 1);
+  Eigen::Map<const Eigen::VectorXd> f(target, k_ + 1);
+  const double base = particular_solution(a_c);
   const double t0 = -bt_.dot(t2_) / bt_.dot(w_);
   // min_t ||X + t w + base - f||_Gf:  t = w^T Gf (f - base - X) / (w^T Gf w); Gf w = bt ||w||.
   const Eigen::VectorXd r = (f.array() - base).matrix() - t2_;

@@ -46,9 +46,16 @@ ScalarMesh LodDataset::mesh_at(uint64_t vertices) const {
 }
 
 ScalarMesh LodDataset::subsample_at(uint64_t vertices) const {
-  ScalarMesh full = mesh_at(n());
-  ScalarMesh out = mesh_at(vertices);
-  for (size_t i = 0; i < out.vertex_count(); ++i) out.values[i] = full.values[i];
+  if (vertices < m() || vertices > n()) return mesh_at(vertices);  // the same range error
+  // One pass: the mesh at N on the way, then on to n for the final values of its vertices
+  // (vertex i is stream vertex i in both).
+  StreamDecoder dec = decoder();
+  auto chunk = [&](size_t i) { return file_.chunk_bytes(i); };
+  dec.refine_to(vertices, chunk);
+  ScalarMesh out = dec.mesh();
+  out.radius = base_.radius;
+  dec.refine_to(n(), chunk);
+  for (size_t i = 0; i < out.vertex_count(); ++i) out.values[i] = dec.refiner().value(uint32_t(i));
   return out;
 }
 

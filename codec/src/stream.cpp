@@ -421,10 +421,7 @@ void StreamDecoder::refine_to(uint64_t vertices, const std::function<std::span<c
   }
 }
 
-ScalarMesh StreamDecoder::mesh() const {
-  ScalarMesh out = refiner_->mesh();
-  return out;
-}
+ScalarMesh StreamDecoder::mesh() const { return refiner_->mesh(); }
 
 // ---------------------------------------------------------------------------------------------
 // Encoder
@@ -571,7 +568,6 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
     target.resize(ids.size());
     for (size_t i = 0; i < ids.size(); ++i) target[i] = exact.value(out.stream_to_original[ids[i]]);
     const double delta = dec.local_operator().fit_value_delta(dec.coarse_values().data(), target.data());
-    auto target_after = [&](size_t i) { return target[i]; };
     const double e = std::round(delta / p.value_step);
     if (!(std::abs(e) < 1e9)) throw std::logic_error("encode_stream: a detail does not fit the integer range");
     models->detail.encode(enc, int32_t(e));
@@ -585,7 +581,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       const double limit = kDriftSteps * p.value_step;
       corrections.clear();
       for (size_t i = 0; i < ids.size(); ++i) {
-        const double err = target_after(i) - dec.value(ids[i]);
+        const double err = target[i] - dec.value(ids[i]);  // exact value after this record
         corrections.push_back(std::abs(err) > limit ? std::round(err / p.value_step) : 0.0);
       }
       const bool any = std::any_of(corrections.begin(), corrections.end(), [](double x) { return x != 0; });

@@ -133,6 +133,17 @@ struct HttpLoad {
   uint64_t requests = 0, bytes = 0, errors = 0;
   std::vector<double> latency;
 };
+// The loads of several client threads as one.
+HttpLoad merge(const std::vector<HttpLoad>& loads) {
+  HttpLoad all;
+  for (const HttpLoad& l : loads) {
+    all.requests += l.requests;
+    all.bytes += l.bytes;
+    all.errors += l.errors;
+    all.latency.insert(all.latency.end(), l.latency.begin(), l.latency.end());
+  }
+  return all;
+}
 HttpLoad http_loop(const std::string& port, double seconds, const std::function<std::string(uint64_t)>& next_target,
                    uint64_t max_requests = UINT64_MAX) {
   HttpLoad l;
@@ -286,15 +297,8 @@ int main(int argc, char** argv) {
         });
       });
       const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
-      uint64_t req = 0, bytes = 0, errors = 0;
-      std::vector<double> lat;
-      for (auto& l : ls) {
-        req += l.requests;
-        bytes += l.bytes;
-        errors += l.errors;
-        lat.insert(lat.end(), l.latency.begin(), l.latency.end());
-      }
-      row(cached ? "mesh_cached" : "mesh_uncached", "lodglobe", n, wall, req, bytes, cpu, lat, errors);
+      const HttpLoad all = merge(ls);
+      row(cached ? "mesh_cached" : "mesh_uncached", "lodglobe", n, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
     }
   }
 
@@ -343,15 +347,8 @@ int main(int argc, char** argv) {
       const auto t0 = Clock::now();
       auto ls = in_threads(n, [&](int) { return http_loop(p, seconds, piece_target(prefix)); });
       const double wall = secs(t0, Clock::now()), cpu = cpu_pid > 0 ? cpu_seconds(cpu_pid) - c0 : 0;
-      uint64_t req = 0, bytes = 0, errors = 0;
-      std::vector<double> lat;
-      for (auto& l : ls) {
-        req += l.requests;
-        bytes += l.bytes;
-        errors += l.errors;
-        lat.insert(lat.end(), l.latency.begin(), l.latency.end());
-      }
-      row("http_pieces", server, n, wall, req, bytes, cpu, lat, errors);
+      const HttpLoad all = merge(ls);
+      row("http_pieces", server, n, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
     }
   }
   if (have("wrk")) {

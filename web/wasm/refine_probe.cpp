@@ -26,8 +26,7 @@ int main(int argc, char** argv) {
   try {
     const lodglobe::LodDataset d = lodglobe::LodDataset::open(argv[1]);
     const lodglobe::ScalarMesh& b = d.base();
-    std::vector<int32_t> ints(b.vertex_count());
-    for (size_t i = 0; i < ints.size(); ++i) ints[i] = int32_t(std::llround(b.values[i] / d.metadata()["stream"]["value_step"].get<double>()));
+    const std::vector<int32_t>& ints = d.base_integers();
     std::ofstream base(argv[2], std::ios::binary);
     const uint64_t m = b.vertex_count(), t = b.triangle_count();
     base.write(reinterpret_cast<const char*>(&m), 8);

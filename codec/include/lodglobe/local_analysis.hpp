@@ -81,6 +81,9 @@ class LocalOperator {
   struct Factors;  // Cholesky of Gc, LU of Ucf[:, 1..k] (small_dense.hpp)
   std::shared_ptr<Factors> f_;
   mutable Eigen::VectorXd t1_, t2_;
+  // The particular solution X = [0; U1^-1 Gc (a_c - base)] of A x = a_c - base into t2_, with
+  // base = mean(a_c) (constants pass through unchanged); returns base.
+  double particular_solution(const double* a_c) const;
 };
 
 // Exact integrals of products of hat functions used by the assembly; exposed for the tests, which

@@ -24,6 +24,8 @@ class LodDataset {
 
   // The base mesh as decoded (vertex i is stream vertex i; values are the coarse coefficients).
   const ScalarMesh& base() const { return base_; }
+  // The base values as stored: integers, value = integer * stream value_step.
+  const std::vector<int32_t>& base_integers() const { return base_ints_; }
 
   // The approximation with `vertices` vertices (m <= vertices <= n; InputError otherwise): the base
   // refined by the first (vertices - m) records. Vertex i of the result is stream vertex i (the
