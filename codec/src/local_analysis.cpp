@@ -104,7 +104,7 @@ void add_gram(Matrix& g, const int c[3], double s, int first, int last, int offs
 }
 }  // namespace
 
-AssembleStatus LocalOperator::assemble(const LocalStencil& st) {
+AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
   using hat_products::signed_area;
   const int k = st.k, l = st.l;
   k_ = k;
@@ -152,7 +152,7 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st) {
   }
 
   if (!f_) f_ = std::make_shared<Factors>();
-  if (!f_->gc.compute(gc_)) return AssembleStatus::singular;
+  if (use == Use::analysis && !f_->gc.compute(gc_)) return AssembleStatus::singular;
 
   // w spans ker A = ker Ucf (Gc is invertible). Normalised by w_0 = 1 (so encoder and decoder agree
   // on its sign): the remaining k entries solve  Ucf[:, 1..k] w' = -Ucf[:, 0].  That block holds the

@@ -7,15 +7,26 @@
 
 namespace lodglobe {
 
-Refiner::Refiner(Domain domain, int k, size_t capacity)
-    : domain_(domain), k_(k), positions_(capacity), values_(capacity, 0.0), alive_(capacity, 0),
-      vfaces_(capacity), gather_(capacity) {}
+Refiner::Refiner(Domain domain, int k, size_t capacity) : domain_(domain), k_(k), capacity_(capacity) {}
+
+// Storage grows with the vertices actually present rather than being sized for n up front: a
+// browser that opens a level-8 stream would otherwise wait for ~80 MB of zeroed memory before the
+// base mesh, and a server answering a coarse /mesh would touch all of it.
+void Refiner::ensure_storage(uint32_t v) {
+  if (v < alive_.size()) return;
+  const size_t n = std::min(capacity_, std::max<size_t>(size_t(v) + 1, alive_.size() + alive_.size() / 2 + 1024));
+  positions_.resize(n);
+  values_.resize(n, 0.0);
+  alive_.resize(n, 0);
+  vfaces_.resize(n);
+}
 
 void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
                        std::span<const double> values, std::span<const Triangle> triangles) {
   for (size_t i = 0; i < ids.size(); ++i) {
     const uint32_t v = ids[i];
-    if (v >= alive_.size()) throw RefineError("base vertex id " + std::to_string(v) + " out of range");
+    if (v >= capacity_) throw RefineError("base vertex id " + std::to_string(v) + " out of range");
+    ensure_storage(v);
     if (alive_[v]) throw RefineError("base vertex id " + std::to_string(v) + " repeated");
     positions_[v] = positions[i];
     values_[v] = values[i];
@@ -42,22 +53,19 @@ uint32_t Refiner::add_face(const Triangle& t) {
     face_alive_.push_back(0);
   }
   face_alive_[f] = 1;
-  for (uint32_t v : t) vfaces_[v].push_back(f);
+  for (uint32_t v : t) vfaces_.add(v, f);
   return f;
 }
 
 void Refiner::remove_face(uint32_t f) {
-  for (uint32_t v : faces_[f]) {
-    auto& list = vfaces_[v];
-    list.erase(std::find(list.begin(), list.end(), f));
-  }
+  for (uint32_t v : faces_[f]) vfaces_.remove(v, f);
   free_faces_.push_back(f);
   face_alive_[f] = 0;
 }
 
 int Refiner::face_across(uint32_t f, int e) const {
   const uint32_t a = faces_[f][e], b = faces_[f][(e + 1) % 3];
-  for (uint32_t g : vfaces_[b]) {
+  for (uint32_t g : vfaces_.of(b)) {
     const Triangle& t = faces_[g];
     for (int r = 0; r < 3; ++r)
       if (t[r] == b && t[(r + 1) % 3] == a) return int(g);
@@ -66,7 +74,7 @@ int Refiner::face_across(uint32_t f, int e) const {
 }
 
 int Refiner::find_face(const Triangle& t) const {
-  for (uint32_t f : vfaces_[t[0]]) {
+  for (uint32_t f : vfaces_.of(t[0])) {
     const Triangle& g = faces_[f];
     for (int r = 0; r < 3; ++r)
       if (g[r] == t[0] && g[(r + 1) % 3] == t[1] && g[(r + 2) % 3] == t[2]) return int(f);
@@ -83,7 +91,8 @@ void Refiner::insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
 void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
                              std::span<const RingTriangle> coarse) {
   const size_t l = ring.size();
-  if (v >= alive_.size()) throw RefineError("record vertex id " + std::to_string(v) + " out of range");
+  if (v >= capacity_) throw RefineError("record vertex id " + std::to_string(v) + " out of range");
+  ensure_storage(v);
   if (alive_[v]) throw RefineError("record re-inserts vertex " + std::to_string(v) + " which is present");
   if (l < 3 || l > kMaxRingSize || coarse.size() != l - 2)
     throw RefineError("record for vertex " + std::to_string(v) + " has a ring of " + std::to_string(l) +
@@ -112,7 +121,7 @@ void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t
   for (size_t i = 0; i < l; ++i) add_face(Triangle{v, ring[i], ring[(i + 1) % l]});
 
   if (!gather_.gather(*this, domain_, v, ring, coarse, k_, stencil_, ids_) ||
-      op_.assemble(stencil_) != AssembleStatus::ok)
+      op_.assemble(stencil_, LocalOperator::Use::synthesis) != AssembleStatus::ok)
     throw RefineError("record for vertex " + std::to_string(v) +
                       " gives a degenerate local problem (a folded or flat triangle, or a stencil reaching too far)");
   const int k = stencil_.k;

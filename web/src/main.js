@@ -3,10 +3,13 @@
 import { listDatasets, getDataset, apiBase, wsBase, ApiError } from './api.js';
 import { readUrlState, writeUrlState, parseTarget, formatTarget } from './url_state.js';
 import { StreamClient } from './stream_client.js';
-import { GlobeView } from './view/globe_view.js';
 import { ProgressPanel } from './ui/progress_panel.js';
 import { drawLegend } from './ui/legend.js';
 import { Messages } from './ui/messages.js';
+
+// three.js is 2 MB of script: it loads and compiles while the data set list and metadata arrive
+// and the worker fetches its WebAssembly, instead of before any of that starts.
+const viewModule = import('./view/globe_view.js');
 
 const $ = (id) => document.getElementById(id);
 const messages = new Messages($('messages'));
@@ -14,7 +17,7 @@ const url = readUrlState();
 const app = {
   dataset: null, detail: null, status: null, target: parseTarget(url.target), view: null, client: null,
   hello: null, done: null, finalValues: null, hover: null, baseShownAt: null, firstUpdateAt: null,
-  completeAt: null, startedAt: performance.now(), fatal: null,
+  completeAt: null, startedAt: performance.now(), fatal: null, marks: {},
 };
 
 function saveUrl() {
@@ -189,9 +192,40 @@ async function start() {
   if (app.target?.vertices != null) { $('target-kind').value = 'v'; $('target-value').value = app.target.vertices; }
   if (app.target?.error != null) { $('target-kind').value = 'e'; $('target-value').value = app.target.error; }
 
+  // The worker starts now: its WebAssembly decoder and Draco load while the page asks for the data
+  // sets and sets up the view (it opens the stream when told which data set). Events wait in order until the view and the panel exist: the stream is opened before three.js
+  // has finished loading, so the base can be on its way meanwhile.
+  const queued = [];
+  const deliver = (handlers) => Object.fromEntries(Object.entries(handlers).map(([type, fn]) =>
+    [type, (d) => (app.viewReady || type === 'fatal' || type === 'warning' ? fn(d) : queued.push(() => fn(d)))]));
+  app.client = new StreamClient(deliver({
+    hello: (d) => { app.hello = d.hello; onStatus(d.status); },
+    update: (u) => {
+      app.view.applyUpdate(u);
+      if (!app.firstUpdateAt) {
+        app.firstUpdateAt = performance.now();
+        app.marks.firstUpdateMs = app.firstUpdateAt;
+        // The base is on screen once the frame after this update has been drawn.
+        app.view.afterNextRender = () => { app.baseShownAt = performance.now(); };
+      }
+      onStatus(u.status);
+    },
+    status: (d) => onStatus(d.status),
+    done: (d) => { app.done = d.done; onStatus(d.status); },
+    connection: (d) => { connectionState(d); onStatus(d.status); },
+    finalValues: (d) => {
+      app.finalValues = d.values;
+      app.view.setFinalValues(d.values);
+      messages.clear('compare');
+      applyCompare();
+    },
+    warning: (d) => messages.show('compare', 'warning', d.message),
+    fatal: (d) => { app.fatal = d.message; messages.show('fatal', 'error', d.message); },
+  }));
   let list;
   try {
     list = await loadDatasets();
+    app.marks.datasetsMs = performance.now();
   } catch (e) {
     messages.show('datasets', 'error', `The data set list did not load: ${e.message}`);
     return;
@@ -214,6 +248,7 @@ async function start() {
   app.dataset = wanted;
   try {
     app.detail = await getDataset(wanted);
+    app.marks.detailMs = performance.now();
   } catch (e) {
     messages.show('dataset', 'error', e.kind === 'not-found' ? `Data set "${wanted}" was not found (${e.message}).` : e.message);
     return;
@@ -223,8 +258,11 @@ async function start() {
   app.sphere = stream.domain === 'sphere';
   const bounds = app.sphere ? null : planeBounds(stream);
   app.liftPerUnit = liftPerUnit(meta, app.sphere, bounds);
+  app.client.open(apiBase(), wsBase(), wanted, app.target ?? { vertices: app.detail.n });
+  const { GlobeView } = await viewModule;
   app.view = new GlobeView($('view'), saveUrl);
   app.view.allocate({ n: app.detail.n, sphere: app.sphere, bounds, valueRange: [meta.values?.min, meta.values?.max] });
+  app.marks.viewAllocatedMs = performance.now();
   if (url.cam) app.view.controls.state = url.cam.split(',').map(Number);
   app.view.setWireframe($('wireframe').checked);
   applyColours();
@@ -234,31 +272,9 @@ async function start() {
   }, $('curve'));
   app.panel.setDataset({ n: app.detail.n, m: app.detail.m, curve: app.detail.error_curve });
 
-  app.client = new StreamClient({
-    hello: (d) => { app.hello = d.hello; onStatus(d.status); },
-    update: (u) => {
-      app.view.applyUpdate(u);
-      if (!app.firstUpdateAt) {
-        app.firstUpdateAt = performance.now();
-        // The base is on screen once the frame after this update has been drawn.
-        app.view.afterNextRender = () => { app.baseShownAt = performance.now(); };
-      }
-      onStatus(u.status);
-    },
-    status: (d) => onStatus(d.status),
-    done: (d) => { app.done = d.done; onStatus(d.status); },
-    connection: (d) => { connectionState(d); onStatus(d.status); },
-    finalValues: (d) => {
-      app.finalValues = d.values;
-      app.view.setFinalValues(d.values);
-      messages.clear('compare');
-      applyCompare();
-    },
-    warning: (d) => messages.show('compare', 'warning', d.message),
-    fatal: (d) => { app.fatal = d.message; messages.show('fatal', 'error', d.message); },
-  });
   wireControls();
-  app.client.open(apiBase(), wsBase(), wanted, app.target ?? { vertices: app.detail.n });
+  app.viewReady = true;
+  queued.splice(0).forEach((f) => f());
   if ($('compare').value !== 'off') applyCompare();
 }
 
@@ -283,8 +299,12 @@ window.lodglobe = {
       readout: $('readout').textContent,
       fatal: app.fatal,
       // Milliseconds since navigation started (performance.now()'s origin).
-      timings: { baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt },
+      timings: {
+        baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt, ...app.marks,
+        worker: Object.fromEntries(Object.entries(worker?.marks ?? {}).map(([k, t]) => [k, t - performance.timeOrigin])),
+      },
       framesRendered: app.view?.framesRendered ?? 0,
+      firstRenders: app.view?.firstRenders ?? [],
     };
   },
   countColouredPixels: () => app.view?.countColouredPixels() ?? { coloured: 0, total: 0 },

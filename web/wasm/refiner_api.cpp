@@ -79,6 +79,7 @@ const char* lg_error() { return g.error.c_str(); }
 int lg_init(const char* params_json) {
   return guarded([&] {
     g.file.reset();
+    gm = GpuMirror{};
     g.decoder = std::make_unique<lodglobe::StreamDecoder>(
         lodglobe::StreamParams::from_json(nlohmann::json::parse(params_json)));
   });
@@ -88,6 +89,7 @@ int lg_init(const char* params_json) {
 int lg_open(const uint8_t* bytes, size_t size) {
   return guarded([&] {
     g.decoder.reset();
+    gm = GpuMirror{};
     g.file = lodglobe::LodFile::from_bytes("stream", std::vector<uint8_t>(bytes, bytes + size));
     g.decoder = std::make_unique<lodglobe::StreamDecoder>(lodglobe::StreamParams::from_json(g.file->metadata().at("stream")));
   });
@@ -160,11 +162,11 @@ long lg_sync() {
   guarded([&] {
     need_decoder();
     const lodglobe::Refiner& r = g.decoder->refiner();
-    const size_t n = r.capacity(), nv = r.vertex_count(), ns = r.face_slots();
-    if (gm.values.size() != n) {
-      gm = GpuMirror{};
-      gm.values.assign(n, 0.0f);
-      gm.positions.assign(3 * n, 0.0f);
+    const size_t nv = r.vertex_count(), ns = r.face_slots();
+    // Grows with the vertices present (not sized for n at once: that would hold up the base).
+    if (gm.values.size() < nv) {
+      gm.values.resize(nv, 0.0f);
+      gm.positions.resize(3 * nv, 0.0f);
     }
     gm.value_runs.clear();
     gm.face_runs.clear();

@@ -40,9 +40,14 @@ enum class AssembleStatus { ok, degenerate_triangle, singular };
 
 class LocalOperator {
  public:
+  // What the operator will be used for: analysis (analyse, removal_error2) needs the Cholesky
+  // factor of Gc; synthesis (the synthesise* family, fit_value_delta, synthesis_gain) does not, and
+  // a decoder skips it — about a tenth of its work per record.
+  enum class Use { analysis, synthesis };
+
   // Computes Gf, Gc, Ucf, the null vector w and B. Fails (and must not be used) when a triangle has
   // non-positive area in the analysis plane or a matrix is singular.
-  AssembleStatus assemble(const LocalStencil& stencil);
+  AssembleStatus assemble(const LocalStencil& stencil, Use use = Use::analysis);
 
   int k() const { return k_; }
 
@@ -78,7 +83,7 @@ class LocalOperator {
   int k_ = 0;
   Eigen::MatrixXd gf_, gc_, ucf_;
   Eigen::VectorXd w_, bt_;
-  struct Factors;  // Cholesky of Gc, LU of Ucf[:, 1..k] (small_dense.hpp)
+  struct Factors;  // Cholesky of Gc (Use::analysis only), LU of Ucf[:, 1..k] (small_dense.hpp)
   std::shared_ptr<Factors> f_;
   mutable Eigen::VectorXd t1_, t2_;
   // The particular solution X = [0; U1^-1 Gc (a_c - base)] of A x = a_c - base into t2_, with

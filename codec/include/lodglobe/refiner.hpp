@@ -11,6 +11,7 @@
 #include "lodglobe/mesh.hpp"
 #include "lodglobe/retriangulate.hpp"
 #include "lodglobe/stencil.hpp"
+#include "lodglobe/vertex_faces.hpp"
 
 namespace lodglobe {
 
@@ -57,8 +58,8 @@ class Refiner {
   int find_face(const Triangle& t) const;
   // The face on the other side of edge e (corners e, e+1) of face f, or -1 on a boundary.
   int face_across(uint32_t f, int e) const;
-  void set_value(uint32_t v, double x) { values_[v] = x; }
-  size_t capacity() const { return alive_.size(); }
+  void set_value(uint32_t v, double x) { values_[v] = x; }  // v must be present
+  size_t capacity() const { return capacity_; }
 
   size_t vertex_count() const { return alive_count_; }
   size_t triangle_count() const { return faces_.size() - free_faces_.size(); }
@@ -72,21 +73,27 @@ class Refiner {
   const Vec3& position(uint32_t v) const { return positions_[v]; }
   template <class F>
   void for_each_neighbour(uint32_t v, F f) const {
-    for (uint32_t fi : vfaces_[v])
+    for (uint32_t fi : vfaces_.of(v))
       for (uint32_t u : faces_[fi])
         if (u != v) f(u);
   }
+  void prefetch(uint32_t v) const {
+    vfaces_.prefetch(v);
+    __builtin_prefetch(&positions_[v]);
+  }
   template <class F>
   void for_each_face(uint32_t v, F f) const {
-    for (uint32_t fi : vfaces_[v]) f(faces_[fi]);
+    for (uint32_t fi : vfaces_.of(v)) f(faces_[fi]);
   }
 
  private:
   uint32_t add_face(const Triangle& t);
+  void ensure_storage(uint32_t v);
   void remove_face(uint32_t f);
 
   Domain domain_;
   int k_;
+  size_t capacity_;
   size_t alive_count_ = 0;
   std::vector<Vec3> positions_;
   std::vector<double> values_;
@@ -94,7 +101,7 @@ class Refiner {
   std::vector<Triangle> faces_;
   std::vector<uint32_t> free_faces_;
   std::vector<uint8_t> face_alive_;
-  std::vector<std::vector<uint32_t>> vfaces_;
+  VertexFaces vfaces_;
 
   StencilGatherer gather_;
   LocalStencil stencil_;

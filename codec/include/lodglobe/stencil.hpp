@@ -7,6 +7,10 @@
 //   const Vec3& position(uint32_t v) const;
 //   template <class F> void for_each_neighbour(uint32_t v, F f) const;   // f(uint32_t), any order
 //   template <class F> void for_each_face(uint32_t v, F f) const;        // f(const Triangle&), CCW
+// and optionally
+//   void prefetch(uint32_t v) const;   // v's adjacency and position are wanted soon
+// (the refiner's mesh is scattered over memory in the greedy order, and the gathering is bound by
+// memory latency: asking for a whole ring at once overlaps the misses).
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -81,6 +85,8 @@ class StencilGatherer {
       local_of_[v] = idx;
       touched_.push_back(v);
     };
+    if constexpr (requires { mesh.prefetch(m); })
+      for (uint32_t v : ring) mesh.prefetch(v);
     mark(m, 0);
     ids.push_back(m);
     for (uint32_t v : ring) {
@@ -96,6 +102,7 @@ class StencilGatherer {
         mesh.for_each_neighbour(ids[i], [&](uint32_t u) {
           reserve(size_t(u) + 1);
           if (local_of_[u] == -1) {
+            if constexpr (requires { mesh.prefetch(u); }) mesh.prefetch(u);
             local_of_[u] = -2;  // provisional, de-duplicates
             touched_.push_back(u);
             next_.push_back(u);

@@ -9,6 +9,7 @@ import { createSurfaceMaterial, setColormap } from './surface_material.js';
 import { GlobeControls, FlatControls } from './camera_controls.js';
 
 const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first, so few are needed
+const FIRST_CAPACITY = 65536;  // vertices the buffers first hold: the base and the first records
 
 export class GlobeView {
   constructor(container, onCameraChange) {
@@ -26,6 +27,7 @@ export class GlobeView {
     this.compare = 'off';  // off | final | split
     this.frameTimes = [];
     this.framesRendered = 0;
+    this.firstRenders = [];
     this.dirty = true;      // the view changed (camera, settings): draw on the next frame
     this.dataDirty = false; // new records: draw when the throttle allows
     this.lastDataRender = 0;
@@ -56,30 +58,25 @@ export class GlobeView {
 
   get gl() { return this.renderer.getContext(); }
 
-  // Allocates the buffers for a data set of n vertices; `sphere` picks the globe or the flat view.
+  // Sets up the view for a data set of n vertices; `sphere` picks the globe or the flat view.
   allocate({ n, sphere, bounds, valueRange }) {
     if (this.mesh) {
       this.scene.remove(this.mesh, this.wire);
       this.mesh.geometry.dispose();
+      this.mesh = this.wire = null;
     }
     this.n = n;
     this.sphere = sphere;
     this.valueRange = valueRange;
-    const g = new THREE.BufferGeometry();
-    this.positions = new THREE.BufferAttribute(new Float32Array(3 * n), 3);
-    this.values = new THREE.BufferAttribute(new Float32Array(n), 1);
-    this.finalValues = new THREE.BufferAttribute(new Float32Array(n), 1);
-    this.index = new THREE.BufferAttribute(new Uint32Array(3 * (2 * n + SLOT_SLACK)), 1);
-    for (const a of [this.positions, this.values, this.finalValues, this.index]) a.setUsage(THREE.DynamicDrawUsage);
-    g.setAttribute('position', this.positions);
-    g.setAttribute('value', this.values);
-    g.setAttribute('finalValue', this.finalValues);
-    g.setIndex(this.index);
-    g.setDrawRange(0, 0);
+    this.positions = this.values = this.finalValues = this.index = null;
+    this.finalAll = null;
+    this.vcap = this.scap = this.slots = 0;
     // Known bounds: three would otherwise recompute them from the whole position array.
     const r = sphere ? 2 : Math.hypot(bounds.maxX - bounds.minX, bounds.maxY - bounds.minY);
-    g.boundingSphere = new THREE.Sphere(new THREE.Vector3(sphere ? 0 : (bounds.minX + bounds.maxX) / 2,
+    this.boundingSphere = new THREE.Sphere(new THREE.Vector3(sphere ? 0 : (bounds.minX + bounds.maxX) / 2,
       sphere ? 0 : (bounds.minY + bounds.maxY) / 2, 0), r);
+    const first = Math.min(n, FIRST_CAPACITY);
+    const g = this.reserve(first, 2 * first + SLOT_SLACK);
     this.material = createSurfaceMaterial({ sphere });
     this.wireMaterial = createSurfaceMaterial({ sphere, wireframe: true });
     this.mesh = new THREE.Mesh(g, this.material);
@@ -98,6 +95,7 @@ export class GlobeView {
   // One update from the worker (see stream_worker.js postUpdateFrom).
   applyUpdate(u) {
     if (!this.mesh) return;
+    this.reserve(u.firstNewVertex + u.positions.length / 3, u.slots + SLOT_SLACK);
     if (u.positions.length) {
       this.positions.array.set(u.positions, 3 * u.firstNewVertex);
       this.positions.addUpdateRange(3 * u.firstNewVertex, u.positions.length);
@@ -108,7 +106,6 @@ export class GlobeView {
       this.values.addUpdateRange(r.first, r.data.length);
     }
     if (u.valueRanges.length) this.values.needsUpdate = true;
-    if (3 * u.slots > this.index.array.length) this.growIndex(u.slots);
     for (const r of u.faceRanges) {
       this.index.array.set(r.data, 3 * r.first);
       this.index.addUpdateRange(3 * r.first, r.data.length);
@@ -119,17 +116,47 @@ export class GlobeView {
     this.dataDirty = true;
   }
 
-  // Not expected (a closed surface never needs more than 2n slots), but a plane's may: re-upload.
-  growIndex(slots) {
-    const bigger = new THREE.BufferAttribute(new Uint32Array(3 * (slots + SLOT_SLACK)), 1);
-    bigger.array.set(this.index.array);
-    bigger.setUsage(THREE.DynamicDrawUsage);
-    this.index = bigger;
-    this.mesh.geometry.setIndex(bigger);
+  // Room for `vertices` vertices and `slots` face slots, keeping what the buffers hold. The buffers
+  // grow with what has arrived (at least doubling each time) instead of being sized for n at once:
+  // a level-8 globe's full buffers are ~30 MB, whose first upload held the base mesh back by a
+  // second on a software rasterizer. Growing makes a new geometry (three uploads it whole on the
+  // next draw) and frees the old one's GPU buffers. Returns the geometry.
+  reserve(vertices, slots) {
+    if (vertices <= this.vcap && slots <= this.scap) return this.mesh.geometry;
+    const vcap = vertices > this.vcap ? Math.max(vertices, Math.min(this.n, 2 * this.vcap)) : this.vcap;
+    const scap = slots > this.scap ? Math.max(slots, 2 * this.scap) : this.scap;
+    const grown = (Type, size, old) => {
+      const a = new Type(size);
+      if (old) a.set(old.array.subarray(0, Math.min(size, old.array.length)));
+      return a;
+    };
+    const attribute = (array, itemSize) => new THREE.BufferAttribute(array, itemSize).setUsage(THREE.DynamicDrawUsage);
+    this.positions = attribute(grown(Float32Array, 3 * vcap, this.positions), 3);
+    this.values = attribute(grown(Float32Array, vcap, this.values), 1);
+    const finals = new Float32Array(vcap);
+    if (this.finalAll) finals.set(this.finalAll.subarray(0, vcap));
+    this.finalValues = attribute(finals, 1);
+    this.index = attribute(grown(Uint32Array, 3 * scap, this.index), 1);
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', this.positions);
+    g.setAttribute('value', this.values);
+    g.setAttribute('finalValue', this.finalValues);
+    g.setIndex(this.index);
+    g.setDrawRange(0, 3 * this.slots);
+    g.boundingSphere = this.boundingSphere;
+    if (this.mesh) {
+      const old = this.mesh.geometry;
+      this.mesh.geometry = this.wire.geometry = g;
+      old.dispose();
+    }
+    this.vcap = vcap;
+    this.scap = scap;
+    return g;
   }
 
   setFinalValues(values) {
-    this.finalValues.array.set(values.subarray(0, this.n));
+    this.finalAll = values;
+    this.finalValues.array.set(values.subarray(0, this.vcap));
     this.finalValues.needsUpdate = true;
     this.dirty = true;
   }
@@ -180,6 +207,7 @@ export class GlobeView {
   }
 
   render() {
+    const started = performance.now();
     this.dirty = false;
     const h = this.container.clientHeight;
     this.renderer.setScissorTest(true);
@@ -191,6 +219,8 @@ export class GlobeView {
     }
     this.renderer.setScissorTest(false);
     this.framesRendered += 1;
+    // The first draws' start and duration (ms since navigation): where start-up time goes.
+    if (this.firstRenders.length < 8) this.firstRenders.push([Math.round(started), Math.round(performance.now() - started)]);
     const after = this.afterNextRender;
     this.afterNextRender = null;
     after?.();

@@ -6,6 +6,7 @@
 import createDracoModule from '../vendor/draco/draco_decoder.mjs';
 
 let dracoPromise = null;
+export function loadDraco() { return draco(); }
 function draco() {
   dracoPromise ??= createDracoModule({
     locateFile: (file) => new URL(`../vendor/draco/${file}`, import.meta.url).href,

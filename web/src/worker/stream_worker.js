@@ -3,7 +3,7 @@
 // them) and after each slice posts only what changed for the GPU buffers. The main thread never
 // decodes, so the page stays responsive however fast the records arrive.
 import { WasmRefiner } from './refiner_module.js';
-import { decodeBaseMesh } from './draco_base.js';
+import { decodeBaseMesh, loadDraco } from './draco_base.js';
 import { StreamConnection } from './stream_connection.js';
 import { sliceRuns } from './update_runs.js';
 import { verticesForError } from '../error_curve.js';
@@ -38,6 +38,11 @@ const s = {
 };
 
 const post = (msg, transfer = []) => self.postMessage(msg, transfer);
+
+// When each start-up step finished, as epoch milliseconds (performance.timeOrigin differs between
+// the worker and the page; the page turns these into milliseconds since navigation).
+const marks = { workerStarted: performance.timeOrigin + performance.now() };
+const mark = (what) => { marks[what] ??= performance.timeOrigin + performance.now(); };
 
 function chunkCount() { return Math.ceil((s.params.n - s.params.m) / s.params.chunk_records) + 1; }
 
@@ -130,6 +135,7 @@ function status() {
     paused: s.paused,
     recordsApplied: s.recordsApplied,
     ...rates(),
+    marks,
   };
 }
 
@@ -141,6 +147,7 @@ function postUpdate() {
 
 const handlers = {
   onHello(hello) {
+    mark('hello');
     if (!s.params) {
       s.params = hello.metadata.stream;
       s.curve = hello.metadata.error_curve ?? [];
@@ -152,11 +159,14 @@ const handlers = {
   async onBase(bytes) {
     if (s.baseSet || s.baseReceived) return;
     s.baseReceived = true;
+    mark('baseReceived');
     try {
       const base = await decodeBaseMesh(bytes);
+      mark('baseDecoded');
       s.refiner.setBase(base.positions, base.values, base.triangles);
       s.baseSet = true;
       postUpdate();
+      mark('baseUpdatePosted');
       schedulePump();
     } catch (e) {
       post({ type: 'fatal', message: `base mesh: ${e.message}` });
@@ -184,11 +194,17 @@ const handlers = {
   },
 };
 
+// Both decoders start loading as soon as the worker runs, before it is told what to open.
+const refinerLoading = WasmRefiner.load().then((r) => { mark('wasmLoaded'); return r; });
+refinerLoading.catch(() => {});  // reported by open()
+loadDraco().then(() => mark('dracoLoaded'), () => {});  // a failure shows when the base is decoded
+
 async function open({ apiBase, wsBase, dataset, target }) {
+  mark('open');
   s.apiBase = apiBase;
   s.dataset = dataset;
   try {
-    s.refiner = await WasmRefiner.load();
+    s.refiner = await refinerLoading;
   } catch (e) {
     post({ type: 'fatal', message: `the WebAssembly decoder did not load: ${e.message}` });
     return;
