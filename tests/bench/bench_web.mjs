@@ -74,6 +74,12 @@ await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.png`) 
 await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.jpg`), type: 'jpeg', quality: 82 });
 console.log(`bench_web: ETOPO5 level ${level}, n = ${fig.n.toLocaleString()}, base m = ${fig.m.toLocaleString()}, stream ${(fig.stream_bytes / 1e6).toFixed(2)} MB`);
 console.log(`  navigation → base mesh drawn      ${fig.base_shown_ms.toFixed(0)} ms`);
+// Where the start-up time went (ms since navigation): the page's steps, the worker's, the first draws.
+const t = base.timings, w = t.worker ?? {};
+const at = (x) => (x == null ? '–' : Math.round(x));
+console.log(`    page: script ${at(t.scriptStartMs)}, data sets ${at(t.datasetsMs)}, metadata ${at(t.detailMs)}, view ready ${at(t.viewAllocatedMs)}, first update ${at(t.firstUpdateMs)}`);
+console.log(`    worker: started ${at(w.workerStarted)}, wasm ${at(w.wasmLoaded)}, draco ${at(w.dracoLoaded)}, open ${at(w.open)}, hello ${at(w.hello)}, base received ${at(w.baseReceived)}, decoded ${at(w.baseDecoded)}, posted ${at(w.baseUpdatePosted)}`);
+console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
 console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
 console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);

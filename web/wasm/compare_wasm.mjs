@@ -62,5 +62,25 @@ counts.forEach((c) => {
   console.log(`N = ${c}: ${differ} of ${nv} values differ from native (max |difference| ${worst.toExponential(3)}) ${ok ? 'ok' : 'FAIL'}`);
   if (ok) passes++; else failures++;
 });
+// Bad input takes the error path (a C++ exception caught at the C ABI, which is how the module is
+// built to unwind: -fwasm-exceptions): a clear message, and the module still works afterwards.
+{
+  const bad = Buffer.from(lod);
+  bad[Math.floor(bad.length * 0.6)] ^= 0x5a;
+  const p1 = copyIn(bad);
+  let status = mod._lg_open(p1, bad.length);
+  if (status === 0) status = mod._lg_refine_to(Number(mod._lg_full_vertices()));
+  mod._free(p1);
+  const message = mod.UTF8ToString(mod._lg_error());
+  const named = /chunk|CRC|corrupt/i.test(message);
+  console.log(`corrupt file: status ${status}, "${message}" ${status !== 0 && named ? 'ok' : 'FAIL'}`);
+  if (status !== 0 && named) passes++; else failures++;
+  const p2 = copyIn(lod);
+  const again = mod._lg_open(p2, lod.length);
+  mod._free(p2);
+  const ok = again === 0 && Number(mod._lg_full_vertices()) > 0;
+  console.log(`the module opens a good file after the error: ${ok ? 'ok' : 'FAIL'}`);
+  if (ok) passes++; else failures++;
+}
 console.log(`wasm refiner: ${passes} passed, ${failures} failed`);
 process.exit(failures === 0 ? 0 : 1);
