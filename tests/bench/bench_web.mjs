@@ -89,7 +89,7 @@ console.log(`  CSV: ${csv}`);
 
 // Compare mode where it shows something: a shared link to 2 % of the vertices, side by side. Slow
 // the first time at level 8: the server makes /mesh?vertices=n&format=json (78 MB) uncached.
-const compareAt = Math.round(0.02 * info.n);
+const compareAt = Math.max(info.m, Math.round(0.02 * info.n));
 const page2 = await browser.newPage({ viewport: { width: 1280, height: 800 } });
 await page2.goto(`${server.url}/?dataset=${id}&target=v:${compareAt}&compare=split&cam=35,15,2.4`);
 await waitFor('compare values', async () => {
