@@ -49,3 +49,8 @@ target_link_libraries(serve_client PRIVATE lodglobe_codec Boost::headers lodglob
 add_test(NAME serve_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh
          $<TARGET_FILE:lodglobe> $<TARGET_FILE:serve_client>)
 set_tests_properties(serve_end_to_end PROPERTIES TIMEOUT 300)
+# Slow WebSocket readers: memory per stalled session stays under the bound, backpressure engages, a
+# normal client is served meanwhile, each slow reader gets the whole stream in the end.
+add_test(NAME serve_slow_readers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_slow_test.sh
+         $<TARGET_FILE:lodglobe> $<TARGET_FILE:serve_client>)
+set_tests_properties(serve_slow_readers PROPERTIES TIMEOUT 600)

@@ -1,12 +1,14 @@
 // bench_serve: `lodglobe serve` under load, with nginx serving the same pieces beside it.
 //   bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx]
 // Starts the server (2 network threads) on the data set, then measures
-//   - N concurrent WebSocket clients streaming the whole data set: clients/s, MB/s, MB per server
-//     CPU-second ("per core"), p50/p99 time from connect to the base mesh received;
+//   - N concurrent WebSocket clients streaming the whole data set: clients/s, MB/s, records/s, MB per
+//     server CPU-second ("per core"), p50/p99 time from connect to the base mesh received;
 //   - /mesh requests/s on one keep-alive connection per client thread: cached (the same N every
 //     time) and uncached (a new N every request, format ply);
 //   - the pieces (base + every chunk) over HTTP keep-alive from lodglobe and from nginx (when
 //     installed) serving the same bytes as static files, and wrk's figures when wrk is installed.
+// Every lodglobe row also gives the server's CPU time (user + system) and its peak RSS during that
+// row (VmHWM, reset before each row through /proc/PID/clear_refs).
 // Prints a table and writes OUT_DIR/bench_serve.csv. Clients are threads of synchronous Beast
 // clients: simple, and on 2 cores the server, not the client, is what is measured... mostly (the
 // clients share the cores; the figures are for comparison between rows, not absolute capacity).
@@ -68,6 +70,20 @@ double cpu_seconds(pid_t pid) {
   return (ut + st) / double(sysconf(_SC_CLK_TCK));
 }
 
+// A process's peak resident set (VmHWM) in MiB, and its reset to the current RSS (clear_refs 5).
+double peak_rss_mib(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
+bool reset_peak_rss(pid_t pid) {
+  std::ofstream f("/proc/" + std::to_string(pid) + "/clear_refs");
+  f << "5";
+  f.flush();
+  return bool(f);
+}
+
 struct Process {
   pid_t pid = -1;
   int out = -1;
@@ -100,7 +116,7 @@ void stop(Process& p) {
 
 struct WsResult {
   double to_base = 0, total = 0;
-  uint64_t bytes = 0;
+  uint64_t bytes = 0, records = 0;
   bool ok = false;
 };
 
@@ -117,6 +133,10 @@ WsResult stream_once(const std::string& port, const std::string& target) {
     for (;;) {
       b.clear();
       r.bytes += ws.read(b);
+      if (ws.got_binary() && b.size() >= 16) {  // the header's record count: u32 at offset 12
+        const auto* h = static_cast<const uint8_t*>(b.data().data());
+        r.records += uint32_t(h[12]) | uint32_t(h[13]) << 8 | uint32_t(h[14]) << 16 | uint32_t(h[15]) << 24;
+      }
       if (ws.got_binary() && r.to_base == 0) r.to_base = secs(t0, Clock::now());
       if (ws.got_text() && beast::buffers_to_string(b.data()).find("\"done\"") != std::string::npos) break;
     }
@@ -243,21 +263,45 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   std::ofstream csv(fs::path(out_dir) / "bench_serve.csv");
-  csv << "test,server,clients,seconds,count,per_second,mb_per_second,mb_per_cpu_second,p50_ms,p99_ms,errors\n";
+  csv << "test,server,clients,seconds,count,per_second,mb_per_second,mb_per_cpu_second,p50_ms,p99_ms,errors,"
+         "records_per_second,server_cpu_seconds,server_cpu_percent,server_peak_rss_mib\n";
+  // Before each lodglobe row: its CPU time so far, and its peak RSS reset (the row reads both after).
+  const bool hwm = reset_peak_rss(srv.pid);
+  if (!hwm) std::printf("(cannot reset the server's peak RSS through /proc/%d/clear_refs: peak RSS is since start)\n", int(srv.pid));
+  auto begin_row = [&] {
+    reset_peak_rss(srv.pid);
+    return cpu_seconds(srv.pid);
+  };
+  // records: WebSocket rows (0 elsewhere); cpu < 0: not measured (nginx).
   auto row = [&](const std::string& test, const std::string& server, int n, double wall, uint64_t count, uint64_t bytes,
-                 double cpu, const std::vector<double>& lat, uint64_t errors) {
+                 double cpu, const std::vector<double>& lat, uint64_t errors, uint64_t records = 0) {
     const double p50 = percentile(lat, 0.5) * 1e3, p99 = percentile(lat, 0.99) * 1e3;
     const double mbs = double(bytes) / 1e6 / wall, mbcpu = cpu > 0 ? double(bytes) / 1e6 / cpu : 0;
-    std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f ms  p99 %7.2f ms%s\n", test.c_str(),
-                server.c_str(), n, double(count) / wall, mbs, mbcpu, p50, p99, errors ? "  ERRORS" : "");
+    const double rps = double(records) / wall, peak = cpu >= 0 ? peak_rss_mib(srv.pid) : 0;
+    std::string extra;
+    if (records > 0) extra += "  " + std::to_string(std::llround(rps)) + " rec/s";
+    if (cpu >= 0) {
+      char b[96];
+      std::snprintf(b, sizeof b, "  cpu %.1f s (%.0f%%)  peak RSS %.1f MiB", cpu, 100 * cpu / wall, peak);
+      extra += b;
+    }
+    std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f ms  p99 %7.2f ms%s%s\n", test.c_str(),
+                server.c_str(), n, double(count) / wall, mbs, mbcpu, p50, p99, extra.c_str(), errors ? "  ERRORS" : "");
     csv << test << "," << server << "," << n << "," << wall << "," << count << "," << double(count) / wall << "," << mbs << ","
-        << mbcpu << "," << p50 << "," << p99 << "," << errors << "\n";
+        << mbcpu << "," << p50 << "," << p99 << "," << errors << ",";
+    if (records > 0) csv << rps;
+    csv << ",";
+    if (cpu >= 0) csv << cpu << "," << 100 * cpu / wall << "," << peak;
+    else csv << ",,";
+    csv << "\n";
   };
 
   std::printf("\nWebSocket: N clients at once, each streaming the whole data set (hello, base, every chunk, done) again and again\n"
-              "for %.0f s; /s = streams completed per second, p = time from connect to the base mesh\n", seconds);
+              "for %.0f s; /s = streams completed per second, rec/s = records received per second (all clients), p = time from\n"
+              "connect to the base mesh; cpu = the server's CPU time in the run (%% of one core), peak RSS = its VmHWM in the run\n",
+              seconds);
   for (int n : clients) {
-    const double c0 = cpu_seconds(srv.pid);
+    const double c0 = begin_row();
     const auto t0 = Clock::now();
     // Each client streams again and again until `seconds` have passed (at least once).
     auto rs = in_threads(n, [&](int) {
@@ -267,16 +311,17 @@ int main(int argc, char** argv) {
       return mine;
     });
     const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
-    uint64_t bytes = 0, errors = 0, streams = 0;
+    uint64_t bytes = 0, errors = 0, streams = 0, records = 0;
     std::vector<double> to_base;
     for (auto& mine : rs)
       for (auto& r : mine) {
         bytes += r.bytes;
+        records += r.records;
         errors += !r.ok;
         streams++;
         to_base.push_back(r.to_base);
       }
-    row("ws_stream", "lodglobe", n, wall, streams, bytes, cpu, to_base, errors);
+    row("ws_stream", "lodglobe", n, wall, streams, bytes, cpu, to_base, errors, records);
   }
 
   std::printf("\n/mesh on keep-alive connections for %.0f s (format ply)\n", seconds);
@@ -286,7 +331,7 @@ int main(int argc, char** argv) {
   for (int n : {1, 4}) {
     for (bool cached : {true, false}) {
       std::atomic<uint64_t> counter{0};
-      const double c0 = cpu_seconds(srv.pid);
+      const double c0 = begin_row();
       const auto t0 = Clock::now();
       auto ls = in_threads(n, [&](int) {
         return http_loop(port, seconds, [&](uint64_t) {
@@ -343,10 +388,10 @@ int main(int argc, char** argv) {
       const std::string p = server == "nginx" ? nport : port;
       const std::string prefix = server == "nginx" ? "/bench" : "/api/v1/datasets/" + id;
       const pid_t cpu_pid = server == "nginx" ? -1 : srv.pid;
-      const double c0 = cpu_pid > 0 ? cpu_seconds(cpu_pid) : 0;
+      const double c0 = cpu_pid > 0 ? begin_row() : 0;
       const auto t0 = Clock::now();
       auto ls = in_threads(n, [&](int) { return http_loop(p, seconds, piece_target(prefix)); });
-      const double wall = secs(t0, Clock::now()), cpu = cpu_pid > 0 ? cpu_seconds(cpu_pid) - c0 : 0;
+      const double wall = secs(t0, Clock::now()), cpu = cpu_pid > 0 ? cpu_seconds(cpu_pid) - c0 : -1;
       const HttpLoad all = merge(ls);
       row("http_pieces", server, n, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
     }

@@ -4,11 +4,25 @@
 //                                                      exit 0 when it closes with 1001 (going away)
 //   serve_client slowloris HOST PORT MAX_SECONDS       drip a request head; exit 0 when the server
 //                                                      cuts the connection within MAX_SECONDS
+//   serve_client stream HOST PORT ID FILE.lod          one normal client: the whole stream, decoded and
+//                                                      compared with mesh_at(n)
+//   serve_client slow-readers HOST PORT ID FILE.lod COUNT TRICKLE GO_FILE
+//                                                      COUNT streams that read nothing (TRICKLE of them
+//                                                      a few hundred bytes a second) until GO_FILE
+//                                                      exists, then read everything; exit 0 when each
+//                                                      got the complete stream, byte for byte (see
+//                                                      slow_readers below)
 // stream-checks decodes what arrives with the codec's StreamDecoder and compares it with
 // LodDataset::mesh_at on the same file: a straight stream to the end, a stream stopped at a
 // target, one resumed from the middle on a second connection, the client messages (target,
 // pause/resume, from), and the refusals (bad message → 1008, oversize → 1009, bad query → 400).
+#include <fcntl.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -17,6 +31,8 @@
 #include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -302,6 +318,339 @@ int slowloris(const std::string& host, const std::string& port, double max_secon
   return t <= max_seconds ? 0 : 1;
 }
 
+// One normal client beside the slow ones: the whole stream, decoded and compared with mesh_at(n).
+int stream_whole(const std::string& host, const std::string& port, const std::string& id, const std::string& file) {
+  const LodDataset ds = LodDataset::open(file);
+  const LodFile& f = ds.file();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto c = connect(host, port, "/api/v1/datasets/" + id + "/stream");
+  if (!c) {
+    std::printf("FAIL: stream: no upgrade\n");
+    return 1;
+  }
+  StreamDecoder dec = ds.decoder();
+  Received r = receive(*c, f, dec, ds.n());
+  const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  c->ws.close(websocket::close_code::normal);
+  check(r.got_base && r.chunks.size() == f.chunk_count(), "stream: the base and every chunk");
+  check(dec.complete() && same_mesh(dec.mesh(), ds.mesh_at(ds.n())), "stream: decodes to mesh_at(n)");
+  std::printf("stream: %zu chunks received and decoded (%llu vertices) in %.2f s; %d passed, %d failed\n", r.chunks.size(),
+              (unsigned long long)dec.vertex_count(), t, passes, failures);
+  return failures == 0 ? 0 : 1;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Slow readers, on raw sockets so that the test decides exactly when, and how much, is read (a
+// Beast client reads ahead into its own buffer). Before it connects, each socket gets
+//   - SO_RCVBUF 4 KiB: its TCP window closes after a few KiB unread;
+//   - TCP_MAXSEG 1460 (Ethernet's MSS): Linux sizes the *server's* kernel send buffer from the
+//     peer's MSS (tcp_sndbuf_expand: 2 x the initial window x the memory per segment), which on
+//     loopback (MSS ~64 KiB) comes to megabytes: the whole 1.2 MB test stream fits; with 1460 it
+//     is ~64 KiB, as for a client across a real network.
+// So the kernels hold ~70 KiB of each stream, and the rest can only wait in the server process (a
+// server that buffered) or not be made yet (backpressure). The server's frames are parsed here
+// (RFC 6455: unmasked, possibly fragmented); pings are answered.
+
+constexpr int kSlowRcvbuf = 4096, kSlowMss = 1460, kTrickleBytes = 256;  // trickle: 256 B every 100 ms
+constexpr uint64_t kFrameHeader = 16;                                    // the binary messages' header
+
+void send_all(int fd, const std::string& bytes) {
+  size_t at = 0;
+  while (at < bytes.size()) {
+    const ssize_t w = ::send(fd, bytes.data() + at, bytes.size() - at, MSG_NOSIGNAL);
+    if (w > 0) {
+      at += size_t(w);
+      continue;
+    }
+    if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      pollfd p{fd, POLLOUT, 0};
+      if (::poll(&p, 1, 10000) > 0) continue;
+    }
+    throw std::runtime_error(std::string("send: ") + std::strerror(errno));
+  }
+}
+
+// A client frame (masked, as RFC 6455 requires of clients): control frames only (payload <= 125).
+void send_control(int fd, uint8_t opcode, const std::string& payload) {
+  const uint8_t key[4] = {0x5a, 0x17, 0xc3, 0x81};
+  std::string f;
+  f += char(0x80 | opcode);
+  f += char(0x80 | std::min<size_t>(payload.size(), 125));
+  f.append(reinterpret_cast<const char*>(key), 4);
+  for (size_t i = 0; i < payload.size() && i < 125; ++i) f += char(uint8_t(payload[i]) ^ key[i % 4]);
+  send_all(fd, f);
+}
+
+int connect_slow(const std::string& host, const std::string& port, const std::string& target) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
+  const int rcvbuf = kSlowRcvbuf, mss = kSlowMss;
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) != 0 || ::setsockopt(fd, IPPROTO_TCP, TCP_MAXSEG, &mss, sizeof mss) != 0)
+    throw std::runtime_error(std::string("setsockopt: ") + std::strerror(errno));
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(uint16_t(std::stoi(port)));
+  if (::inet_pton(AF_INET, host.c_str(), &a.sin_addr) != 1) throw std::runtime_error("not an IPv4 address: " + host);
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0) throw std::runtime_error(std::string("connect: ") + std::strerror(errno));
+  send_all(fd, "GET " + target + " HTTP/1.1\r\nHost: " + host + ":" + port +
+                   "\r\nConnection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\n"
+                   "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n");
+  std::string head;  // the response head, a byte at a time: nothing after it is taken off the socket
+  while (head.size() < 4 || head.compare(head.size() - 4, 4, "\r\n\r\n") != 0) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 20000) <= 0) throw std::runtime_error("no handshake response within 20 s");
+    char ch;
+    if (::recv(fd, &ch, 1, 0) != 1) throw std::runtime_error("connection closed during the handshake");
+    head += ch;
+    if (head.size() > 16384) throw std::runtime_error("handshake response too long");
+  }
+  if (head.rfind("HTTP/1.1 101", 0) != 0) throw std::runtime_error("no upgrade: " + head.substr(0, head.find('\r')));
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) | O_NONBLOCK);
+  return fd;
+}
+
+// One slow stream: frames parsed as bytes arrive, every message checked against the file.
+struct SlowStream {
+  int fd = -1;
+  bool keep = false;             // keep the chunks' payloads (the stream that is decoded)
+  std::string buf;               // received, not yet a whole frame
+  std::string msg;               // the message being assembled from frames
+  bool msg_text = false, in_msg = false;
+  uint64_t received = 0;         // socket bytes read
+  uint64_t binary_bytes = 0;     // binary message bytes (headers included), as the server counts them
+  bool hello = false, base = false, done = false, closed = false;
+  size_t next_chunk = 0;
+  uint64_t records = 0;
+  json done_msg;
+  std::vector<std::string> kept;
+  std::string error;             // the first thing found wrong
+  bool finished() const { return done || closed || !error.empty(); }
+  void fail(const std::string& why) {
+    if (error.empty()) error = why;
+  }
+};
+
+void slow_message(SlowStream& s, const LodFile& f) {
+  if (s.msg_text) {
+    const json j = json::parse(s.msg, nullptr, false);
+    const std::string type = j.is_object() ? j.value("type", "") : "";
+    if (!s.hello) {
+      if (type != "hello") return s.fail("first message is not hello: " + s.msg.substr(0, 80));
+      if (j.value("n", 0ull) != f.n() || j.value("m", 0ull) != f.m() || j.value("chunk_count", 0ull) != f.chunk_count())
+        return s.fail("hello: n, m or chunk_count differ from the file's");
+      s.hello = true;
+    } else if (type == "done" && !s.done) {
+      s.done = true;
+      s.done_msg = j;
+    } else {
+      s.fail("unexpected text message: " + s.msg.substr(0, 80));
+    }
+    return;
+  }
+  if (!s.hello || s.done) return s.fail("binary message before hello or after done");
+  s.binary_bytes += s.msg.size();
+  Frame fr;
+  try {
+    fr = parse_frame(s.msg);
+  } catch (const std::exception& e) {
+    return s.fail(e.what());
+  }
+  if (fr.type == 1) {
+    if (s.base || s.next_chunk != 0) return s.fail("base mesh twice or after a chunk");
+    if (fr.chunk != 0xffffffffu || !same_bytes(fr.payload, f.base_bytes())) return s.fail("base message differs from the file's base");
+    s.base = true;
+    return;
+  }
+  if (fr.type != 2 || !s.base) return s.fail("record batch before the base, or unknown message type");
+  if (fr.chunk != s.next_chunk || fr.chunk >= f.chunk_count())
+    return s.fail("chunk " + std::to_string(fr.chunk) + " where " + std::to_string(s.next_chunk) + " was due");
+  const ChunkInfo& ci = f.chunk(fr.chunk);
+  if (fr.first != ci.first_record || fr.count != ci.record_count) return s.fail("chunk " + std::to_string(fr.chunk) + ": header differs from the index");
+  if (!same_bytes(fr.payload, f.chunk_bytes(fr.chunk))) return s.fail("chunk " + std::to_string(fr.chunk) + ": bytes differ from the file's");
+  s.records += fr.count;
+  s.next_chunk++;
+  if (s.keep) s.kept.push_back(std::move(fr.payload));
+}
+
+// Takes the whole frames off s.buf.
+void slow_parse(SlowStream& s, const LodFile& f) {
+  size_t at = 0;
+  while (s.error.empty() && !s.closed) {
+    const size_t avail = s.buf.size() - at;
+    if (avail < 2) break;
+    const uint8_t b0 = uint8_t(s.buf[at]), b1 = uint8_t(s.buf[at + 1]);
+    uint64_t len = b1 & 0x7f;
+    size_t head = 2;
+    if (b1 & 0x80) {
+      s.fail("masked frame from the server");
+      break;
+    }
+    if (len >= 126) {
+      head = len == 126 ? 4 : 10;
+      if (avail < head) break;
+      len = 0;
+      for (size_t i = 2; i < head; ++i) len = len << 8 | uint8_t(s.buf[at + i]);
+    }
+    if (avail < head + len) break;
+    const uint8_t op = b0 & 0x0f;
+    const bool fin = b0 & 0x80;
+    const char* payload = s.buf.data() + at + head;
+    at += head + size_t(len);
+    if (op == 0x9) {  // ping
+      send_control(s.fd, 0xA, std::string(payload, size_t(len)));
+      continue;
+    }
+    if (op == 0xA) continue;  // pong
+    if (op == 0x8) {          // close
+      s.closed = true;
+      if (!s.done) s.fail("closed by the server before done");
+      break;
+    }
+    if (op == 0x1 || op == 0x2) {
+      if (s.in_msg) {
+        s.fail("a new message inside a fragmented one");
+        break;
+      }
+      s.msg.assign(payload, size_t(len));
+      s.msg_text = op == 0x1;
+      s.in_msg = true;
+    } else if (op == 0x0 && s.in_msg) {
+      s.msg.append(payload, size_t(len));
+    } else {
+      s.fail("unexpected frame opcode " + std::to_string(op));
+      break;
+    }
+    if (fin) {
+      s.in_msg = false;
+      slow_message(s, f);
+    }
+  }
+  s.buf.erase(0, at);
+}
+
+// Reads what the socket has, at most `limit` bytes; returns false at end of stream.
+bool slow_read(SlowStream& s, const LodFile& f, size_t limit) {
+  char tmp[65536];
+  size_t total = 0;
+  while (total < limit) {
+    const ssize_t got = ::recv(s.fd, tmp, std::min(sizeof tmp, limit - total), 0);
+    if (got > 0) {
+      s.buf.append(tmp, size_t(got));
+      s.received += uint64_t(got);
+      total += size_t(got);
+      continue;
+    }
+    if (got < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+    slow_parse(s, f);
+    if (!s.done) s.fail(got == 0 ? "connection closed before done" : std::string("recv: ") + std::strerror(errno));
+    s.closed = true;
+    return false;
+  }
+  slow_parse(s, f);
+  return true;
+}
+
+// COUNT slow streams of the whole data set. Streams 0..TRICKLE-1 read 256 bytes every 100 ms, the
+// others nothing, until GO_FILE exists (the test measures the server meanwhile); then every stream
+// is read to its end, and must be the straight stream byte for byte: hello, the base, every chunk
+// in order equal to the file's bytes, the record counts adding up to n - m, done naming n. Stream 0
+// is also decoded (all n vertices).
+int slow_readers(const std::string& host, const std::string& port, const std::string& id, const std::string& file, int count,
+                 int trickle, const std::string& go_file) {
+  using Steady = std::chrono::steady_clock;
+  auto since = [](Steady::time_point t) { return std::chrono::duration<double>(Steady::now() - t).count(); };
+  const LodDataset ds = LodDataset::open(file);
+  const LodFile& f = ds.file();
+  uint64_t stream_bytes = kFrameHeader + f.base_bytes().size();
+  for (size_t i = 0; i < f.chunk_count(); ++i) stream_bytes += kFrameHeader + f.chunk_bytes(i).size();
+  std::printf("slow-readers: stream-bytes %llu (base and %zu chunks with their headers)\n", (unsigned long long)stream_bytes, f.chunk_count());
+
+  std::vector<SlowStream> ss(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) {
+    ss[size_t(i)].fd = connect_slow(host, port, "/api/v1/datasets/" + id + "/stream");
+    ss[size_t(i)].keep = i == 0;
+  }
+  std::printf("slow-readers: stalled %d streams open (SO_RCVBUF %d, MSS %d), %d of them reading %d B every 100 ms; waiting for %s\n",
+              count, kSlowRcvbuf, kSlowMss, trickle, kTrickleBytes, go_file.c_str());
+  std::fflush(stdout);
+
+  const auto t_wait = Steady::now();
+  while (!std::filesystem::exists(go_file)) {
+    if (since(t_wait) > 600) {
+      std::printf("FAIL: slow-readers: %s did not appear within 600 s\n", go_file.c_str());
+      return 1;
+    }
+    for (int i = 0; i < trickle && i < count; ++i) (void)slow_read(ss[size_t(i)], f, kTrickleBytes);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  uint64_t max_trickle = 0, max_still = 0;
+  for (int i = 0; i < count; ++i) {
+    uint64_t& most = i < trickle ? max_trickle : max_still;
+    most = std::max(most, ss[size_t(i)].received);
+  }
+  std::printf("slow-readers: go after %.1f s; received so far at most %llu B (trickling), %llu B (reading nothing: the "
+              "handshake only)\n",
+              since(t_wait), (unsigned long long)max_trickle, (unsigned long long)max_still);
+  std::fflush(stdout);
+
+  const auto t_read = Steady::now();
+  for (;;) {
+    std::vector<pollfd> fds;
+    std::vector<SlowStream*> who;
+    for (SlowStream& s : ss)
+      if (!s.finished()) {
+        fds.push_back({s.fd, POLLIN, 0});
+        who.push_back(&s);
+      }
+    if (fds.empty()) break;
+    if (since(t_read) > 300) {
+      std::printf("FAIL: slow-readers: %zu streams not finished 300 s after go\n", fds.size());
+      return 1;
+    }
+    if (::poll(fds.data(), fds.size(), 500) < 0 && errno != EINTR) throw std::runtime_error("poll failed");
+    for (size_t k = 0; k < fds.size(); ++k)
+      if (fds[k].revents) (void)slow_read(*who[k], f, SIZE_MAX);
+  }
+  const double read_s = since(t_read);
+
+  int complete = 0;
+  for (int i = 0; i < count; ++i) {
+    SlowStream& s = ss[size_t(i)];
+    if (s.error.empty()) {
+      if (s.next_chunk != f.chunk_count() || s.records != f.record_count()) s.fail("not every chunk or record arrived");
+      else if (s.binary_bytes != stream_bytes) s.fail("binary bytes " + std::to_string(s.binary_bytes) + " != " + std::to_string(stream_bytes));
+      else if (s.done_msg.value("records_sent", 0ull) != f.record_count() || s.done_msg.value("vertices", 0ull) != f.n())
+        s.fail("done does not name n vertices and every record: " + s.done_msg.dump());
+    }
+    if (s.error.empty()) complete++;
+    else std::printf("FAIL: slow stream %d: %s\n", i, s.error.c_str());
+    if (!s.closed) {
+      try {
+        send_control(s.fd, 0x8, std::string("\x03\xe8", 2));  // close 1000
+      } catch (const std::exception&) {
+      }
+    }
+    ::close(s.fd);
+  }
+  check(complete == count, std::to_string(complete) + " of " + std::to_string(count) + " slow streams complete and byte for byte");
+
+  uint64_t decoded = 0;
+  if (ss[0].error.empty()) {  // decode what stream 0 received
+    StreamDecoder dec = ds.decoder();
+    for (size_t i = 0; i < ss[0].kept.size(); ++i) {
+      dec.begin_chunk(i, {reinterpret_cast<const uint8_t*>(ss[0].kept[i].data()), ss[0].kept[i].size()});
+      dec.step(SIZE_MAX);
+    }
+    decoded = dec.vertex_count();
+    check(dec.complete() && decoded == f.n(), "slow stream 0 decodes to all n vertices");
+  }
+  std::printf("slow-readers: %d of %d streams complete, each %llu records and %llu binary bytes, identical to the file; read in "
+              "%.2f s after go; stream 0 decoded to %llu of n = %llu vertices; %d passed, %d failed\n",
+              complete, count, (unsigned long long)f.record_count(), (unsigned long long)stream_bytes, read_s,
+              (unsigned long long)decoded, (unsigned long long)f.n(), passes, failures);
+  return failures == 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -310,7 +659,12 @@ int main(int argc, char** argv) {
     if (cmd == "stream-checks" && argc == 6) return stream_checks(argv[2], argv[3], argv[4], argv[5]);
     if (cmd == "hold" && argc == 5) return hold(argv[2], argv[3], argv[4]);
     if (cmd == "slowloris" && argc == 5) return slowloris(argv[2], argv[3], std::atof(argv[4]));
-    std::fprintf(stderr, "usage: serve_client stream-checks HOST PORT ID FILE.lod | hold HOST PORT ID | slowloris HOST PORT MAX_SECONDS\n");
+    if (cmd == "stream" && argc == 6) return stream_whole(argv[2], argv[3], argv[4], argv[5]);
+    if (cmd == "slow-readers" && argc == 9)
+      return slow_readers(argv[2], argv[3], argv[4], argv[5], std::atoi(argv[6]), std::atoi(argv[7]), argv[8]);
+    std::fprintf(stderr,
+                 "usage: serve_client stream-checks HOST PORT ID FILE.lod | hold HOST PORT ID | slowloris HOST PORT MAX_SECONDS\n"
+                 "       | stream HOST PORT ID FILE.lod | slow-readers HOST PORT ID FILE.lod COUNT TRICKLE GO_FILE\n");
     return 2;
   } catch (const std::exception& e) {
     std::printf("FAIL: %s\n", e.what());
