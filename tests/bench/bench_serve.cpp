@@ -263,7 +263,7 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   std::ofstream csv(fs::path(out_dir) / "bench_serve.csv");
-  csv << "test,server,clients,seconds,count,per_second,mb_per_second,mb_per_cpu_second,p50_ms,p99_ms,errors,"
+  csv << "test,server,clients,seconds,count,per_second,mb_per_second,mb_per_cpu_second,p50_ms,p95_ms,p99_ms,errors,"
          "records_per_second,server_cpu_seconds,server_cpu_percent,server_peak_rss_mib\n";
   // Before each lodglobe row: its CPU time so far, and its peak RSS reset (the row reads both after).
   const bool hwm = reset_peak_rss(srv.pid);
@@ -275,7 +275,7 @@ int main(int argc, char** argv) {
   // records: WebSocket rows (0 elsewhere); cpu < 0: not measured (nginx).
   auto row = [&](const std::string& test, const std::string& server, int n, double wall, uint64_t count, uint64_t bytes,
                  double cpu, const std::vector<double>& lat, uint64_t errors, uint64_t records = 0) {
-    const double p50 = percentile(lat, 0.5) * 1e3, p99 = percentile(lat, 0.99) * 1e3;
+    const double p50 = percentile(lat, 0.5) * 1e3, p95 = percentile(lat, 0.95) * 1e3, p99 = percentile(lat, 0.99) * 1e3;
     const double mbs = double(bytes) / 1e6 / wall, mbcpu = cpu > 0 ? double(bytes) / 1e6 / cpu : 0;
     const double rps = double(records) / wall, peak = cpu >= 0 ? peak_rss_mib(srv.pid) : 0;
     std::string extra;
@@ -285,16 +285,60 @@ int main(int argc, char** argv) {
       std::snprintf(b, sizeof b, "  cpu %.1f s (%.0f%%)  peak RSS %.1f MiB", cpu, 100 * cpu / wall, peak);
       extra += b;
     }
-    std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f ms  p99 %7.2f ms%s%s\n", test.c_str(),
-                server.c_str(), n, double(count) / wall, mbs, mbcpu, p50, p99, extra.c_str(), errors ? "  ERRORS" : "");
+    std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f  p95 %7.2f  p99 %7.2f ms%s%s\n",
+                test.c_str(), server.c_str(), n, double(count) / wall, mbs, mbcpu, p50, p95, p99, extra.c_str(),
+                errors ? "  ERRORS" : "");
     csv << test << "," << server << "," << n << "," << wall << "," << count << "," << double(count) / wall << "," << mbs << ","
-        << mbcpu << "," << p50 << "," << p99 << "," << errors << ",";
+        << mbcpu << "," << p50 << "," << p95 << "," << p99 << "," << errors << ",";
     if (records > 0) csv << rps;
     csv << ",";
     if (cpu >= 0) csv << cpu << "," << 100 * cpu / wall << "," << peak;
     else csv << ",,";
     csv << "\n";
   };
+
+  // The pieces as static files, for nginx; and the same pieces from lodglobe over HTTP.
+  fs::create_directories(work / "www" / "bench" / "chunks");
+  {
+    std::ofstream(work / "www" / "bench" / "base", std::ios::binary)
+        .write(reinterpret_cast<const char*>(file.base_bytes().data()), std::streamsize(file.base_bytes().size()));
+    for (size_t i = 0; i < file.chunk_count(); ++i)
+      std::ofstream(work / "www" / "bench" / "chunks" / std::to_string(i), std::ios::binary)
+          .write(reinterpret_cast<const char*>(file.chunk_bytes(i).data()), std::streamsize(file.chunk_bytes(i).size()));
+  }
+  // The whole stream as one static file: the bytes a WebSocket client receives as payload (base,
+  // every chunk), for nginx to serve side by side with the WebSocket rows.
+  {
+    std::ofstream whole(work / "www" / "bench" / "stream", std::ios::binary);
+    whole.write(reinterpret_cast<const char*>(file.base_bytes().data()), std::streamsize(file.base_bytes().size()));
+    for (size_t i = 0; i < file.chunk_count(); ++i)
+      whole.write(reinterpret_cast<const char*>(file.chunk_bytes(i).data()), std::streamsize(file.chunk_bytes(i).size()));
+  }
+  const size_t pieces = file.chunk_count() + 1;
+  auto piece_target = [&](const std::string& prefix) {
+    return [prefix, pieces](uint64_t i) { return i % pieces == 0 ? prefix + "/base" : prefix + "/chunks/" + std::to_string(i % pieces - 1); };
+  };
+  Process ngx;
+  std::string nport;
+  if (nginx && have("nginx")) {
+    nport = "18731";
+    const fs::path conf = work / "nginx.conf";
+    std::ofstream(conf) << "daemon off; worker_processes 2; pid " << (work / "nginx.pid").string() << "; error_log "
+                        << (work / "nginx.err").string() << ";\nevents { worker_connections 4096; }\nhttp { access_log off; "
+                        << "client_body_temp_path " << work.string() << "; proxy_temp_path " << work.string()
+                        << "; fastcgi_temp_path " << work.string() << "; uwsgi_temp_path " << work.string() << "; scgi_temp_path "
+                        << work.string() << "; sendfile on; keepalive_requests 1000000;\n  server { listen 127.0.0.1:" << nport
+                        << "; root " << (work / "www").string() << "; location / { add_header Cache-Control \"public, max-age=31536000, immutable\"; } } }\n";
+    ngx = spawn({"/usr/sbin/nginx", "-c", conf.string(), "-p", work.string()});
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    if (http_loop(nport, 1, [](uint64_t) { return std::string("/bench/base"); }, 1).errors) {
+      std::ifstream err(work / "nginx.err");
+      std::printf("\n(nginx did not start: %s)\n", std::string((std::istreambuf_iterator<char>(err)), {}).c_str());
+      stop(ngx);
+    }
+  } else {
+    std::printf("\n(nginx not installed or --no-nginx: apt-get install nginx-light for the side-by-side rows)\n");
+  }
 
   std::printf("\nWebSocket: N clients at once, each streaming the whole data set (hello, base, every chunk, done) again and again\n"
               "for %.0f s; /s = streams completed per second, rec/s = records received per second (all clients), p = time from\n"
@@ -322,65 +366,51 @@ int main(int argc, char** argv) {
         to_base.push_back(r.to_base);
       }
     row("ws_stream", "lodglobe", n, wall, streams, bytes, cpu, to_base, errors, records);
-  }
-
-  std::printf("\n/mesh on keep-alive connections for %.0f s (format ply)\n", seconds);
-  const uint64_t m = file.m(), nn = file.n();
-  const std::string cached_target = "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string((m + nn) / 2) + "&format=ply";
-  (void)http_loop(port, 60, [&](uint64_t) { return cached_target; }, 1);  // computed once, before the clock
-  for (int n : {1, 4}) {
-    for (bool cached : {true, false}) {
-      std::atomic<uint64_t> counter{0};
-      const double c0 = begin_row();
-      const auto t0 = Clock::now();
-      auto ls = in_threads(n, [&](int) {
-        return http_loop(port, seconds, [&](uint64_t) {
-          // Uncached: a vertex count never asked before (walks m..n; distinct per request).
-          if (cached) return cached_target;
-          const uint64_t v = m + 1 + (counter++ * 7919) % (nn - m - 1);
-          return "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string(v) + "&format=ply";
-        });
-      });
-      const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
+    if (ngx.pid > 0) {
+      // The same bytes from nginx as one static file, to the same number of HTTP clients (each on its
+      // own keep-alive connection, again and again); p = time to the whole file.
+      const auto n0 = Clock::now();
+      auto ls = in_threads(n, [&](int) { return http_loop(nport, seconds, [](uint64_t) { return std::string("/bench/stream"); }); });
+      const double nwall = secs(n0, Clock::now());
       const HttpLoad all = merge(ls);
-      row(cached ? "mesh_cached" : "mesh_uncached", "lodglobe", n, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
+      row("static_stream", "nginx", n, nwall, all.requests, all.bytes, -1, all.latency, all.errors);
+      const double ratio = (double(bytes) / wall) / (double(all.bytes) / nwall);
+      std::printf("  %-22s %.2f x nginx's MB/s with %d clients (target >= 0.8)\n", "ws_stream / nginx", ratio, n);
     }
   }
 
-  // The pieces as static files, for nginx; and the same pieces from lodglobe over HTTP.
-  fs::create_directories(work / "www" / "bench" / "chunks");
+  // /mesh at 100,000 vertices (or the nearest count the data set has), glb (the default format).
+  // Warm: the same request again and again after it was computed once (a cache hit: the bytes are
+  // sent from memory). Cold: vertex counts never asked before, one after another, each made from
+  // the base by the decoder.
+  const uint64_t m = file.m(), nn = file.n();
+  const uint64_t mesh_v = std::clamp<uint64_t>(100000, m, nn);
+  const std::string warm_target = "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string(mesh_v);
+  std::printf("\n/mesh?vertices=%llu (glb) on keep-alive connections: warm for %.0f s, cold for %d distinct vertex counts\n",
+              (unsigned long long)mesh_v, seconds, 8);
+  (void)http_loop(port, 120, [&](uint64_t) { return warm_target; }, 1);  // computed once, before the clock
+  for (int n : {1, 4}) {
+    const double c0 = begin_row();
+    const auto t0 = Clock::now();
+    auto ls = in_threads(n, [&](int) { return http_loop(port, seconds, [&](uint64_t) { return warm_target; }); });
+    const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
+    const HttpLoad all = merge(ls);
+    row("mesh_100k_warm", "lodglobe", n, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
+  }
   {
-    std::ofstream(work / "www" / "bench" / "base", std::ios::binary)
-        .write(reinterpret_cast<const char*>(file.base_bytes().data()), std::streamsize(file.base_bytes().size()));
-    for (size_t i = 0; i < file.chunk_count(); ++i)
-      std::ofstream(work / "www" / "bench" / "chunks" / std::to_string(i), std::ios::binary)
-          .write(reinterpret_cast<const char*>(file.chunk_bytes(i).data()), std::streamsize(file.chunk_bytes(i).size()));
+    const double c0 = begin_row();
+    const auto t0 = Clock::now();
+    const uint64_t below = std::min<uint64_t>(mesh_v - m, 64);
+    const HttpLoad all = http_loop(port, 1e9, [&](uint64_t i) {
+      // mesh_v - 1, mesh_v - 9, ... (never the warm one); above it when the data set is smaller.
+      const uint64_t v = below > 8 ? mesh_v - 1 - 8 * i % below : std::min(nn, mesh_v + 1 + i);
+      return "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string(v);
+    }, 8);
+    const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
+    row("mesh_100k_cold", "lodglobe", 1, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
   }
-  const size_t pieces = file.chunk_count() + 1;
-  auto piece_target = [&](const std::string& prefix) {
-    return [prefix, pieces](uint64_t i) { return i % pieces == 0 ? prefix + "/base" : prefix + "/chunks/" + std::to_string(i % pieces - 1); };
-  };
-  Process ngx;
-  std::string nport;
-  if (nginx && have("nginx")) {
-    nport = "18731";
-    const fs::path conf = work / "nginx.conf";
-    std::ofstream(conf) << "daemon off; worker_processes 2; pid " << (work / "nginx.pid").string() << "; error_log "
-                        << (work / "nginx.err").string() << ";\nevents { worker_connections 4096; }\nhttp { access_log off; "
-                        << "client_body_temp_path " << work.string() << "; proxy_temp_path " << work.string()
-                        << "; fastcgi_temp_path " << work.string() << "; uwsgi_temp_path " << work.string() << "; scgi_temp_path "
-                        << work.string() << "; sendfile on; keepalive_requests 1000000;\n  server { listen 127.0.0.1:" << nport
-                        << "; root " << (work / "www").string() << "; location / { add_header Cache-Control \"public, max-age=31536000, immutable\"; } } }\n";
-    ngx = spawn({"/usr/sbin/nginx", "-c", conf.string(), "-p", work.string()});
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    if (http_loop(nport, 1, [](uint64_t) { return std::string("/bench/base"); }, 1).errors) {
-      std::ifstream err(work / "nginx.err");
-      std::printf("\n(nginx did not start: %s)\n", std::string((std::istreambuf_iterator<char>(err)), {}).c_str());
-      stop(ngx);
-    }
-  } else {
-    std::printf("\n(nginx not installed or --no-nginx: apt-get install nginx-light for the side-by-side rows)\n");
-  }
+  std::printf("  (targets: warm p99 <= 10 ms, cold p95 <= 150 ms)\n");
+
   std::printf("\nThe pieces (base + %zu chunks, in turn) over HTTP keep-alive for %.0f s\n", file.chunk_count(), seconds);
   for (int n : {1, 8}) {
     for (const std::string server : {"lodglobe", "nginx"}) {
@@ -404,7 +434,7 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       if (std::system(cmd.c_str()) != 0) std::printf("  (wrk failed)\n");
     };
-    wrk("lodglobe /mesh cached", "http://127.0.0.1:" + port + "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string((m + nn) / 2) + "&format=ply");
+    wrk("lodglobe /mesh warm  ", "http://127.0.0.1:" + port + warm_target);
     wrk("lodglobe chunk 0    ", "http://127.0.0.1:" + port + "/api/v1/datasets/" + id + "/chunks/0");
     if (ngx.pid > 0) wrk("nginx chunk 0       ", "http://127.0.0.1:" + nport + "/bench/chunks/0");
   }
