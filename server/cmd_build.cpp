@@ -192,7 +192,7 @@ Run add_build(CLI::App& app) {
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
   c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
   c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");
-  c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24, default 16)");
+  c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 16)");
   c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");
   c->add_flag("--lossless", a->lossless, "exact integers (ETOPO5's metres), otherwise within 1e-6 of the range (the default)");
   c->add_option("--value-step", a->value_step, "quantization step of base values and details (default: the error bound)");

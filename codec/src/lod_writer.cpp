@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <future>
+#include <limits>
 
 #include "lodglobe/draco_io.hpp"
 #include "lodglobe/error_metric.hpp"
@@ -10,9 +11,35 @@
 
 namespace lodglobe {
 
+namespace {
+// Draco dequantizes in float: q * delta (a float in [0, range]) and then + origin. Neighbouring
+// grid points stay distinct, and re-quantize to themselves, only while the grid step is at least
+// twice the float spacing of both; past that the base encoder would move vertices off the grid.
+bool float_can_hold(const PositionGrid& g) {
+  const double step = double(g.range) / double(g.max_q());
+  auto ulp = [](float x) {
+    x = std::abs(x);
+    return double(std::nextafter(x, std::numeric_limits<float>::infinity())) - double(x);
+  };
+  for (int c = 0; c < 3; ++c) {
+    const float far = std::max(std::abs(g.origin[c]), std::abs(g.origin[c] + g.range));
+    if (2 * ulp(g.range) > step || 2 * ulp(far) > step) return false;
+  }
+  return true;
+}
+}  // namespace
+
 PositionGrid stream_grid(Domain domain, std::span<const Vec3> positions, int bits) {
   if (bits < 8 || bits > 24) throw InputError("--position-bits must be in 8..24 (got " + std::to_string(bits) + ")");
-  return domain == Domain::sphere ? PositionGrid::for_sphere(bits) : PositionGrid::for_positions(positions, bits);
+  auto make = [&](int b) { return domain == Domain::sphere ? PositionGrid::for_sphere(b) : PositionGrid::for_positions(positions, b); };
+  const PositionGrid g = make(bits);
+  if (!float_can_hold(g)) {
+    int most = bits;
+    while (most > 8 && !float_can_hold(make(most))) --most;
+    throw InputError("--position-bits " + std::to_string(bits) + " is finer than the float positions Draco decodes can hold for this mesh" +
+                     (float_can_hold(make(most)) ? " (at most " + std::to_string(most) + " here)" : std::string(" (its coordinates are too far from 0 for their extent: translate it)")));
+  }
+  return g;
 }
 
 EncodedBase draco_base_encoder(const ScalarMesh& base, const std::vector<int32_t>& values, const PositionGrid& grid) {

@@ -71,6 +71,7 @@ expect_exit2 "not netCDF" "netcdf|not a" build --grid "$WORK/m.ply" --icosphere 
 expect_exit2 "unknown variable lists the available" "available: ROSE" build --grid "$DATA/etopo60.cdf:FOO" --icosphere 3 --out "$WORK/x.lod"
 expect_exit2 "bad level" "level" build --grid "$DATA/etopo60.cdf" --icosphere 12 --out "$WORK/x.lod"
 expect_exit2 "no input" "exactly one" build --out "$WORK/x.lod"
+expect_exit2 "position bits past float precision" "at most 22" build --grid "$DATA/etopo60.cdf" --icosphere 3 --position-bits 24 --out "$WORK/x.lod"
 expect_exit2 "bad cost" "cost" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost fancy --out "$WORK/x.lod"
 expect_exit2 "bad K" "k" build --grid "$DATA/etopo60.cdf" --icosphere 2 --k 0 --out "$WORK/x.lod"
 expect_exit2 "N out of range says the range" "valid is 300 .*2562" extract "$WORK/a.lod" --vertices 10 --out "$WORK/x.ply"
