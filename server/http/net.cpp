@@ -141,6 +141,10 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     t.keep_alive_pings = true;  // a ping at half the idle time; no answer by the end closes it
     ws_.set_option(t);
     ws_.read_message_max(c.ws_message_limit);
+    // One frame per message, written from the mapping with one gather write. Beast's default splits
+    // every message into 4 KiB frames (its write buffer), one write each: a 30 KB chunk cost eight
+    // writes and eight completions.
+    ws_.auto_fragment(false);
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& r) { r.set(http::field::server, "lodglobe/" LODGLOBE_VERSION); }));
     ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));

@@ -27,11 +27,13 @@
 #include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 #include "lodglobe/lod_file.hpp"
@@ -120,27 +122,85 @@ struct WsResult {
   bool ok = false;
 };
 
+// One whole stream, read as lean as the static-file client below: the upgrade done by hand on a
+// plain socket, frames parsed in place and payloads dropped, so that the WebSocket rows measure the
+// server and not a client's copies into message buffers. Counts payload bytes and the records named
+// by each binary message's header (u32 at offset 12); answers pings; ends at the "done" message with
+// a close frame.
 WsResult stream_once(const std::string& port, const std::string& target) {
   WsResult r;
   const auto t0 = Clock::now();
   try {
     net::io_context ioc;
-    websocket::stream<tcp::socket> ws(ioc);
-    ws.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))));
-    ws.read_message_max(64u << 20);
-    ws.handshake("127.0.0.1:" + port, target);
-    beast::flat_buffer b;
-    for (;;) {
-      b.clear();
-      r.bytes += ws.read(b);
-      if (ws.got_binary() && b.size() >= 16) {  // the header's record count: u32 at offset 12
-        const auto* h = static_cast<const uint8_t*>(b.data().data());
-        r.records += uint32_t(h[12]) | uint32_t(h[13]) << 8 | uint32_t(h[14]) << 16 | uint32_t(h[15]) << 24;
+    tcp::socket s(ioc);
+    s.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))));
+    const std::string upgrade = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + port +
+                                "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: "
+                                "dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    net::write(s, net::buffer(upgrade));
+    static thread_local std::vector<uint8_t> buf(1 << 20);
+    size_t have = 0, pos = 0;
+    auto fill = [&](size_t need) {  // buf[pos, pos + need) read in
+      if (need > buf.size()) throw std::runtime_error("frame header or text message too large");
+      if (pos + need > buf.size()) {
+        std::memmove(buf.data(), buf.data() + pos, have - pos);
+        have -= pos;
+        pos = 0;
       }
-      if (ws.got_binary() && r.to_base == 0) r.to_base = secs(t0, Clock::now());
-      if (ws.got_text() && beast::buffers_to_string(b.data()).find("\"done\"") != std::string::npos) break;
+      while (have - pos < need) have += s.read_some(net::buffer(buf.data() + have, buf.size() - have));
+    };
+    for (;;) {  // the 101 response
+      const auto* b = reinterpret_cast<const char*>(buf.data());
+      const std::string_view got(b, have);
+      if (const size_t end = got.find("\r\n\r\n"); end != std::string_view::npos) {
+        if (got.substr(0, 12) != "HTTP/1.1 101") throw std::runtime_error("upgrade refused");
+        pos = end + 4;
+        break;
+      }
+      fill(have - pos + 1);
     }
-    ws.close(websocket::close_code::normal);
+    for (bool done = false; !done;) {
+      fill(2);
+      const int op = buf[pos] & 0x0f;
+      uint64_t len = buf[pos + 1] & 0x7f;
+      size_t head = 2;
+      if (len == 126 || len == 127) {
+        head = len == 126 ? 4 : 10;
+        fill(head);
+        len = 0;
+        for (size_t k = 2; k < head; ++k) len = len << 8 | buf[pos + k];
+      }
+      pos += head;
+      // Look at what the protocol needs (a binary header, a small text or control message) and drop
+      // the rest of the payload unread into the buffer.
+      const size_t look = size_t(op == 2 ? std::min<uint64_t>(len, 16) : len);
+      fill(look);
+      const uint8_t* p = buf.data() + pos;
+      if (op == 2) {
+        if (r.to_base == 0) r.to_base = secs(t0, Clock::now());
+        if (look >= 16) r.records += uint32_t(p[12]) | uint32_t(p[13]) << 8 | uint32_t(p[14]) << 16 | uint32_t(p[15]) << 24;
+      } else if (op == 1) {
+        done = std::string_view(reinterpret_cast<const char*>(p), look).find("\"done\"") != std::string_view::npos;
+      } else if (op == 9 && look <= 125) {  // ping: pong with the same payload (masked with a zero key)
+        std::vector<uint8_t> pong = {0x8a, uint8_t(0x80 | look), 0, 0, 0, 0};
+        pong.insert(pong.end(), p, p + look);
+        net::write(s, net::buffer(pong));
+      } else if (op == 8) {
+        throw std::runtime_error("closed by the server");
+      }
+      pos += look;
+      uint64_t rest = len - look;
+      const size_t buffered = size_t(std::min<uint64_t>(rest, have - pos));
+      pos += buffered;
+      rest -= buffered;
+      if (rest > 0) {
+        have = pos = 0;
+        while (rest > 0) rest -= s.read_some(net::buffer(buf.data(), size_t(std::min<uint64_t>(rest, buf.size()))));
+      }
+      if (op == 1 || op == 2 || op == 0) r.bytes += len;
+    }
+    const uint8_t close[] = {0x88, 0x82, 0, 0, 0, 0, 0x03, 0xe8};  // 1000, masked with a zero key
+    net::write(s, net::buffer(close));
     r.ok = true;
   } catch (const std::exception&) {
   }
@@ -181,11 +241,37 @@ HttpLoad http_loop(const std::string& port, double seconds, const std::function<
     http::request<http::empty_body> req(http::verb::get, next_target(i), 11);
     req.set(http::field::host, "127.0.0.1");
     const auto r0 = Clock::now();
-    http::response_parser<http::string_body> p;
-    p.body_limit(1u << 30);
+    // The body is read in 64 KiB pieces and dropped (Beast's buffer_body): a client that collected
+    // megabytes into a string would measure its own copying, not the server.
+    http::response_parser<http::buffer_body> p;
+    p.body_limit(uint64_t(1) << 32);
     beast::error_code ec;
     http::write(s, req, ec);
-    if (!ec) http::read(s, b, p, ec);
+    if (!ec) http::read_header(s, b, p, ec);
+    uint64_t body = 0;
+    if (!ec && p.content_length() && !p.is_done()) {
+      // A known length (both servers send one): the body prefix already buffered, then the socket
+      // read straight into the sink, as curl or wrk would.
+      static thread_local std::vector<char> sink(1 << 20);
+      uint64_t remaining = *p.content_length();
+      const uint64_t buffered = std::min<uint64_t>(remaining, b.size());
+      b.consume(size_t(buffered));
+      remaining -= buffered;
+      body = buffered;
+      while (!ec && remaining > 0) {
+        const size_t got = s.read_some(net::buffer(sink.data(), size_t(std::min<uint64_t>(remaining, sink.size()))), ec);
+        remaining -= got;
+        body += got;
+      }
+    }
+    while (!ec && !p.is_done() && !p.content_length()) {
+      static thread_local char sink[65536];
+      p.get().body().data = sink;
+      p.get().body().size = sizeof sink;
+      http::read(s, b, p, ec);
+      if (ec == http::error::need_buffer) ec = {};
+      body += sizeof sink - p.get().body().size;
+    }
     if (ec) {
       l.errors++;
       break;
@@ -193,7 +279,7 @@ HttpLoad http_loop(const std::string& port, double seconds, const std::function<
     l.latency.push_back(secs(r0, Clock::now()));
     if (p.get().result_int() >= 400) l.errors++;
     l.requests++;
-    l.bytes += p.get().body().size();
+    l.bytes += body;
   }
   return l;
 }
