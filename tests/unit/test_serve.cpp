@@ -9,6 +9,7 @@
 #include "mesh_cache.hpp"
 #include "router.hpp"
 #include "static_files.hpp"
+#include "../support/temp_dir.hpp"
 
 using namespace lodglobe::serve;
 
@@ -91,8 +92,10 @@ TEST_CASE("byte ranges, ETags, Accept-Encoding", "[serve]") {
 
 TEST_CASE("static files: traversal refused, MIME types", "[serve]") {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / "lodglobe-static-test";
-  fs::remove_all(root);
+  // A fresh directory: a fixed name would collide with another run of the tests (the sanitizer
+  // build's, another checkout's) on the same machine.
+  const lodglobe::testing::TempDir tmp("static");
+  const fs::path root = tmp.path;
   fs::create_directories(root / "web" / "js");
   std::ofstream(root / "web" / "index.html") << "hi";
   std::ofstream(root / "web" / "js" / "a.mjs") << "x";
@@ -109,5 +112,4 @@ TEST_CASE("static files: traversal refused, MIME types", "[serve]") {
   CHECK(mime_type("a.MJS").substr(0, 15) == "text/javascript");
   CHECK(mime_type("index.html").substr(0, 9) == "text/html");
   CHECK(mime_type("noext") == "application/octet-stream");
-  fs::remove_all(root);
 }
