@@ -14,6 +14,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(LODGLOBE_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(LODGLOBE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(LODGLOBE_BENCH "Build the benchmarks in tests/bench" ON)
+# The libraries, the `lodglobe` executable and the unit tests only: no web/ (wasm refiner, browser
+# client), deploy/, integration, tool, fuzz or bench targets and tests. `make test`'s sanitizer build
+# (build-asan) uses it, so that its ctest runs exactly the unit tests.
+option(LODGLOBE_UNIT_TESTS_ONLY "Configure only the libraries and the unit tests" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -23,9 +27,17 @@ endif()
 add_library(lodglobe_warnings INTERFACE)
 target_compile_options(lodglobe_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
   -Wno-deprecated-copy $<$<BOOL:${LODGLOBE_WERROR}>:-Werror>)
+# -fno-sanitize-recover=all: every report aborts the process (UBSan's would otherwise only print),
+# so that a test with a finding fails. float-cast-overflow (a double out of an integer's range
+# converted to it: undefined) is in Clang's -fsanitize=undefined but not GCC's. The optimisation
+# level comes from the build type; `make test` configures its sanitizer build with -O1 and no debug
+# info (see the Makefile).
 if(LODGLOBE_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
+  # GCC's -Wmaybe-uninitialized misfires on instrumented code (here: OpenMesh's PropertyT::push_back
+  # copying a default-constructed VectorT, via libstdc++); the Release build keeps the warning.
+  target_compile_options(lodglobe_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 
 find_package(Eigen3 REQUIRED NO_MODULE)
@@ -41,5 +53,7 @@ enable_testing()
 add_subdirectory(codec)
 add_subdirectory(server)
 add_subdirectory(tests)
-add_subdirectory(web)
-add_subdirectory(deploy)
+if(NOT LODGLOBE_UNIT_TESTS_ONLY)
+  add_subdirectory(web)
+  add_subdirectory(deploy)
+endif()

@@ -1,7 +1,9 @@
 # lodglobe — the two commands of the README, plus the pieces they are made of.
 #   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it (prints the URL)
 #   make test   install dependencies (apt, and npm for the glTF validator), build, run every test
+#               (then the unit tests again under ASan + UBSan: make test-asan)
 BUILD    ?= build
+ASAN_BUILD ?= $(BUILD)-asan
 JOBS     ?= $(shell nproc)
 CMAKE_FLAGS ?=
 ETOPO    ?= /usr/share/ferret-vis/data/etopo5.cdf
@@ -9,7 +11,7 @@ DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 WERROR   := $(if $(CI),ON,OFF)
 
-.PHONY: all deps npm-deps configure build test demo bench clean
+.PHONY: all deps npm-deps configure build test configure-asan test-asan demo bench clean
 
 all: build
 
@@ -31,6 +33,29 @@ build: configure
 
 test: build npm-deps
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
+	@$(MAKE) --no-print-directory test-asan
+
+# test-asan: the unit tests (only them) again, built with ASan + UBSan in $(ASAN_BUILD).
+#   LODGLOBE_SANITIZE; build type None with -O1 and no debug info (compile time: reports still name
+#   the functions, UBSan's the file and line); LODGLOBE_UNIT_TESTS_ONLY (no web/deploy/fuzz/bench/
+#   integration targets or tests, so this ctest runs exactly the unit tests); only the
+#   lodglobe_unit_tests target (not the server's Beast translation unit, which no unit test links).
+#   Every sanitizer report (ASan, UBSan, a leak at exit) aborts that test with a non-zero status.
+#   LODGLOBE_TEST_SMALL=1: the one unit test that takes minutes under the sanitizers runs at a
+#   smaller size (tests/support/test_size.hpp).
+# A separate step after the main ctest, not a ctest test of the main build: it is a second configure
+# and compile, which inside `ctest -j` would compete for the cores with the other tests and count
+# its compile time against a test timeout. Cold (empty ccache) it adds ~9 min; warm ~1 min.
+$(ASAN_BUILD)/build.ninja:
+	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -DNDEBUG" \
+	  -DLODGLOBE_SANITIZE=ON -DLODGLOBE_UNIT_TESTS_ONLY=ON -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)
+
+configure-asan: deps $(ASAN_BUILD)/build.ninja
+
+test-asan: configure-asan
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target lodglobe_unit_tests
+	cd $(ASAN_BUILD) && ASAN_OPTIONS=halt_on_error=1:detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+	  LODGLOBE_TEST_SMALL=1 ctest --output-on-failure --no-tests=error -j $(JOBS) --timeout 1500
 
 # The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take
 # at once. Rebuilt only when missing or unreadable (e.g. an older format): delete it to rebuild.
@@ -54,4 +79,4 @@ bench: build
 	bash tests/bench/run-all.sh $(BUILD)
 
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD)

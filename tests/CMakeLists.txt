@@ -19,6 +19,9 @@ add_executable(lodglobe_unit_tests
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_http lodglobe_codec Catch2::Catch2 lodglobe_warnings)
 target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
+if(LODGLOBE_UNIT_TESTS_ONLY)
+  return()
+endif()
 
 # The command line end to end on the real ETOPO data.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:lodglobe>)

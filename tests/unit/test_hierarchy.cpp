@@ -9,6 +9,7 @@
 #include "lodglobe/mesh_check.hpp"
 #include "lodglobe/refiner.hpp"
 #include "../support/small_meshes.hpp"
+#include "../support/test_size.hpp"
 
 using namespace lodglobe;
 
@@ -69,7 +70,10 @@ TEST_CASE("planar hierarchy: all the way down and back up is exact, every mesh v
 }
 
 TEST_CASE("sphere hierarchy: exact reconstruction, Euler characteristic 2 throughout") {
-  const ScalarMesh mesh = test_sphere(4);  // 2562 vertices
+  // 2562 vertices: ~17 s in Release, ~3 min under the sanitizers, where level 3 (642) is used.
+  const int level = testing::small_test_sizes() ? 3 : 4;
+  INFO("icosphere level " << level);
+  const ScalarMesh mesh = test_sphere(level);
   for (CostKind cost : {CostKind::paper, CostKind::detail, CostKind::l2}) {
     BuildOptions opt;
     opt.cost = cost;
