@@ -21,7 +21,9 @@ option(LODGLOBE_UNIT_TESTS_ONLY "Configure only the libraries and the unit tests
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  # base_dir: paths under the source tree are hashed relative to it, so a clone in another directory
+  # (CI's fresh clone, a worktree) hits the objects another clone compiled.
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${CCACHE_PROGRAM})
 endif()
 
 add_library(lodglobe_warnings INTERFACE)
