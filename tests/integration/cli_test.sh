@@ -4,14 +4,7 @@
 set -uo pipefail
 LODGLOBE="$1"
 DATA=/usr/share/ferret-vis/data
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
-failures=0
-pass=0
-check() {  # check NAME CONDITION...
-  local name="$1"; shift
-  if "$@"; then pass=$((pass + 1)); else echo "FAIL: $name"; failures=$((failures + 1)); fi
-}
+source "$(dirname "${BASH_SOURCE[0]}")/checks.sh"
 expect_exit2() {  # expect_exit2 NAME PATTERN ARGS...: exit 2 and one stderr line matching PATTERN
   local name="$1" pattern="$2"; shift 2
   "$LODGLOBE" "$@" >"$WORK/out" 2>"$WORK/err"

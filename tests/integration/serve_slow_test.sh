@@ -20,19 +20,8 @@ SLOW=40        # slow sessions
 TRICKLE=10     # of which this many read 256 B every 100 ms; the others read nothing
 BOUND_KIB=256  # the bound per session
 HOST=127.0.0.1
-WORK="$(mktemp -d)"
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null; done
-  rm -rf "$WORK"
-}
-trap cleanup EXIT
-failures=0
-pass=0
-check() {  # check NAME CONDITION...
-  local name="$1"; shift
-  if "$@"; then pass=$((pass + 1)); echo "  ok: $name"; else echo "FAIL: $name"; failures=$((failures + 1)); fi
-}
+CHECK_VERBOSE=1
+source "$(dirname "${BASH_SOURCE[0]}")/checks.sh"
 finish() {
   echo "serve slow readers: $pass passed, $failures failed"
   [ "$failures" -eq 0 ]

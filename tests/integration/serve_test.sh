@@ -7,19 +7,7 @@ set -uo pipefail
 LODGLOBE="$1"
 CLIENT="$2"
 DATA=/usr/share/ferret-vis/data
-WORK="$(mktemp -d)"
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null; done
-  rm -rf "$WORK"
-}
-trap cleanup EXIT
-failures=0
-pass=0
-check() {  # check NAME CONDITION...
-  local name="$1"; shift
-  if "$@"; then pass=$((pass + 1)); else echo "FAIL: $name"; failures=$((failures + 1)); fi
-}
+source "$(dirname "${BASH_SOURCE[0]}")/checks.sh"
 # get URL [curl args...]: body in $WORK/body, headers in $WORK/headers, status in $code
 get() {
   local url="$1"; shift
