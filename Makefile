@@ -46,11 +46,11 @@ test: build npm-deps
 # A separate step after the main ctest, not a ctest test of the main build: it is a second configure
 # and compile, which inside `ctest -j` would compete for the cores with the other tests and count
 # its compile time against a test timeout. Cold (empty ccache) it adds ~9 min; warm ~1 min.
-$(ASAN_BUILD)/build.ninja:
+# Configured every time (a few seconds when nothing changed): a $(ASAN_BUILD) left by an older
+# setup must not keep other options (it would run every test, not the unit tests).
+configure-asan: deps
 	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -DNDEBUG" \
-	  -DLODGLOBE_SANITIZE=ON -DLODGLOBE_UNIT_TESTS_ONLY=ON -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS)
-
-configure-asan: deps $(ASAN_BUILD)/build.ninja
+	  -DLODGLOBE_SANITIZE=ON -DLODGLOBE_UNIT_TESTS_ONLY=ON -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS) >/dev/null
 
 test-asan: configure-asan
 	cmake --build $(ASAN_BUILD) -j $(JOBS) --target lodglobe_unit_tests

@@ -48,6 +48,11 @@ const frames = await page.evaluate(([from, to]) => {
   return f.slice(1).map((t, i) => t - f[i]);
 }, [base.timings.baseShownMs, done.timings.completeMs]);
 const sorted = [...frames].sort((a, b) => a - b);
+// The longest frames with when they ended (ms since navigation), to set beside the buffer growths.
+const longFrames = await page.evaluate(([from, to]) => {
+  const f = window.__frames.filter((t) => t >= from && t <= to);
+  return f.slice(1).map((t, i) => [Math.round(t), Math.round(t - f[i])]).sort((a, b) => b[1] - a[1]).slice(0, 5);
+}, [base.timings.baseShownMs, done.timings.completeMs]);
 const pct = (p) => sorted[Math.min(sorted.length - 1, Math.floor(p * sorted.length))] ?? 0;
 const records = info.n - info.m;
 const refineS = (done.timings.completeMs - base.timings.baseShownMs) / 1000;
@@ -82,6 +87,7 @@ console.log(`    worker: started ${at(w.workerStarted)}, wasm ${at(w.wasmLoaded)
 console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
 console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
 console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
+console.log(`    longest frames [end, ms]: ${JSON.stringify(longFrames)}; GPU buffer growths [at, vertices, slots]: ${JSON.stringify(done.growths ?? [])}; complete at ${Math.round(fig.complete_ms)}`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);
 const csv = path.join(out, 'bench_web.csv');
 fs.writeFileSync(csv, `${Object.keys(fig).join(',')}\n${Object.values(fig).map((v) => (typeof v === 'number' ? +v.toFixed(3) : v)).join(',')}\n`);

@@ -305,6 +305,7 @@ window.lodglobe = {
       },
       framesRendered: app.view?.framesRendered ?? 0,
       firstRenders: app.view?.firstRenders ?? [],
+      growths: app.view?.growths ?? [],
     };
   },
   countColouredPixels: () => app.view?.countColouredPixels() ?? { coloured: 0, total: 0 },

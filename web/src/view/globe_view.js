@@ -28,6 +28,7 @@ export class GlobeView {
     this.frameTimes = [];
     this.framesRendered = 0;
     this.firstRenders = [];
+    this.growths = [];
     this.dirty = true;      // the view changed (camera, settings): draw on the next frame
     this.dataDirty = false; // new records: draw when the throttle allows
     this.lastDataRender = 0;
@@ -124,7 +125,10 @@ export class GlobeView {
   reserve(vertices, slots) {
     if (vertices <= this.vcap && slots <= this.scap) return this.mesh.geometry;
     const vcap = vertices > this.vcap ? Math.max(vertices, Math.min(this.n, 2 * this.vcap)) : this.vcap;
-    const scap = slots > this.scap ? Math.max(slots, 2 * this.scap) : this.scap;
+    // A closed surface never needs more than 2n face slots (plus the few freed ones in flight):
+    // doubling past that would upload tens of MB for nothing at the last growth.
+    const slotCap = Math.max(slots, 2 * this.n + SLOT_SLACK);
+    const scap = slots > this.scap ? Math.min(slotCap, Math.max(slots, 2 * this.scap)) : this.scap;
     const grown = (Type, size, old) => {
       const a = new Type(size);
       if (old) a.set(old.array.subarray(0, Math.min(size, old.array.length)));
@@ -151,6 +155,7 @@ export class GlobeView {
     }
     this.vcap = vcap;
     this.scap = scap;
+    this.growths.push([Math.round(performance.now()), vcap, scap]);  // for bench_web: when, to what
     return g;
   }
 
