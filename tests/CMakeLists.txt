@@ -17,7 +17,6 @@ add_executable(lodglobe_unit_tests
 )
 # lodglobe_http, not lodglobe_serve: the unit tests need no sockets, hence no Beast (server/CMakeLists.txt).
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_http lodglobe_codec Catch2::Catch2 lodglobe_warnings)
-target_compile_definitions(lodglobe_unit_tests PRIVATE LODGLOBE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
 if(LODGLOBE_UNIT_TESTS_ONLY)
   return()
