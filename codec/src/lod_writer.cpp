@@ -31,15 +31,14 @@ bool float_can_hold(const PositionGrid& g) {
 
 PositionGrid stream_grid(Domain domain, std::span<const Vec3> positions, int bits) {
   if (bits < 8 || bits > 24) throw InputError("--position-bits must be in 8..24 (got " + std::to_string(bits) + ")");
-  auto make = [&](int b) { return domain == Domain::sphere ? PositionGrid::for_sphere(b) : PositionGrid::for_positions(positions, b); };
-  const PositionGrid g = make(bits);
-  if (!float_can_hold(g)) {
-    int most = bits;
-    while (most > 8 && !float_can_hold(make(most))) --most;
-    throw InputError("--position-bits " + std::to_string(bits) + " is finer than the float positions Draco decodes can hold for this mesh" +
-                     (float_can_hold(make(most)) ? " (at most " + std::to_string(most) + " here)" : std::string(" (its coordinates are too far from 0 for their extent: translate it)")));
-  }
-  return g;
+  const PositionGrid g = domain == Domain::sphere ? PositionGrid::for_sphere(bits) : PositionGrid::for_positions(positions, bits);
+  if (float_can_hold(g)) return g;
+  // The same origin and range hold fewer bits: the largest that works, if any, for the message.
+  PositionGrid fewer = g;
+  while (fewer.bits > 8 && !float_can_hold(fewer)) --fewer.bits;
+  throw InputError("--position-bits " + std::to_string(bits) + " is finer than the float positions Draco decodes can hold for this mesh" +
+                   (float_can_hold(fewer) ? " (at most " + std::to_string(fewer.bits) + " here)"
+                                          : std::string(" (its coordinates are too far from 0 for their extent: translate it)")));
 }
 
 EncodedBase draco_base_encoder(const ScalarMesh& base, const std::vector<int32_t>& values, const PositionGrid& grid) {

@@ -36,6 +36,7 @@
 #include <string_view>
 #include <thread>
 
+#include "../support/ws_frame.hpp"
 #include "lodglobe/lod_file.hpp"
 
 namespace beast = boost::beast;
@@ -161,16 +162,11 @@ WsResult stream_once(const std::string& port, const std::string& target) {
     }
     for (bool done = false; !done;) {
       fill(2);
-      const int op = buf[pos] & 0x0f;
-      uint64_t len = buf[pos + 1] & 0x7f;
-      size_t head = 2;
-      if (len == 126 || len == 127) {
-        head = len == 126 ? 4 : 10;
-        fill(head);
-        len = 0;
-        for (size_t k = 2; k < head; ++k) len = len << 8 | buf[pos + k];
-      }
-      pos += head;
+      fill(lodglobe::testing::ws_frame_header_size(buf[pos + 1]));
+      const lodglobe::testing::WsFrameHeader h = lodglobe::testing::read_ws_frame_header(buf.data() + pos);
+      const int op = h.opcode;
+      const uint64_t len = h.payload;
+      pos += h.size;
       // Look at what the protocol needs (a binary header, a small text or control message) and drop
       // the rest of the payload unread into the buffer.
       const size_t look = size_t(op == 2 ? std::min<uint64_t>(len, 16) : len);
@@ -241,36 +237,28 @@ HttpLoad http_loop(const std::string& port, double seconds, const std::function<
     http::request<http::empty_body> req(http::verb::get, next_target(i), 11);
     req.set(http::field::host, "127.0.0.1");
     const auto r0 = Clock::now();
-    // The body is read in 64 KiB pieces and dropped (Beast's buffer_body): a client that collected
-    // megabytes into a string would measure its own copying, not the server.
+    // The head through Beast; the body straight off the socket into a scratch buffer and dropped,
+    // as curl or wrk would: a client that collected megabytes into a string would measure its own
+    // copying, not the server. Both servers send a Content-Length.
     http::response_parser<http::buffer_body> p;
     p.body_limit(uint64_t(1) << 32);
     beast::error_code ec;
     http::write(s, req, ec);
     if (!ec) http::read_header(s, b, p, ec);
-    uint64_t body = 0;
-    if (!ec && p.content_length() && !p.is_done()) {
-      // A known length (both servers send one): the body prefix already buffered, then the socket
-      // read straight into the sink, as curl or wrk would.
-      static thread_local std::vector<char> sink(1 << 20);
-      uint64_t remaining = *p.content_length();
-      const uint64_t buffered = std::min<uint64_t>(remaining, b.size());
-      b.consume(size_t(buffered));
-      remaining -= buffered;
-      body = buffered;
-      while (!ec && remaining > 0) {
-        const size_t got = s.read_some(net::buffer(sink.data(), size_t(std::min<uint64_t>(remaining, sink.size()))), ec);
-        remaining -= got;
-        body += got;
-      }
+    if (!ec && !p.is_done() && !p.content_length()) {
+      l.errors++;  // chunked or close-delimited: not what either server sends
+      break;
     }
-    while (!ec && !p.is_done() && !p.content_length()) {
-      static thread_local char sink[65536];
-      p.get().body().data = sink;
-      p.get().body().size = sizeof sink;
-      http::read(s, b, p, ec);
-      if (ec == http::error::need_buffer) ec = {};
-      body += sizeof sink - p.get().body().size;
+    uint64_t remaining = ec || p.is_done() ? 0 : *p.content_length();
+    const uint64_t buffered = std::min<uint64_t>(remaining, b.size());
+    b.consume(size_t(buffered));
+    remaining -= buffered;
+    uint64_t body = buffered;
+    static thread_local std::vector<char> sink(1 << 20);
+    while (!ec && remaining > 0) {
+      const size_t got = s.read_some(net::buffer(sink.data(), size_t(std::min<uint64_t>(remaining, sink.size()))), ec);
+      remaining -= got;
+      body += got;
     }
     if (ec) {
       l.errors++;

@@ -43,16 +43,13 @@ await page.goto(`${server.url}/?dataset=${id}`);
 const base = await waitFor('the base mesh', async () => { const s = await state(); return s.timings.baseShownMs && s; }, 60000, 20);
 const done = await waitFor('the refined globe', async () => { const s = await state(); return s.worker?.complete && s; }, 600000, 200);
 const wallS = (Date.now() - t0) / 1000;
-const frames = await page.evaluate(([from, to]) => {
-  const f = window.__frames.filter((t) => t >= from && t <= to);
-  return f.slice(1).map((t, i) => t - f[i]);
-}, [base.timings.baseShownMs, done.timings.completeMs]);
+// The animation-frame timestamps while refining; the intervals between them are the frame times.
+const stamps = await page.evaluate(([from, to]) => window.__frames.filter((t) => t >= from && t <= to),
+  [base.timings.baseShownMs, done.timings.completeMs]);
+const frames = stamps.slice(1).map((t, i) => t - stamps[i]);
 const sorted = [...frames].sort((a, b) => a - b);
 // The longest frames with when they ended (ms since navigation), to set beside the buffer growths.
-const longFrames = await page.evaluate(([from, to]) => {
-  const f = window.__frames.filter((t) => t >= from && t <= to);
-  return f.slice(1).map((t, i) => [Math.round(t), Math.round(t - f[i])]).sort((a, b) => b[1] - a[1]).slice(0, 5);
-}, [base.timings.baseShownMs, done.timings.completeMs]);
+const longFrames = frames.map((d, i) => [Math.round(stamps[i + 1]), Math.round(d)]).sort((a, b) => b[1] - a[1]).slice(0, 5);
 const pct = (p) => sorted[Math.min(sorted.length - 1, Math.floor(p * sorted.length))] ?? 0;
 const records = info.n - info.m;
 const refineS = (done.timings.completeMs - base.timings.baseShownMs) / 1000;

@@ -37,6 +37,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "../support/ws_frame.hpp"
 #include "lodglobe/lod_dataset.hpp"
 
 namespace beast = boost::beast;
@@ -478,22 +479,18 @@ void slow_parse(SlowStream& s, const LodFile& f) {
   while (s.error.empty() && !s.closed) {
     const size_t avail = s.buf.size() - at;
     if (avail < 2) break;
-    const uint8_t b0 = uint8_t(s.buf[at]), b1 = uint8_t(s.buf[at + 1]);
-    uint64_t len = b1 & 0x7f;
-    size_t head = 2;
-    if (b1 & 0x80) {
+    const auto* bytes = reinterpret_cast<const uint8_t*>(s.buf.data() + at);
+    if (avail < testing::ws_frame_header_size(bytes[1])) break;
+    const testing::WsFrameHeader h = testing::read_ws_frame_header(bytes);
+    if (h.masked) {
       s.fail("masked frame from the server");
       break;
     }
-    if (len >= 126) {
-      head = len == 126 ? 4 : 10;
-      if (avail < head) break;
-      len = 0;
-      for (size_t i = 2; i < head; ++i) len = len << 8 | uint8_t(s.buf[at + i]);
-    }
+    const size_t head = h.size;
+    const uint64_t len = h.payload;
     if (avail < head + len) break;
-    const uint8_t op = b0 & 0x0f;
-    const bool fin = b0 & 0x80;
+    const uint8_t op = h.opcode;
+    const bool fin = h.fin;
     const char* payload = s.buf.data() + at + head;
     at += head + size_t(len);
     if (op == 0x9) {  // ping

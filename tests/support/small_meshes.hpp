@@ -4,8 +4,10 @@
 #include <cstdint>
 #include <functional>
 #include <random>
+#include <type_traits>
 #include <vector>
 
+#include "lodglobe/icosphere.hpp"
 #include "lodglobe/mesh.hpp"
 
 namespace lodglobe::testing {
@@ -13,6 +15,17 @@ namespace lodglobe::testing {
 // Portable uniform in [0, 1) from a 64-bit engine (std::uniform_real_distribution is not
 // specified bit-for-bit across standard libraries).
 inline double uniform01(std::mt19937_64& rng) { return double(rng() >> 11) * 0x1.0p-53; }
+
+// The level-L icosphere with values f(p), or f(p, i) for the i-th vertex at p.
+template <class F>
+ScalarMesh icosphere_with(int level, F f) {
+  ScalarMesh m = make_icosphere(level);
+  for (size_t i = 0; i < m.positions.size(); ++i) {
+    if constexpr (std::is_invocable_v<F, const Vec3&>) m.values[i] = f(m.positions[i]);
+    else m.values[i] = f(m.positions[i], i);
+  }
+  return m;
+}
 
 // An nx x ny grid on [0,1]^2, interior vertices jittered by up to `jitter` cells (boundary
 // vertices stay on the boundary), each cell split along alternating diagonals, values f(x, y).

@@ -15,13 +15,8 @@ using namespace lodglobe;
 
 namespace {
 
-ScalarMesh globe(int level) {
-  ScalarMesh m = make_icosphere(level);
-  for (size_t i = 0; i < m.positions.size(); ++i) {
-    const Vec3& p = m.positions[i];
-    m.values[i] = 5000 * std::sin(4 * p[0]) * std::cos(3 * p[1]) - 2000 * p[2];  // metres, land and sea
-  }
-  return m;
+ScalarMesh globe(int level) {  // metres, land and sea
+  return testing::icosphere_with(level, [](const Vec3& p) { return 5000 * std::sin(4 * p[0]) * std::cos(3 * p[1]) - 2000 * p[2]; });
 }
 
 void write(const std::string& dir, const std::string& name, const ScalarMesh& m, MeshFormat f) {

@@ -27,12 +27,9 @@ namespace {
 
 // An icosphere with a field of both signs (an "elevation" in metres).
 ScalarMesh globe(int level) {
-  ScalarMesh m = make_icosphere(level);
-  for (size_t i = 0; i < m.positions.size(); ++i) {
-    const Vec3& p = m.positions[i];
-    m.values[i] = 4000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) - 1500 * p[2] + 0.123456789 * double(i);
-  }
-  return m;
+  return testing::icosphere_with(level, [](const Vec3& p, size_t i) {
+    return 4000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) - 1500 * p[2] + 0.123456789 * double(i);
+  });
 }
 
 // Oriented triangle with its smallest index first (a rotation, so orientation is kept).

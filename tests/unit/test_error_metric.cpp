@@ -25,11 +25,7 @@ double smooth(double x, double y) { return 40 * std::exp(-6 * ((x - .3) * (x - .
 
 double sphere_field(const Vec3& p) { return 2000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 900 * p[2] + 300 * std::sin(9 * p[0] * p[1]) + 50; }
 
-ScalarMesh sphere_with(int level, const std::function<double(const Vec3&)>& f) {
-  ScalarMesh m = make_icosphere(level);
-  for (size_t i = 0; i < m.positions.size(); ++i) m.values[i] = f(m.positions[i]);
-  return m;
-}
+using testing::icosphere_with;
 
 }  // namespace
 
@@ -41,7 +37,7 @@ TEST_CASE("error metric: identical meshes give zero") {
   CHECK(st.fallbacks == 0);
   CHECK(st.outside == 0);
 
-  const ScalarMesh sphere = sphere_with(4, sphere_field);
+  const ScalarMesh sphere = icosphere_with(4, sphere_field);
   CHECK(relative_l2_error(sphere, sphere) <= 1e-13);
 }
 
@@ -150,21 +146,21 @@ TEST_CASE("error metric: an offset field gives |c| sqrt(area) / ||F||") {
 
 TEST_CASE("error metric: sphere, nested icospheres") {
   // Constant field: every approximation reproduces it, whatever the chords.
-  const ScalarMesh fine = sphere_with(4, [](const Vec3&) { return 7.0; });
-  const ScalarMesh coarse = sphere_with(2, [](const Vec3&) { return 7.0; });
+  const ScalarMesh fine = icosphere_with(4, [](const Vec3&) { return 7.0; });
+  const ScalarMesh coarse = icosphere_with(2, [](const Vec3&) { return 7.0; });
   ErrorStats st;
   CHECK(L2ErrorMeter(fine).relative_error(coarse, &st) <= 1e-13);
   CHECK(st.fallbacks == 0);
   CHECK(st.outside == 0);
   // ||1|| = sqrt(chord area), a little under sqrt(4 pi).
-  const L2ErrorMeter ones(sphere_with(4, [](const Vec3&) { return 1.0; }));
+  const L2ErrorMeter ones(icosphere_with(4, [](const Vec3&) { return 1.0; }));
   CHECK(ones.reference_norm() == Approx(std::sqrt(ones.area())).epsilon(1e-13));
   CHECK(ones.area() < 4 * M_PI);
   CHECK(ones.area() > 0.99 * 4 * M_PI);
 
   // A smooth field: the default rule agrees with a 64x finer one, and the error is what one
   // expects of a level-2 interpolant (a few percent).
-  const ScalarMesh f5 = sphere_with(5, sphere_field), f2 = sphere_with(2, sphere_field);
+  const ScalarMesh f5 = icosphere_with(5, sphere_field), f2 = icosphere_with(2, sphere_field);
   const double e1 = relative_l2_error(f5, f2), e3 = relative_l2_error(f5, f2, ErrorOptions{3});
   CHECK(e1 == Approx(e3).epsilon(1e-4));
   CHECK(e1 > 0.01);
@@ -176,7 +172,7 @@ TEST_CASE("error metric: bad input is refused") {
   ScalarMesh zero = m;
   std::fill(zero.values.begin(), zero.values.end(), 0.0);
   CHECK_THROWS_AS(L2ErrorMeter(zero), InputError);
-  const ScalarMesh s = sphere_with(1, sphere_field);
+  const ScalarMesh s = icosphere_with(1, sphere_field);
   CHECK_THROWS_AS(relative_l2_error(m, s), InputError);
   ScalarMesh short_values = m;
   short_values.values.pop_back();

@@ -17,12 +17,9 @@ namespace {
 
 // A smooth field with a "coastline" on the unit sphere.
 ScalarMesh test_sphere(int level) {
-  ScalarMesh m = make_icosphere(level);
-  for (size_t i = 0; i < m.positions.size(); ++i) {
-    const auto& p = m.positions[i];
-    m.values[i] = 3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 1500 * p[2] - 400 + 200 * std::sin(17 * p[0] * p[1]);
-  }
-  return m;
+  return testing::icosphere_with(level, [](const Vec3& p) {
+    return 3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 1500 * p[2] - 400 + 200 * std::sin(17 * p[0] * p[1]);
+  });
 }
 
 double range_of(const std::vector<double>& v) {

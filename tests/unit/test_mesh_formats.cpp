@@ -22,12 +22,10 @@ using nlohmann::json;
 namespace {
 
 ScalarMesh globe(int level, double radius = kEarthRadius) {
-  ScalarMesh m = make_icosphere(level);
+  ScalarMesh m = testing::icosphere_with(level, [](const Vec3& p, size_t i) {
+    return 5000 * std::sin(4 * p[0]) * std::cos(3 * p[1]) - 2000 * p[2] + 1e-9 * double(i);
+  });
   m.radius = radius;
-  for (size_t i = 0; i < m.positions.size(); ++i) {
-    const Vec3& p = m.positions[i];
-    m.values[i] = 5000 * std::sin(4 * p[0]) * std::cos(3 * p[1]) - 2000 * p[2] + 1e-9 * double(i);
-  }
   return m;
 }
 

@@ -59,10 +59,7 @@ StreamDecoder base_decoder(const Built& b) {
 }
 
 ScalarMesh icosphere_field(int level) {
-  ScalarMesh m = make_icosphere(level);
-  m.values.clear();
-  for (const Vec3& p : m.positions) m.values.push_back(std::round(3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 800 * p[2]));
-  return m;
+  return testing::icosphere_with(level, [](const Vec3& p) { return std::round(3000 * std::sin(3 * p[0]) * std::cos(2 * p[1]) + 800 * p[2]); });
 }
 
 }  // namespace

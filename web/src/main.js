@@ -204,7 +204,6 @@ async function start() {
       app.view.applyUpdate(u);
       if (!app.firstUpdateAt) {
         app.firstUpdateAt = performance.now();
-        app.marks.firstUpdateMs = app.firstUpdateAt;
         // The base is on screen once the frame after this update has been drawn.
         app.view.afterNextRender = () => { app.baseShownAt = performance.now(); };
       }
@@ -300,7 +299,8 @@ window.lodglobe = {
       fatal: app.fatal,
       // Milliseconds since navigation started (performance.now()'s origin).
       timings: {
-        baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt, ...app.marks,
+        baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt, firstUpdateMs: app.firstUpdateAt,
+        ...app.marks,
         worker: Object.fromEntries(Object.entries(worker?.marks ?? {}).map(([k, t]) => [k, t - performance.timeOrigin])),
       },
       framesRendered: app.view?.framesRendered ?? 0,
