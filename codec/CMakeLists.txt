@@ -7,6 +7,9 @@ add_library(lodglobe_core STATIC
   src/position_grid.cpp
   src/stream.cpp
   src/lod_file.cpp
+  src/icosphere.cpp
+  src/sphere_lattice.cpp
+  src/lattice_locator.cpp
 )
 target_include_directories(lodglobe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lodglobe_warnings)
@@ -21,7 +24,6 @@ add_library(lodglobe_codec STATIC
   src/builder.cpp
   src/mesh_check.cpp
   src/error_metric.cpp
-  src/icosphere.cpp
   src/grid_netcdf.cpp
   src/planar_random.cpp
   src/ply.cpp

@@ -12,6 +12,7 @@
 #include "lodglobe/lod_writer.hpp"
 #include "lodglobe/mesh_check.hpp"
 #include "lodglobe/icosphere.hpp"
+#include "lodglobe/sphere_lattice.hpp"
 #include "lodglobe/planar.hpp"
 #include "lodglobe/ply.hpp"
 
@@ -148,6 +149,8 @@ int run_build(const BuildArgs& a) {
   if (a.value_step < 0) throw InputError("--value-step must be positive");
   wo.stream.value_step = a.value_step;
   wo.curve_points = a.curve_points;
+  // Icosphere samples are lattice points: records then name them by rank (FORMAT.md).
+  if (a.icosphere >= 0 && LatticePoints::grid_supported(pgrid)) wo.stream.lattice_level = a.icosphere;
   const auto te = std::chrono::steady_clock::now();
   if (tty)
     wo.stream.progress = [te](uint64_t done, uint64_t total) {

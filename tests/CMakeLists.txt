@@ -11,6 +11,7 @@ add_executable(lodglobe_unit_tests
   unit/test_error_metric.cpp
   unit/test_serve.cpp
   unit/test_stream.cpp
+  unit/test_sphere_lattice.cpp
   unit/test_lod_file.cpp
   unit/test_draco_io.cpp
   unit/test_mesh_formats.cpp

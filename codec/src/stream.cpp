@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "lattice_locator.hpp"
+#include "lodglobe/icosphere.hpp"
 #include "range_coder.hpp"
 
 namespace lodglobe {
@@ -12,7 +14,7 @@ namespace lodglobe {
 // Parameters
 
 nlohmann::json StreamParams::to_json() const {
-  return {{"domain", to_string(domain)},
+  nlohmann::json j = {{"domain", to_string(domain)},
           {"k", k},
           {"n", n},
           {"m", m},
@@ -21,6 +23,8 @@ nlohmann::json StreamParams::to_json() const {
           {"value_step", value_step},
           {"integer_values", integer_values},
           {"final_step", final_step}};
+  if (lattice_level >= 0) j["lattice"] = {{"icosphere", lattice_level}};
+  return j;
 }
 
 StreamParams StreamParams::from_json(const nlohmann::json& j) {
@@ -55,6 +59,16 @@ StreamParams StreamParams::from_json(const nlohmann::json& j) {
       if (!std::isfinite(o)) return fail("position grid origin is not finite");
     if (!(p.value_step > 0) || !std::isfinite(p.value_step) || !(p.final_step > 0) || !std::isfinite(p.final_step))
       return fail("value_step and final_step must be positive");
+    if (j.contains("lattice")) {
+      p.lattice_level = j.at("lattice").at("icosphere").get<int>();
+      if (p.lattice_level < 0 || p.lattice_level > kMaxIcosphereLevel)
+        return fail("lattice level " + std::to_string(p.lattice_level) + " is outside 0.." + std::to_string(kMaxIcosphereLevel));
+      if (p.domain != Domain::sphere || !LatticePoints::grid_supported(p.grid))
+        return fail("a lattice needs sphere data on the sphere's position grid (at most 21 bits)");
+      if (p.n != icosphere_vertex_count(p.lattice_level))
+        return fail("n = " + std::to_string(p.n) + " is not the vertex count of the level-" +
+                    std::to_string(p.lattice_level) + " lattice");
+    }
     return p;
   } catch (const nlohmann::json::exception& e) {
     return fail(std::string("missing or mistyped field (") + e.what() + ")");
@@ -84,6 +98,8 @@ struct RecordModels {
   rc::IntModel detail;
   // Drift corrections (FORMAT.md, "Drift control"): a flag per record, then per stencil vertex.
   rc::Bit any_correction;
+  // Lattice records: "the PI is the predicted cavity", "the seed is the face the point falls in".
+  rc::Bit predicted_pi, seed_located;
   rc::Bit corrected[2];  // context: the new vertex, another stencil vertex
   rc::IntModel correction;
 };
@@ -206,6 +222,29 @@ Vec3 predict_position(const Refiner& r, Domain domain, const std::vector<uint32_
   return c;
 }
 
+bool in_set(const std::vector<uint32_t>& set, uint32_t f) { return std::find(set.begin(), set.end(), f) != set.end(); }
+
+bool same_set(std::vector<uint32_t> a, std::vector<uint32_t> b) {
+  if (a.size() != b.size()) return false;
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  return a == b;
+}
+
+// The lattice beside a decoder's refiner, which holds stream vertices 0..N-1.
+std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, const Refiner& r) {
+  auto points = LatticePoints::get(p.lattice_level, p.grid);
+  auto locator = std::make_unique<LatticeLocator>(points, size_t(p.n));
+  for (uint32_t v = 0; v < r.vertex_count(); ++v) {
+    const int64_t id = r.alive(v) ? points->find(r.position(v)) : -1;
+    if (id < 0 || locator->presence().present(uint32_t(id)))
+      throw StreamError("vertex " + std::to_string(v) + " is not a point of the level-" +
+                        std::to_string(p.lattice_level) + " lattice (or repeats one)");
+    locator->add_vertex(v, uint32_t(id));
+  }
+  return locator;
+}
+
 int dominant_axis(const Vec3& p) {
   int a = 0;
   for (int i = 1; i < 3; ++i)
@@ -239,8 +278,9 @@ struct StreamDecoder::ChunkState {
   rc::Decoder dec;
   RecordModels models;
   uint64_t remaining = 0;  // records left in this chunk
-  std::vector<uint32_t> pi, ring;
+  std::vector<uint32_t> pi, ring, cavity;
   std::vector<RingTriangle> coarse;
+  uint32_t lattice_point = 0;
 };
 
 StreamDecoder::StreamDecoder(const StreamParams& params)
@@ -297,6 +337,10 @@ void StreamDecoder::restore(const ScalarMesh& mesh) {
   }
 }
 
+void StreamDecoder::ensure_lattice() {
+  if (params_.lattice_level >= 0 && !lattice_) lattice_ = make_locator(params_, *refiner_);
+}
+
 bool StreamDecoder::in_chunk() const { return chunk_ && (chunk_->remaining > 0 || chunk_->final_chunk); }
 
 void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
@@ -315,6 +359,7 @@ void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
     throw StreamError("chunk " + std::to_string(index) + " is not the next chunk (decoder at record " +
                       std::to_string(next) + ")");
   }
+  if (index < record_chunks) ensure_lattice();
   chunk_ = std::make_unique<ChunkState>();
   chunk_->index = index;
   chunk_->final_chunk = index == record_chunks;
@@ -350,44 +395,82 @@ size_t StreamDecoder::step(size_t max_records) {
     auto fail = [&](const std::string& what) -> void {
       throw StreamError("chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what);
     };
-    // Connectivity: the seed face, then the PI's depth-first walk.
-    const uint32_t slots = uint32_t(r.face_slots());
-    const uint32_t seed = rc::decode_uniform(c.dec, slots);
-    if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
-    const bool ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
-      return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
-    });
-    if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
-    if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
-    // Position.
-    const Vec3 predicted = predict_position(r, params_.domain, c.ring);
-    const std::array<int32_t, 3> qp = grid.quantize(predicted);
-    std::array<int32_t, 3> q{};
-    const int axis = params_.domain == Domain::sphere ? dominant_axis(predicted) : 2;
-    bool pos_ok = true;
-    for (int i = 0; i < 3; ++i)
-      if (i != axis) {
-        int32_t d;
-        pos_ok &= c.models.position_free.decode(c.dec, d);
-        q[i] = int32_t(int64_t(qp[i]) + d);
+    Vec3 position;
+    if (lattice_) {
+      // Lattice: the point's rank among the absent points, then the PI (FORMAT.md).
+      LatticeLocator& lat = *lattice_;
+      const uint32_t absent = lat.presence().absent_count();
+      if (absent == 0) fail("every lattice point is already present");
+      const uint32_t rank = rc::decode_uniform(c.dec, absent);
+      if (rank >= absent || c.dec.overrun()) fail("the position rank is out of range");
+      const uint32_t x = lat.presence().absent_select(rank);
+      const int located = lat.locate(r, x);
+      bool walked = false, ok = true;
+      if (located >= 0 && lat.cavity(r, x, uint32_t(located), kMaxPiTriangles, c.cavity) &&
+          c.dec.bit(c.models.predicted_pi)) {
+        ok = walk_pi(r, uint32_t(located), c.pi, [&](uint32_t g, size_t, int) { return in_set(c.cavity, g); }) &&
+             c.pi.size() == c.cavity.size();
+        walked = true;
       }
-    {
-      const int32_t implied = params_.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
-      int32_t d;
-      pos_ok &= c.models.position_implied.decode(c.dec, d);
-      q[axis] = int32_t(int64_t(implied) + d);
+      if (!walked) {
+        uint32_t seed;
+        if (located >= 0 && c.dec.bit(c.models.seed_located)) {
+          seed = uint32_t(located);
+        } else {
+          const uint32_t slots = uint32_t(r.face_slots());
+          seed = rc::decode_uniform(c.dec, slots);
+          if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
+        }
+        ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
+          return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
+        });
+      }
+      if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
+      if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
+      position = lat.points().position(x);
+      c.lattice_point = x;
+    } else {
+      // Connectivity: the seed face, then the PI's depth-first walk.
+      const uint32_t slots = uint32_t(r.face_slots());
+      const uint32_t seed = rc::decode_uniform(c.dec, slots);
+      if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
+      const bool ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
+        return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
+      });
+      if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
+      if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
+      // Position.
+      const Vec3 predicted = predict_position(r, params_.domain, c.ring);
+      const std::array<int32_t, 3> qp = grid.quantize(predicted);
+      std::array<int32_t, 3> q{};
+      const int axis = params_.domain == Domain::sphere ? dominant_axis(predicted) : 2;
+      bool pos_ok = true;
+      for (int i = 0; i < 3; ++i)
+        if (i != axis) {
+          int32_t d;
+          pos_ok &= c.models.position_free.decode(c.dec, d);
+          q[i] = int32_t(int64_t(qp[i]) + d);
+        }
+      {
+        const int32_t implied = params_.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
+        int32_t d;
+        pos_ok &= c.models.position_implied.decode(c.dec, d);
+        q[axis] = int32_t(int64_t(implied) + d);
+      }
+      for (int i = 0; i < 3; ++i)
+        if (q[i] < 0 || q[i] > grid.max_q()) pos_ok = false;
+      if (!pos_ok || c.dec.overrun()) fail("the position is outside the grid");
+      position = grid.dequantize(q);
     }
-    for (int i = 0; i < 3; ++i)
-      if (q[i] < 0 || q[i] > grid.max_q()) pos_ok = false;
-    if (!pos_ok || c.dec.overrun()) fail("the position is outside the grid");
     // Detail.
     int32_t e;
     if (!c.models.detail.decode(c.dec, e) || c.dec.overrun()) fail("the detail is corrupt");
     try {
-      r.prepare_insert(v, grid.dequantize(q), c.ring, c.coarse);
+      r.prepare_insert(v, position, c.ring, c.coarse);
     } catch (const RefineError& err) {
       fail(err.what());
     }
+    if (lattice_) lattice_->add_vertex(v, c.lattice_point);
     r.finish_insert_value(double(e) * params_.value_step);
     // Drift corrections.
     if (c.dec.bit(c.models.any_correction)) {
@@ -436,6 +519,10 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   p.m = h.m();
   p.chunk_records = options.chunk_records;
   p.grid = grid;
+  p.lattice_level = options.lattice_level;
+  if (p.lattice_level >= 0 && (h.domain != Domain::sphere || h.n() != icosphere_vertex_count(p.lattice_level) ||
+                               !LatticePoints::grid_supported(grid)))
+    throw std::logic_error("encode_stream: the hierarchy is not on the requested lattice");
   p.integer_values = all_integers(h.original_values);
   double lo = 0, hi = 0;
   if (!h.original_values.empty()) {
@@ -515,8 +602,22 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   const size_t records = h.removal_count();
   rc::Encoder enc;
   auto models = std::make_unique<RecordModels>();
-  std::vector<uint32_t> ring, pi_target, pi;
+  std::vector<uint32_t> ring, pi_target, pi, cavity;
   std::vector<RingTriangle> coarse;
+  // Lattice streams: the encoder's own locator beside its decoder (the same state a client's
+  // decoder builds), and each input vertex's lattice point.
+  std::unique_ptr<LatticeLocator> locator;
+  std::vector<uint32_t> lattice_of_original;
+  if (p.lattice_level >= 0) {
+    locator = make_locator(p, dec);
+    const auto& points = locator->points();
+    lattice_of_original.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const int64_t id = points.find(h.positions[i]);
+      if (id < 0) throw std::logic_error("encode_stream: a vertex is not a point of the lattice");
+      lattice_of_original[i] = uint32_t(id);
+    }
+  }
   std::vector<double> target, corrections;
   for (size_t r = 0; r < records; ++r) {
     if (r > 0 && r % p.chunk_records == 0) {
@@ -535,35 +636,81 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       if (f < 0) throw std::logic_error("encode_stream: a coarse triangle is missing from the decoder's mesh");
       pi_target.push_back(uint32_t(f));
     }
-    const uint32_t seed = *std::min_element(pi_target.begin(), pi_target.end());
-    size_t before = enc.bytes_so_far();
-    rc::encode_uniform(enc, seed, uint32_t(dec.face_slots()));
-    const bool walked = walk_pi(dec, seed, pi, [&](uint32_t g, size_t visited, int kind) {
-      const int b = std::find(pi_target.begin(), pi_target.end(), g) != pi_target.end();
-      enc.bit(models->pi[pi_context(visited, kind)], b);
-      return b == 1;
-    });
-    if (!walked || pi.size() != pi_target.size() || !pi_ring(dec, pi, ring, coarse))
-      throw std::logic_error("encode_stream: the polygon of influence does not round-trip");
-    size_t after = enc.bytes_so_far();
-    out.stats.connectivity_bits += 8.0 * double(after - before);
-    // Position.
-    before = after;
+    const uint32_t min_slot = *std::min_element(pi_target.begin(), pi_target.end());
     const Vec3& pos = h.positions[orig];
-    const std::array<int32_t, 3> q = grid.quantize(pos);
-    const Vec3 predicted = predict_position(dec, p.domain, ring);
-    const std::array<int32_t, 3> qp = grid.quantize(predicted);
-    const int axis = p.domain == Domain::sphere ? dominant_axis(predicted) : 2;
-    for (int i = 0; i < 3; ++i)
-      if (i != axis) models->position_free.encode(enc, int32_t(int64_t(q[i]) - qp[i]));
-    const int32_t implied = p.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
-    models->position_implied.encode(enc, int32_t(int64_t(q[axis]) - implied));
-    after = enc.bytes_so_far();
-    out.stats.position_bits += 8.0 * double(after - before);
+    auto walk_explicit = [&](uint32_t seed) {
+      return walk_pi(dec, seed, pi, [&](uint32_t g, size_t visited, int kind) {
+        const int b = in_set(pi_target, g);
+        enc.bit(models->pi[pi_context(visited, kind)], b);
+        return b == 1;
+      });
+    };
+    size_t before = enc.bytes_so_far();
+    size_t after = before;
+    uint32_t lattice_point = 0;
+    if (locator) {
+      // Position first (the rank of its lattice point), then the PI: predicted, or walked from
+      // the face the point falls in, or from a coded seed.
+      lattice_point = lattice_of_original[orig];
+      if (locator->points().position(lattice_point) != pos)
+        throw std::logic_error("encode_stream: a lattice point does not reproduce its vertex's position");
+      const uint32_t absent = locator->presence().absent_count();
+      rc::encode_uniform(enc, locator->presence().absent_rank(lattice_point), absent);
+      after = enc.bytes_so_far();
+      out.stats.position_bits += 8.0 * double(after - before);
+      before = after;
+      const int located = locator->locate(dec, lattice_point);
+      bool walked = false, ok = true;
+      if (located >= 0 && locator->cavity(dec, lattice_point, uint32_t(located), kMaxPiTriangles, cavity)) {
+        const bool predicted = same_set(cavity, pi_target);
+        enc.bit(models->predicted_pi, predicted);
+        if (predicted) {
+          ok = walk_pi(dec, uint32_t(located), pi, [&](uint32_t g, size_t, int) { return in_set(cavity, g); });
+          walked = true;
+          ++out.stats.pi_predicted;
+        }
+      }
+      if (!walked) {
+        const bool seed_located = located >= 0 && in_set(pi_target, uint32_t(located));
+        if (located >= 0) enc.bit(models->seed_located, seed_located);
+        if (seed_located) {
+          ++out.stats.pi_seed_located;
+          ok = walk_explicit(uint32_t(located));
+        } else {
+          ++out.stats.pi_seed_coded;
+          rc::encode_uniform(enc, min_slot, uint32_t(dec.face_slots()));
+          ok = walk_explicit(min_slot);
+        }
+      }
+      if (!ok || pi.size() != pi_target.size() || !pi_ring(dec, pi, ring, coarse))
+        throw std::logic_error("encode_stream: the polygon of influence does not round-trip");
+      after = enc.bytes_so_far();
+      out.stats.connectivity_bits += 8.0 * double(after - before);
+    } else {
+      rc::encode_uniform(enc, min_slot, uint32_t(dec.face_slots()));
+      const bool walked = walk_explicit(min_slot);
+      if (!walked || pi.size() != pi_target.size() || !pi_ring(dec, pi, ring, coarse))
+        throw std::logic_error("encode_stream: the polygon of influence does not round-trip");
+      after = enc.bytes_so_far();
+      out.stats.connectivity_bits += 8.0 * double(after - before);
+      // Position.
+      before = after;
+      const std::array<int32_t, 3> q = grid.quantize(pos);
+      const Vec3 predicted = predict_position(dec, p.domain, ring);
+      const std::array<int32_t, 3> qp = grid.quantize(predicted);
+      const int axis = p.domain == Domain::sphere ? dominant_axis(predicted) : 2;
+      for (int i = 0; i < 3; ++i)
+        if (i != axis) models->position_free.encode(enc, int32_t(int64_t(q[i]) - qp[i]));
+      const int32_t implied = p.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
+      models->position_implied.encode(enc, int32_t(int64_t(q[axis]) - implied));
+      after = enc.bytes_so_far();
+      out.stats.position_bits += 8.0 * double(after - before);
+    }
     // Detail, closed loop: fit the decoder's synthesis to the exact values at this level.
     before = after;
     exact.insert(orig, pos, ring_orig, h.coarse_of(rec), h.detail[rec]);
     dec.prepare_insert(v, pos, ring, coarse);
+    if (locator) locator->add_vertex(v, lattice_point);
     const auto ids = dec.stencil_ids();
     target.resize(ids.size());
     for (size_t i = 0; i < ids.size(); ++i) target[i] = exact.value(out.stream_to_original[ids[i]]);

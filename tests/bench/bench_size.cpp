@@ -46,7 +46,16 @@ struct Row {
   double decode_rate = 0, max_error = 0;
 };
 
-void run(const std::string& name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base) {
+// One hierarchy, encoded once per variant: lattice_level >= 0 names positions by lattice rank
+// (the default for icosphere data), -1 codes seed faces and position residuals.
+struct Variant {
+  std::string suffix;
+  int lattice_level;
+};
+
+void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base,
+         const std::vector<Variant>& variants) {
+  const std::string& name = base_name;
   std::printf("\n== %s: %zu vertices, %zu triangles\n", name.c_str(), mesh.vertex_count(), mesh.triangle_count());
   std::fflush(stdout);
   const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, 16);
@@ -58,13 +67,23 @@ void run(const std::string& name, ScalarMesh mesh, const std::string& out_dir, s
   auto t0 = std::chrono::steady_clock::now();
   const Hierarchy h = build_hierarchy(mesh, o);
   std::printf("  built in %.1f s: n = %zu, m = %zu\n", seconds_since(t0), h.n(), h.m());
+  for (const Variant& variant : variants) {
+  const std::string name = base_name + variant.suffix;
   const std::string path = out_dir + "/bench_size_" + name + ".lod";
   LodWriteOptions wo;
   wo.stream.max_error = 0.5;
+  wo.stream.lattice_level = variant.lattice_level;
   wo.curve_points = 30;
   t0 = std::chrono::steady_clock::now();
   const LodWriteResult w = write_lod(path, h, mesh, grid, {{"name", name}}, wo);
-  std::printf("  encoded in %.1f s (with the 30-point error curve)\n", seconds_since(t0));
+  std::printf("  %s: encoded in %.1f s (with the 30-point error curve)\n", name.c_str(), seconds_since(t0));
+  if (variant.lattice_level >= 0) {
+    const auto& st = w.stream.stats;
+    const double R0 = double(h.removal_count());
+    std::printf("  lattice records: PI predicted %.2f %%, seed = located face %.2f %%, seed coded %.2f %%\n",
+                100.0 * double(st.pi_predicted) / R0, 100.0 * double(st.pi_seed_located) / R0,
+                100.0 * double(st.pi_seed_coded) / R0);
+  }
 
   Row r;
   r.name = name;
@@ -137,6 +156,7 @@ void run(const std::string& name, ScalarMesh mesh, const std::string& out_dir, s
   }
   std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core)\n", h.removal_count(), s, r.decode_rate);
   rows.push_back(r);
+  }
 }
 
 }  // namespace
@@ -162,15 +182,15 @@ int main(int argc, char** argv) {
   {
     ScalarMesh s = make_icosphere(level);
     s.values = sample_grid(grid, s.positions);
-    run("sphere-l" + std::to_string(level), std::move(s), out, rows, 4000);
+    run("sphere-l" + std::to_string(level), std::move(s), out, rows, 4000, {{"", level}, {"-seeded", -1}});
   }
   {
     ScalarMesh p = make_planar_random(size_t(planar), 1);
     p.values = sample_window(grid, p.positions, PlanarWindow{});
-    run("planar-" + std::to_string(planar), std::move(p), out, rows, 500);
+    run("planar-" + std::to_string(planar), std::move(p), out, rows, 500, {{"", -1}});
   }
   std::printf("\nbench_size — stream vs single-rate, 16-bit positions, final values within 0.5 m\n");
-  std::printf("%-14s %9s %7s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s | %6s %6s | %10s\n", "data", "n", "m",
+  std::printf("%-18s %9s %7s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s | %6s %6s | %10s\n", "data", "n", "m",
               "conn", "pos", "detail", "drift", "final", "stream B", "base B", "draco-s0", "draco-s3", "raw f32", "zstd vals",
               "/d-s0", "/d-s3", "dec rec/s");
   std::ofstream csv(out + "/bench_size.csv");
@@ -178,7 +198,7 @@ int main(int argc, char** argv) {
   for (const Row& r : rows) {
     const double R = double(r.n - r.m);
     const double fin = 8.0 * double(r.final_bytes) / R;
-    std::printf("%-14s %9zu %7zu | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu | %6.3f %6.3f | %10.0f\n",
+    std::printf("%-18s %9zu %7zu | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu | %6.3f %6.3f | %10.0f\n",
                 r.name.c_str(), r.n, r.m, r.conn_bits, r.pos_bits, r.detail_bits, r.corr_bits, fin,
                 (unsigned long long)r.stream_bytes, (unsigned long long)r.base_bytes, (unsigned long long)r.draco0,
                 (unsigned long long)r.draco3, (unsigned long long)r.raw, (unsigned long long)r.zstd_values,

@@ -68,6 +68,7 @@ TEST_CASE("stream: lossless on integer data reproduces every value exactly, plan
   StreamEncodeOptions so;
   so.chunk_records = 64;
   SECTION("sphere") {
+    so.lattice_level = GENERATE(-1, 3);
     const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
     REQUIRE(b.s.params.integer_values);
     StreamDecoder d = base_decoder(b);
@@ -92,10 +93,34 @@ TEST_CASE("stream: lossless on integer data reproduces every value exactly, plan
   }
 }
 
+TEST_CASE("stream: on a lattice, positions cost a rank and the polygon of influence is nearly always predicted") {
+  StreamEncodeOptions so;
+  so.chunk_records = 64;
+  const Built seeded = build_and_encode(icosphere_field(4), PositionGrid::for_sphere(16), so);
+  so.lattice_level = 4;
+  const Built lattice = build_and_encode(icosphere_field(4), PositionGrid::for_sphere(16), so);
+  const double R = double(lattice.h.removal_count());
+  const StreamSizeStats& st = lattice.s.stats;
+  REQUIRE(st.pi_predicted + st.pi_seed_located + st.pi_seed_coded == lattice.h.removal_count());
+  // The builder keeps the mesh the sphere's convex hull, so reinsertion is a Bowyer-Watson step.
+  CHECK(double(st.pi_predicted) >= 0.9 * R);
+  // A rank costs at most log2(n) bits; the seed and the residuals cost more.
+  CHECK(st.position_bits / R <= std::log2(double(lattice.h.n())) + 1);
+  CHECK(st.connectivity_bits + st.position_bits < 0.6 * (seeded.s.stats.connectivity_bits + seeded.s.stats.position_bits));
+  // The metadata says so, and a decoder refuses a lattice that does not fit the data.
+  nlohmann::json j = lattice.s.params.to_json();
+  REQUIRE(StreamParams::from_json(j).lattice_level == 4);
+  j["lattice"]["icosphere"] = 5;
+  CHECK_THROWS_WITH(StreamParams::from_json(j), Catch::Contains("not the vertex count of the level-5 lattice"));
+  j["lattice"]["icosphere"] = 40;
+  CHECK_THROWS_WITH(StreamParams::from_json(j), Catch::Contains("outside 0..11"));
+}
+
 TEST_CASE("stream: --max-error bounds the final values, and intermediate meshes track the exact hierarchy") {
   StreamEncodeOptions so;
   so.chunk_records = 50;
   so.max_error = 2.5;
+  so.lattice_level = GENERATE(-1, 3);  // seed faces and residuals, or lattice ranks
   ScalarMesh mesh = icosphere_field(3);
   for (double& v : mesh.values) v += 0.37;  // not integers
   const Built b = build_and_encode(mesh, PositionGrid::for_sphere(16), so);
@@ -134,6 +159,7 @@ TEST_CASE("stream: --max-error bounds the final values, and intermediate meshes 
 TEST_CASE("stream: starting at chunk i from the mesh at its start equals sequential decoding") {
   StreamEncodeOptions so;
   so.chunk_records = 40;
+  so.lattice_level = GENERATE(-1, 3);
   const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(14), so);
   auto chunk = [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); };
   StreamDecoder straight = base_decoder(b);
@@ -161,6 +187,7 @@ TEST_CASE("stream: starting at chunk i from the mesh at its start equals sequent
 TEST_CASE("stream: the same input gives the same bytes") {
   StreamEncodeOptions so;
   so.chunk_records = 100;
+  so.lattice_level = GENERATE(-1, 3);
   const Built a = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
   const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
   REQUIRE(a.s.chunks == b.s.chunks);
@@ -169,6 +196,7 @@ TEST_CASE("stream: the same input gives the same bytes") {
 TEST_CASE("stream: corrupt chunks give an error naming the chunk and record, never a crash") {
   StreamEncodeOptions so;
   so.chunk_records = 64;
+  so.lattice_level = GENERATE(-1, 3);
   const Built b = build_and_encode(icosphere_field(3), PositionGrid::for_sphere(16), so);
   std::mt19937_64 rng(5);
   int errors = 0;

@@ -17,7 +17,7 @@
 
 namespace lodglobe {
 
-constexpr uint32_t kLodFormatVersion = 1;
+constexpr uint32_t kLodFormatVersion = 2;  // 2: records on a lattice
 
 struct ChunkInfo {
   uint64_t offset = 0;        // absolute byte offset of the chunk in the file

@@ -56,6 +56,8 @@ class Refiner {
   const Triangle& face(uint32_t f) const { return faces_[f]; }
   // The slot holding the triangle (a, b, c) in this rotation or another, or -1.
   int find_face(const Triangle& t) const;
+  // The face slots around a present vertex (in no particular order).
+  std::span<const uint32_t> faces_of(uint32_t v) const { return vfaces_.of(v); }
   // The face on the other side of edge e (corners e, e+1) of face f, or -1 on a boundary.
   int face_across(uint32_t f, int e) const;
   void set_value(uint32_t v, double x) { values_[v] = x; }  // v must be present

@@ -20,6 +20,8 @@
 
 namespace lodglobe {
 
+class LatticeLocator;
+
 // What a decoder needs besides the bytes (the metadata's "stream" object).
 struct StreamParams {
   Domain domain = Domain::sphere;
@@ -33,6 +35,9 @@ struct StreamParams {
   // units (exact reconstruction); other data are corrected in steps of final_step.
   bool integer_values = false;
   double final_step = 1;
+  // >= 0: every vertex is a point of the icosphere of this level on `grid`, and records name
+  // positions by lattice rank (FORMAT.md, "Records on a lattice"). -1: seed faces and residuals.
+  int lattice_level = -1;
 
   nlohmann::json to_json() const;
   // Throws InputError naming the field that is missing or out of range.
@@ -86,9 +91,13 @@ class StreamDecoder {
 
  private:
   struct ChunkState;
+  void ensure_lattice();
   StreamParams params_;
   std::unique_ptr<Refiner> refiner_;
   std::unique_ptr<ChunkState> chunk_;
+  // Lattice streams: generated at the first record (the base mesh needs none, and a browser
+  // draws it first), then kept beside the refiner.
+  std::unique_ptr<LatticeLocator> lattice_;
   bool final_applied_ = false;
 };
 
@@ -112,6 +121,9 @@ struct StreamEncodeOptions {
   double value_step = 0;
   // Called with the decoder's refiner when it holds each of these vertex counts (ascending).
   std::vector<uint64_t> checkpoints;
+  // >= 0: the hierarchy's vertices are the points of the icosphere of this level snapped to the
+  // grid (lodglobe build --icosphere), and records name them by lattice rank.
+  int lattice_level = -1;
   std::function<void(uint64_t vertices, const Refiner& decoder)> on_checkpoint;
   std::function<void(uint64_t done, uint64_t total)> progress;
   // Called with the decoder after the final corrections (the full-resolution result).
@@ -122,6 +134,9 @@ struct StreamSizeStats {  // bits spent on each part of the records
   double position_bits = 0, connectivity_bits = 0, detail_bits = 0, correction_bits = 0;
   uint64_t drift_corrections = 0;  // stencil values corrected inside records
   uint64_t final_bytes = 0, final_nonzero = 0;
+  // Lattice streams: records whose polygon of influence was the predicted cavity, whose seed was
+  // the face their point falls in, and the rest.
+  uint64_t pi_predicted = 0, pi_seed_located = 0, pi_seed_coded = 0;
 };
 
 struct EncodedStream {

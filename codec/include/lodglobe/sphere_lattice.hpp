@@ -1,0 +1,85 @@
+// The icosphere lattice of a stream built with --icosphere L. Every vertex of such a stream is a
+// point of the level-L icosphere snapped to the position grid, and both ends of the stream can
+// generate those points. So a record names its vertex by the rank of its point among the lattice
+// points not yet present — about log2(n - N) bits, and exact — instead of a seed face and a
+// quantized position residual (FORMAT.md, "Records on a lattice").
+//
+// The lattice also gives exact geometry: on the sphere's grid (origin -1, range 2) every
+// coordinate is a multiple of 2^-24 (Draco's float dequantization, Sterbenz), so the points have
+// integer coordinates below 2^25 and orientation tests on them are exact in 128-bit integers. The
+// decoder uses them to find the triangle a new point falls in and to predict its polygon of
+// influence, with no epsilon and the same answer on every machine and in WebAssembly.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "lodglobe/mesh.hpp"
+#include "lodglobe/position_grid.hpp"
+
+namespace lodglobe {
+
+// Exact integer coordinates: position * 2^24.
+using LatticePoint = std::array<int32_t, 3>;
+inline constexpr double kLatticeScale = 16777216.0;  // 2^24
+
+// The immutable part, shared by every decoder of the same lattice (the server decodes many
+// requests from one data set): the points and a lookup from grid position to lattice id.
+class LatticePoints {
+ public:
+  // Throws InputError when the level is out of range or the grid cannot carry the lattice exactly
+  // (not the sphere's grid, or more than 21 bits).
+  LatticePoints(int level, const PositionGrid& grid);
+  // The shared instance for (level, grid), generated on first use.
+  static std::shared_ptr<const LatticePoints> get(int level, const PositionGrid& grid);
+  // Whether a stream on this grid can use a lattice at all (what the constructor checks first).
+  static bool grid_supported(const PositionGrid& grid);
+
+  int level() const { return level_; }
+  uint32_t size() const { return uint32_t(points_.size()); }
+  const LatticePoint& point(uint32_t id) const { return points_[id]; }
+  Vec3 position(uint32_t id) const {
+    const LatticePoint& q = points_[id];
+    return {double(q[0]) / kLatticeScale, double(q[1]) / kLatticeScale, double(q[2]) / kLatticeScale};
+  }
+  // The lattice id of a grid position, or -1 when p is not a lattice point.
+  int64_t find(const Vec3& p) const;
+
+ private:
+  int level_;
+  PositionGrid grid_;
+  std::vector<LatticePoint> points_;
+  std::vector<uint64_t> sorted_keys_;  // packed grid coordinates, ascending
+  std::vector<uint32_t> ids_by_key_;   // the lattice id of each sorted key
+};
+
+// Which lattice points are present, with ranks among the absent ones (a Fenwick tree of absent
+// counts): rank and select in O(log n).
+class LatticePresence {
+ public:
+  explicit LatticePresence(uint32_t size);
+  uint32_t size() const { return size_; }
+  bool present(uint32_t id) const { return present_[id] != 0; }
+  uint32_t absent_count() const { return absent_; }
+  void set_present(uint32_t id);         // id must be absent
+  uint32_t absent_rank(uint32_t id) const;  // absent ids below id
+  uint32_t absent_select(uint32_t rank) const;  // the absent id with that rank (rank < absent_count)
+
+ private:
+  uint32_t size_, absent_;
+  int top_bit_;
+  std::vector<uint32_t> tree_;  // 1-based Fenwick tree of absent counts
+  std::vector<uint8_t> present_;
+};
+
+namespace exact {
+// Sign of det[a, b, c] (= orient3d(origin, a, b, c)): +1 when c is to the left of the great
+// circle a -> b seen from outside the sphere.
+int orient_sphere(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c);
+// Sign of det[b - a, c - a, d - a]: +1 when d lies beyond the plane of the counter-clockwise
+// triangle (a, b, c), i.e. the triangle is visible from d.
+int orient3d(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c, const LatticePoint& d);
+}  // namespace exact
+
+}  // namespace lodglobe

@@ -1,0 +1,136 @@
+#include "lattice_locator.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <string>
+
+namespace lodglobe {
+
+namespace {
+constexpr uint32_t kEmpty = UINT32_MAX;
+// A walk longer than this falls back to a scan of every face (never seen on a triangulation of
+// the sphere; it bounds the time if the mesh is not one).
+constexpr int kMaxWalkSteps = 4096;
+}  // namespace
+
+LatticeLocator::LatticeLocator(std::shared_ptr<const LatticePoints> points, size_t capacity)
+    : points_(std::move(points)), presence_(points_->size()), lattice_of_(capacity, kEmpty) {
+  // Cube-map cells down to about one present vertex per cell once the stream is complete.
+  int levels = 1;
+  while (levels < 12 && 6.0 * double(uint64_t(1) << (2 * levels)) * 2 <= double(points_->size())) ++levels;
+  cells_.resize(size_t(levels));
+  for (int j = 0; j < levels; ++j) cells_[size_t(j)].assign(6 * (size_t(1) << (2 * j)), kEmpty);
+}
+
+size_t LatticeLocator::cell(const LatticePoint& x, int level) const {
+  int a = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(x[i]) > std::abs(x[a])) a = i;
+  const int64_t big = std::abs(int64_t(x[a]));
+  const int face = 2 * a + (x[a] < 0 ? 1 : 0);
+  const int64_t side = int64_t(1) << level;
+  auto coord = [&](int i) {
+    // floor((x_i / |x_a| + 1) / 2 * side) in integers: exact, the same everywhere.
+    int64_t c = ((int64_t(x[i]) + big) * side) / (2 * big);
+    return std::clamp<int64_t>(c, 0, side - 1);
+  };
+  const int64_t u = coord((a + 1) % 3), v = coord((a + 2) % 3);
+  return size_t((face * side + u) * side + v);
+}
+
+void LatticeLocator::add_vertex(uint32_t v, uint32_t id) {
+  if (v >= lattice_of_.size()) throw InputError("lattice: stream vertex " + std::to_string(v) + " out of range");
+  if (id >= presence_.size() || presence_.present(id))
+    throw InputError("lattice: point " + std::to_string(id) + " is not an absent point of the lattice");
+  presence_.set_present(id);
+  lattice_of_[v] = id;
+  const LatticePoint& x = points_->point(id);
+  // Vertices come in increasing id, so the first one in a cell is its lowest: the same cells
+  // whether the vertices came one record at a time or all at once from a snapshot.
+  for (int j = 0; j < int(cells_.size()); ++j) {
+    uint32_t& c = cells_[size_t(j)][cell(x, j)];
+    if (c == kEmpty) c = v;
+  }
+}
+
+uint32_t LatticeLocator::nearby_vertex(const LatticePoint& x) const {
+  for (int j = int(cells_.size()) - 1; j >= 0; --j) {
+    const uint32_t c = cells_[size_t(j)][cell(x, j)];
+    if (c != kEmpty) return c;
+  }
+  for (uint32_t c : cells_[0])
+    if (c != kEmpty) return c;
+  return 0;
+}
+
+bool LatticeLocator::contains(const Refiner& r, uint32_t f, const LatticePoint& x) const {
+  const Triangle& t = r.face(f);
+  for (int e = 0; e < 3; ++e)
+    if (exact::orient_sphere(at(t[e]), at(t[(e + 1) % 3]), x) < 0) return false;
+  return true;
+}
+
+int LatticeLocator::apply_tie_rule(const Refiner& r, uint32_t f, const LatticePoint& x) const {
+  const Triangle& t = r.face(f);
+  for (int e = 0; e < 3; ++e) {
+    const uint32_t a = t[e], b = t[(e + 1) % 3];
+    if (a > b && exact::orient_sphere(at(a), at(b), x) == 0) {
+      const int g = r.face_across(f, e);
+      if (g >= 0 && contains(r, uint32_t(g), x)) return g;
+    }
+  }
+  return int(f);
+}
+
+int LatticeLocator::locate(const Refiner& r, uint32_t x_id) const {
+  const LatticePoint& x = points_->point(x_id);
+  const uint32_t start = nearby_vertex(x);
+  const auto around = r.faces_of(start);
+  if (!around.empty()) {
+    uint32_t f = *std::min_element(around.begin(), around.end());
+    int entry = -1;  // the edge of f the walk came in by: x lies on its inner side
+    for (int step = 0; step < kMaxWalkSteps; ++step) {
+      const Triangle& t = r.face(f);
+      int out = -1;
+      for (int e = 0; e < 3; ++e) {
+        if (e == entry) continue;
+        if (exact::orient_sphere(at(t[e]), at(t[(e + 1) % 3]), x) < 0) {
+          out = e;
+          break;
+        }
+      }
+      if (out < 0) return apply_tie_rule(r, f, x);
+      const int g = r.face_across(f, out);
+      if (g < 0) break;
+      const uint32_t a = t[out], b = t[(out + 1) % 3];
+      const Triangle& tg = r.face(uint32_t(g));
+      entry = -1;
+      for (int q = 0; q < 3; ++q)
+        if (tg[q] == b && tg[(q + 1) % 3] == a) entry = q;
+      f = uint32_t(g);
+    }
+  }
+  for (uint32_t f = 0; f < r.face_slots(); ++f)
+    if (r.face_alive(f) && contains(r, f, x)) return apply_tie_rule(r, f, x);
+  return -1;
+}
+
+bool LatticeLocator::cavity(const Refiner& r, uint32_t x_id, uint32_t f0, size_t max_faces,
+                            std::vector<uint32_t>& out) const {
+  const LatticePoint& x = points_->point(x_id);
+  out.clear();
+  out.push_back(f0);
+  for (size_t i = 0; i < out.size(); ++i) {
+    for (int e = 0; e < 3; ++e) {
+      const int g = r.face_across(out[i], e);
+      if (g < 0 || std::find(out.begin(), out.end(), uint32_t(g)) != out.end()) continue;
+      const Triangle& t = r.face(uint32_t(g));
+      if (exact::orient3d(at(t[0]), at(t[1]), at(t[2]), x) <= 0) continue;
+      if (out.size() >= max_faces) return false;
+      out.push_back(uint32_t(g));
+    }
+  }
+  return true;
+}
+
+}  // namespace lodglobe

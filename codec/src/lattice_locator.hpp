@@ -1,0 +1,52 @@
+// Point location on a lattice stream's mesh (FORMAT.md, "Records on a lattice"): which current
+// triangle a lattice point falls in, and which triangles a point coming back there would replace
+// if the mesh is the convex hull of its points (the Bowyer-Watson cavity on the sphere).
+//
+// Every answer depends only on the current mesh (its triangles and face slots), never on the
+// history that made it, so a decoder restored from a snapshot at a chunk boundary answers exactly
+// as one that decoded every record before it: a point on an edge belongs to the face that holds
+// that edge from its lower vertex id to its higher, and walks start from canonical places.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "lodglobe/refiner.hpp"
+#include "lodglobe/sphere_lattice.hpp"
+
+namespace lodglobe {
+
+class LatticeLocator {
+ public:
+  // capacity: one more than the largest stream vertex id.
+  LatticeLocator(std::shared_ptr<const LatticePoints> points, size_t capacity);
+
+  const LatticePoints& points() const { return *points_; }
+  const LatticePresence& presence() const { return presence_; }
+  // Stream vertex v (present in the refiner) is lattice point `id`. Vertices are added in
+  // increasing v. Throws InputError when id is out of range or already present.
+  void add_vertex(uint32_t v, uint32_t id);
+  uint32_t lattice_of(uint32_t v) const { return lattice_of_[v]; }
+
+  // The face slot of r holding lattice point x (closed triangle, the tie rule above), or -1 when
+  // no face holds it (a mesh that is not a triangulation of the sphere).
+  int locate(const Refiner& r, uint32_t x) const;
+  // The faces whose plane x lies strictly beyond, connected to f0 through such faces (f0 itself
+  // always). False when they are more than max_faces.
+  bool cavity(const Refiner& r, uint32_t x, uint32_t f0, size_t max_faces, std::vector<uint32_t>& out) const;
+
+ private:
+  const LatticePoint& at(uint32_t v) const { return points_->point(lattice_of_[v]); }
+  bool contains(const Refiner& r, uint32_t f, const LatticePoint& x) const;
+  int apply_tie_rule(const Refiner& r, uint32_t f, const LatticePoint& x) const;
+  // A present vertex near x: the lowest stream id in the finest non-empty cube-map cell around x.
+  uint32_t nearby_vertex(const LatticePoint& x) const;
+  size_t cell(const LatticePoint& x, int level) const;
+
+  std::shared_ptr<const LatticePoints> points_;
+  LatticePresence presence_;
+  std::vector<uint32_t> lattice_of_;
+  std::vector<std::vector<uint32_t>> cells_;  // per level j: 6 * 4^j cube-map cells
+};
+
+}  // namespace lodglobe

@@ -1,0 +1,133 @@
+#include "lodglobe/sphere_lattice.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "lodglobe/icosphere.hpp"
+
+namespace lodglobe {
+
+bool LatticePoints::grid_supported(const PositionGrid& grid) {
+  return grid.bits >= 4 && grid.bits <= 21 && grid == PositionGrid::for_sphere(grid.bits);
+}
+
+LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level), grid_(grid) {
+  if (level < 0 || level > kMaxIcosphereLevel)
+    throw InputError("lattice: icosphere level " + std::to_string(level) + " is outside 0.." +
+                     std::to_string(kMaxIcosphereLevel));
+  if (!grid_supported(grid))
+    throw InputError("lattice: the position grid is not the sphere's grid with at most 21 bits");
+  ScalarMesh ico = make_icosphere(level);
+  snap_positions(ico.positions, grid);
+  points_.resize(ico.positions.size());
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(ico.positions.size());
+  for (size_t i = 0; i < ico.positions.size(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      // Exact: a power-of-two scaling of a float; the check guards the 2^-24 argument above.
+      const double s = ico.positions[i][c] * kLatticeScale;
+      if (s != std::nearbyint(s) || std::abs(s) > kLatticeScale)
+        throw InputError("lattice: a grid coordinate is not a multiple of 2^-24");
+      points_[i][c] = int32_t(s);
+    }
+    const auto q = grid.quantize(ico.positions[i]);
+    keyed[i] = {uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42, uint32_t(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  for (size_t i = 1; i < keyed.size(); ++i)
+    if (keyed[i].first == keyed[i - 1].first)
+      throw InputError("lattice: two level-" + std::to_string(level) + " points snap to one grid point; use more --position-bits");
+  // Kept as two arrays (12 bytes a point): the 16-byte pairs are dropped here.
+  sorted_keys_.resize(keyed.size());
+  ids_by_key_.resize(keyed.size());
+  for (size_t i = 0; i < keyed.size(); ++i) {
+    sorted_keys_[i] = keyed[i].first;
+    ids_by_key_[i] = keyed[i].second;
+  }
+}
+
+int64_t LatticePoints::find(const Vec3& p) const {
+  const auto q = grid_.quantize(p);
+  if (grid_.dequantize(q) != p) return -1;
+  const uint64_t key = uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42;
+  const auto it = std::lower_bound(sorted_keys_.begin(), sorted_keys_.end(), key);
+  if (it == sorted_keys_.end() || *it != key) return -1;
+  return int64_t(ids_by_key_[size_t(it - sorted_keys_.begin())]);
+}
+
+std::shared_ptr<const LatticePoints> LatticePoints::get(int level, const PositionGrid& grid) {
+  // Weak references: a lattice lives as long as some decoder uses it, and is generated once for
+  // all the decoders that use it at the same time.
+  static std::mutex mutex;
+  static std::map<std::pair<int, int>, std::weak_ptr<const LatticePoints>> cache;
+  if (!grid_supported(grid)) throw InputError("lattice: the position grid is not the sphere's grid with at most 21 bits");
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& slot = cache[{level, grid.bits}];
+  if (auto p = slot.lock()) return p;
+  auto p = std::make_shared<const LatticePoints>(level, grid);
+  slot = p;
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+LatticePresence::LatticePresence(uint32_t size) : size_(size), absent_(size), top_bit_(0), present_(size, 0) {
+  while ((uint64_t(1) << (top_bit_ + 1)) <= size) ++top_bit_;
+  // Every point absent: node i covers (i - lowbit(i), i], so it holds lowbit(i), capped at size.
+  tree_.resize(size_t(size) + 1);
+  for (uint32_t i = 1; i <= size; ++i) tree_[i] = i & (~i + 1);
+}
+
+void LatticePresence::set_present(uint32_t id) {
+  present_[id] = 1;
+  --absent_;
+  for (uint32_t i = id + 1; i <= size_; i += i & (~i + 1)) --tree_[i];
+}
+
+uint32_t LatticePresence::absent_rank(uint32_t id) const {
+  uint32_t s = 0;
+  for (uint32_t i = id; i > 0; i -= i & (~i + 1)) s += tree_[i];
+  return s;
+}
+
+uint32_t LatticePresence::absent_select(uint32_t rank) const {
+  // Descend the implicit tree: the largest prefix whose absent count is <= rank.
+  uint32_t pos = 0;
+  for (int b = top_bit_; b >= 0; --b) {
+    const uint32_t next = pos + (uint32_t(1) << b);
+    if (next <= size_ && tree_[next] <= rank) {
+      pos = next;
+      rank -= tree_[next];
+    }
+  }
+  return pos;  // 0-based id of the (rank)-th absent point
+}
+
+// ---------------------------------------------------------------------------------------------
+
+namespace exact {
+namespace {
+using i128 = __int128;
+int sign(i128 x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
+// |coordinates| <= 2^25 (differences of points): each 2x2 minor < 2^51 in int64, each product
+// with a third coordinate < 2^77, the sum < 2^79 — exact in 128 bits.
+int det3(int64_t ax, int64_t ay, int64_t az, int64_t bx, int64_t by, int64_t bz, int64_t cx, int64_t cy, int64_t cz) {
+  const i128 d = i128(ax) * (by * cz - bz * cy) - i128(ay) * (bx * cz - bz * cx) + i128(az) * (bx * cy - by * cx);
+  return sign(d);
+}
+}  // namespace
+
+int orient_sphere(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c) {
+  return det3(a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2]);
+}
+
+int orient3d(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c, const LatticePoint& d) {
+  return det3(int64_t(b[0]) - a[0], int64_t(b[1]) - a[1], int64_t(b[2]) - a[2], int64_t(c[0]) - a[0],
+              int64_t(c[1]) - a[1], int64_t(c[2]) - a[2], int64_t(d[0]) - a[0], int64_t(d[1]) - a[1],
+              int64_t(d[2]) - a[2]);
+}
+}  // namespace exact
+
+}  // namespace lodglobe
