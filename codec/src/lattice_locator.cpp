@@ -14,7 +14,7 @@ constexpr int kMaxWalkSteps = 4096;
 }  // namespace
 
 LatticeLocator::LatticeLocator(std::shared_ptr<const LatticePoints> points, size_t capacity)
-    : points_(std::move(points)), presence_(points_->size()), lattice_of_(capacity, kEmpty) {
+    : points_(std::move(points)), presence_(points_->size()), lattice_of_(capacity, kEmpty), seen_(points_->size(), 0) {
   // Cube-map cells down to about one present vertex per cell once the stream is complete.
   int levels = 1;
   while (levels < 12 && 6.0 * double(uint64_t(1) << (2 * levels)) * 2 <= double(points_->size())) ++levels;

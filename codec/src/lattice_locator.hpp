@@ -7,6 +7,7 @@
 // as one that decoded every record before it: a point on an edge belongs to the face that holds
 // that edge from its lower vertex id to its higher, and walks start from canonical places.
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -35,6 +36,34 @@ class LatticeLocator {
   // always). False when they are more than max_faces.
   bool cavity(const Refiner& r, uint32_t x, uint32_t f0, size_t max_faces, std::vector<uint32_t>& out) const;
 
+  // The rings of lattice points around `from` at icosphere-graph distance 1, 2, ... kNearRings,
+  // in a canonical breadth-first order: f(absent points of ring d, d) for each ring in turn until
+  // it returns true. Records name a point near the previous record's by ring and index (the
+  // greedy order is local: a third of ETOPO5's records fall next to the previous one).
+  static constexpr int kNearRings = 16;
+  template <class F>
+  void for_each_ring(uint32_t from, F f) const {
+    if (++epoch_ == 0) {
+      std::fill(seen_.begin(), seen_.end(), 0);
+      epoch_ = 1;
+    }
+    frontier_.assign(1, from);
+    seen_[from] = epoch_;
+    for (int d = 1; d <= kNearRings; ++d) {
+      next_.clear();
+      absent_.clear();
+      for (uint32_t u : frontier_)
+        for (uint32_t w : points_->neighbours(u)) {
+          if (w == UINT32_MAX || seen_[w] == epoch_) continue;
+          seen_[w] = epoch_;
+          next_.push_back(w);
+          if (!presence_.present(w)) absent_.push_back(w);
+        }
+      if (f(static_cast<const std::vector<uint32_t>&>(absent_), d)) return;
+      frontier_.swap(next_);
+    }
+  }
+
  private:
   const LatticePoint& at(uint32_t v) const { return points_->point(lattice_of_[v]); }
   bool contains(const Refiner& r, uint32_t f, const LatticePoint& x) const;
@@ -47,6 +76,9 @@ class LatticeLocator {
   LatticePresence presence_;
   std::vector<uint32_t> lattice_of_;
   std::vector<std::vector<uint32_t>> cells_;  // per level j: 6 * 4^j cube-map cells
+  // Breadth-first scratch: seen_[id] == epoch_ marks a point reached in the current walk.
+  mutable std::vector<uint32_t> seen_, frontier_, next_, absent_;
+  mutable uint32_t epoch_ = 0;
 };
 
 }  // namespace lodglobe

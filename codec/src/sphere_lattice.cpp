@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 
 #include "lodglobe/icosphere.hpp"
@@ -22,6 +23,19 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
     throw InputError("lattice: the position grid is not the sphere's grid with at most 21 bits");
   ScalarMesh ico = make_icosphere(level);
   snap_positions(ico.positions, grid);
+  // Each undirected edge is a -> b in one triangle and b -> a in the other: collecting the targets
+  // of every directed edge gives each point each neighbour once.
+  neighbours_.assign(ico.positions.size(), {UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX});
+  {
+    std::vector<uint8_t> degree(ico.positions.size(), 0);
+    for (const Triangle& t : ico.triangles)
+      for (int i = 0; i < 3; ++i) {
+        const uint32_t a = t[i], b = t[(i + 1) % 3];
+        if (degree[a] >= 6) throw std::logic_error("lattice: an icosphere vertex with more than 6 neighbours");
+        neighbours_[a][degree[a]++] = b;
+      }
+    for (auto& nb : neighbours_) std::sort(nb.begin(), nb.end());
+  }
   points_.resize(ico.positions.size());
   std::vector<std::pair<uint64_t, uint32_t>> keyed(ico.positions.size());
   for (size_t i = 0; i < ico.positions.size(); ++i) {
@@ -109,7 +123,7 @@ uint32_t LatticePresence::absent_select(uint32_t rank) const {
 
 namespace exact {
 namespace {
-using i128 = __int128;
+__extension__ typedef __int128 i128;  // GCC, Clang and Emscripten all have it
 int sign(i128 x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
 // |coordinates| <= 2^25 (differences of points): each 2x2 minor < 2^51 in int64, each product
 // with a third coordinate < 2^77, the sum < 2^79 — exact in 128 bits.

@@ -100,6 +100,9 @@ struct RecordModels {
   rc::Bit any_correction;
   // Lattice records: "the PI is the predicted cavity", "the seed is the face the point falls in".
   rc::Bit predicted_pi, seed_located;
+  // "The point is within kNearRings rings of the previous record's", then "in this ring". The
+  // first bit spares a decoder the walk over all the rings for the points that are far.
+  rc::Bit near_any, near_ring[LatticeLocator::kNearRings];
   rc::Bit corrected[2];  // context: the new vertex, another stencil vertex
   rc::IntModel correction;
 };
@@ -401,9 +404,22 @@ size_t StreamDecoder::step(size_t max_records) {
       LatticeLocator& lat = *lattice_;
       const uint32_t absent = lat.presence().absent_count();
       if (absent == 0) fail("every lattice point is already present");
-      const uint32_t rank = rc::decode_uniform(c.dec, absent);
-      if (rank >= absent || c.dec.overrun()) fail("the position rank is out of range");
-      const uint32_t x = lat.presence().absent_select(rank);
+      uint32_t x = UINT32_MAX;
+      if (c.dec.bit(c.models.near_any)) {
+        lat.for_each_ring(lat.lattice_of(v - 1), [&](const std::vector<uint32_t>& ring_absent, int d) {
+          if (ring_absent.empty() || (d < LatticeLocator::kNearRings && !c.dec.bit(c.models.near_ring[d - 1])))
+            return false;
+          x = ring_absent[rc::decode_uniform(c.dec, uint32_t(ring_absent.size()))];
+          return true;
+        });
+        if (x == UINT32_MAX) fail("no absent lattice point near the previous record's");
+      }
+      if (x == UINT32_MAX) {
+        const uint32_t rank = rc::decode_uniform(c.dec, absent);
+        if (rank >= absent || c.dec.overrun()) fail("the position rank is out of range");
+        x = lat.presence().absent_select(rank);
+      }
+      if (c.dec.overrun()) fail("the position is corrupt");
       const int located = lat.locate(r, x);
       bool walked = false, ok = true;
       if (located >= 0 && lat.cavity(r, x, uint32_t(located), kMaxPiTriangles, c.cavity) &&
@@ -654,8 +670,27 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       lattice_point = lattice_of_original[orig];
       if (locator->points().position(lattice_point) != pos)
         throw std::logic_error("encode_stream: a lattice point does not reproduce its vertex's position");
-      const uint32_t absent = locator->presence().absent_count();
-      rc::encode_uniform(enc, locator->presence().absent_rank(lattice_point), absent);
+      // Within the rings? (The encoder walks them all to know; a decoder only when the point is near.)
+      int near_d = 0;
+      uint32_t index = 0, count = 0;
+      const uint32_t prev = locator->lattice_of(v - 1);
+      locator->for_each_ring(prev, [&](const std::vector<uint32_t>& ring_absent, int d) {
+        const auto it = std::find(ring_absent.begin(), ring_absent.end(), lattice_point);
+        if (it == ring_absent.end()) return false;
+        near_d = d, index = uint32_t(it - ring_absent.begin()), count = uint32_t(ring_absent.size());
+        return true;
+      });
+      const bool near = near_d > 0;
+      enc.bit(models->near_any, near);
+      if (near) {
+        locator->for_each_ring(prev, [&](const std::vector<uint32_t>& ring_absent, int d) {
+          if (ring_absent.empty()) return false;
+          if (d < LatticeLocator::kNearRings) enc.bit(models->near_ring[d - 1], d == near_d);
+          return d == near_d;
+        });
+        rc::encode_uniform(enc, index, count);
+      }
+      if (!near) rc::encode_uniform(enc, locator->presence().absent_rank(lattice_point), locator->presence().absent_count());
       after = enc.bytes_so_far();
       out.stats.position_bits += 8.0 * double(after - before);
       before = after;

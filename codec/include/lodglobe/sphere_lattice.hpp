@@ -45,11 +45,15 @@ class LatticePoints {
   }
   // The lattice id of a grid position, or -1 when p is not a lattice point.
   int64_t find(const Vec3& p) const;
+  // The point's neighbours in the level-L icosphere, ascending (5 or 6; unused slots hold
+  // UINT32_MAX).
+  const std::array<uint32_t, 6>& neighbours(uint32_t id) const { return neighbours_[id]; }
 
  private:
   int level_;
   PositionGrid grid_;
   std::vector<LatticePoint> points_;
+  std::vector<std::array<uint32_t, 6>> neighbours_;
   std::vector<uint64_t> sorted_keys_;  // packed grid coordinates, ascending
   std::vector<uint32_t> ids_by_key_;   // the lattice id of each sorted key
 };
