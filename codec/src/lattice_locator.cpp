@@ -1,6 +1,7 @@
 #include "lattice_locator.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -115,17 +116,43 @@ int LatticeLocator::locate(const Refiner& r, uint32_t x_id) const {
   return -1;
 }
 
-bool LatticeLocator::cavity(const Refiner& r, uint32_t x_id, uint32_t f0, size_t max_faces,
+Vec3 LatticeLocator::direction(uint32_t id) const {
+  const LatticePoint& q = points_->point(id);
+  const double x = double(q[0]), y = double(q[1]), z = double(q[2]);
+  const double len = std::sqrt(x * x + y * y + z * z);
+  return {x / len, y / len, z / len};
+}
+
+bool LatticeLocator::in_circumcircle(const Refiner& r, uint32_t f, const Vec3& x) const {
+  // x (a unit vector) lies inside the spherical circumcircle of f's corners, taken as directions,
+  // when it lies beyond the plane through their unit vectors. In double: the few configurations
+  // too close to call get a sign that is wrong but the same everywhere (IEEE arithmetic in the
+  // same order), and this is only a prediction.
+  const Triangle& t = r.face(f);
+  const Vec3 a = direction(lattice_of_[t[0]]), b = direction(lattice_of_[t[1]]), c = direction(lattice_of_[t[2]]);
+  const double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
+  const double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
+  const double wx = x[0] - a[0], wy = x[1] - a[1], wz = x[2] - a[2];
+  const double det = ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx);
+  return det > 0;
+}
+
+bool LatticeLocator::cavity(const Refiner& r, CavityKind kind, uint32_t x_id, uint32_t f0, size_t max_faces,
                             std::vector<uint32_t>& out) const {
-  const LatticePoint& x = points_->point(x_id);
+  const Vec3 x = direction(x_id);
+  const LatticePoint& xq = points_->point(x_id);
   out.clear();
   out.push_back(f0);
   for (size_t i = 0; i < out.size(); ++i) {
     for (int e = 0; e < 3; ++e) {
       const int g = r.face_across(out[i], e);
       if (g < 0 || std::find(out.begin(), out.end(), uint32_t(g)) != out.end()) continue;
-      const Triangle& t = r.face(uint32_t(g));
-      if (exact::orient3d(at(t[0]), at(t[1]), at(t[2]), x) <= 0) continue;
+      if (kind == CavityKind::hull) {
+        const Triangle& t = r.face(uint32_t(g));
+        if (exact::orient3d(at(t[0]), at(t[1]), at(t[2]), xq) <= 0) continue;
+      } else if (!in_circumcircle(r, uint32_t(g), x)) {
+        continue;
+      }
       if (out.size() >= max_faces) return false;
       out.push_back(uint32_t(g));
     }

@@ -32,9 +32,21 @@ class LatticeLocator {
   // The face slot of r holding lattice point x (closed triangle, the tie rule above), or -1 when
   // no face holds it (a mesh that is not a triangulation of the sphere).
   int locate(const Refiner& r, uint32_t x) const;
-  // The faces whose plane x lies strictly beyond, connected to f0 through such faces (f0 itself
-  // always). False when they are more than max_faces.
-  bool cavity(const Refiner& r, uint32_t x, uint32_t f0, size_t max_faces, std::vector<uint32_t>& out) const;
+  // The faces in conflict with x, connected to f0 through such faces (f0 itself always): the
+  // Bowyer-Watson cavity. False when they are more than max_faces. Two notions of conflict:
+  //  - hull: x lies strictly beyond the face's plane (exact). The builder's re-triangulations are
+  //    convex-hull swaps on the grid points, so this is right for the triangles it made;
+  //  - sphere: x lies inside the face's circumcircle on the sphere of directions. Snapping moves
+  //    points off the sphere by up to half a grid step (1.5e-5 at 16 bits), more than the sphere
+  //    bulges over a level-8 edge (7e-6), so the input icosphere's own triangles are often not
+  //    the hull of their snapped points, but they are always Delaunay on the sphere.
+  enum class CavityKind { hull, sphere };
+  bool cavity(const Refiner& r, CavityKind kind, uint32_t x, uint32_t f0, size_t max_faces,
+              std::vector<uint32_t>& out) const;
+  // x (a unit vector) inside the circumcircle of face f on the sphere of directions.
+  bool in_circumcircle(const Refiner& r, uint32_t f, const Vec3& x) const;
+  // Lattice point id as a unit vector.
+  Vec3 direction(uint32_t id) const;
 
   // The rings of lattice points around `from` at icosphere-graph distance 1, 2, ... kNearRings,
   // in a canonical breadth-first order: f(absent points of ring d, d) for each ring in turn until

@@ -99,7 +99,7 @@ struct RecordModels {
   // Drift corrections (FORMAT.md, "Drift control"): a flag per record, then per stencil vertex.
   rc::Bit any_correction;
   // Lattice records: "the PI is the predicted cavity", "the seed is the face the point falls in".
-  rc::Bit predicted_pi, seed_located;
+  rc::Bit predicted_pi[2], seed_located;  // [0]: the hull cavity, [1]: the sphere's Delaunay cavity
   // "The point is within kNearRings rings of the previous record's", then "in this ring". The
   // first bit spares a decoder the walk over all the rings for the points that are far.
   rc::Bit near_any, near_ring[LatticeLocator::kNearRings];
@@ -281,7 +281,7 @@ struct StreamDecoder::ChunkState {
   rc::Decoder dec;
   RecordModels models;
   uint64_t remaining = 0;  // records left in this chunk
-  std::vector<uint32_t> pi, ring, cavity;
+  std::vector<uint32_t> pi, ring, cavity, cavity_tried;
   std::vector<RingTriangle> coarse;
   uint32_t lattice_point = 0;
 };
@@ -422,11 +422,18 @@ size_t StreamDecoder::step(size_t max_records) {
       if (c.dec.overrun()) fail("the position is corrupt");
       const int located = lat.locate(r, x);
       bool walked = false, ok = true;
-      if (located >= 0 && lat.cavity(r, x, uint32_t(located), kMaxPiTriangles, c.cavity) &&
-          c.dec.bit(c.models.predicted_pi)) {
-        ok = walk_pi(r, uint32_t(located), c.pi, [&](uint32_t g, size_t, int) { return in_set(c.cavity, g); }) &&
-             c.pi.size() == c.cavity.size();
-        walked = true;
+      if (located >= 0) {
+        c.cavity_tried.clear();
+        for (int kind = 0; kind < 2 && !walked; ++kind) {
+          if (!lat.cavity(r, LatticeLocator::CavityKind(kind), x, uint32_t(located), kMaxPiTriangles, c.cavity)) continue;
+          if (kind == 1 && same_set(c.cavity, c.cavity_tried)) continue;  // the same guess again: no bit
+          if (c.dec.bit(c.models.predicted_pi[kind])) {
+            ok = walk_pi(r, uint32_t(located), c.pi, [&](uint32_t g, size_t, int) { return in_set(c.cavity, g); }) &&
+                 c.pi.size() == c.cavity.size();
+            walked = true;
+          }
+          c.cavity_tried = c.cavity;
+        }
       }
       if (!walked) {
         uint32_t seed;
@@ -618,7 +625,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   const size_t records = h.removal_count();
   rc::Encoder enc;
   auto models = std::make_unique<RecordModels>();
-  std::vector<uint32_t> ring, pi_target, pi, cavity;
+  std::vector<uint32_t> ring, pi_target, pi, cavity, cavity_tried;
   std::vector<RingTriangle> coarse;
   // Lattice streams: the encoder's own locator beside its decoder (the same state a client's
   // decoder builds), and each input vertex's lattice point.
@@ -696,13 +703,20 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       before = after;
       const int located = locator->locate(dec, lattice_point);
       bool walked = false, ok = true;
-      if (located >= 0 && locator->cavity(dec, lattice_point, uint32_t(located), kMaxPiTriangles, cavity)) {
-        const bool predicted = same_set(cavity, pi_target);
-        enc.bit(models->predicted_pi, predicted);
-        if (predicted) {
-          ok = walk_pi(dec, uint32_t(located), pi, [&](uint32_t g, size_t, int) { return in_set(cavity, g); });
-          walked = true;
-          ++out.stats.pi_predicted;
+      if (located >= 0) {
+        cavity_tried.clear();
+        for (int kind = 0; kind < 2 && !walked; ++kind) {
+          if (!locator->cavity(dec, LatticeLocator::CavityKind(kind), lattice_point, uint32_t(located), kMaxPiTriangles, cavity))
+            continue;
+          if (kind == 1 && same_set(cavity, cavity_tried)) continue;
+          const bool predicted = same_set(cavity, pi_target);
+          enc.bit(models->predicted_pi[kind], predicted);
+          if (predicted) {
+            ok = walk_pi(dec, uint32_t(located), pi, [&](uint32_t g, size_t, int) { return in_set(cavity, g); });
+            walked = true;
+            ++out.stats.pi_predicted;
+          }
+          cavity_tried = cavity;
         }
       }
       if (!walked) {

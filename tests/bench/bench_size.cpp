@@ -55,8 +55,7 @@ struct Variant {
 
 void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base,
          const std::vector<Variant>& variants) {
-  const std::string& name = base_name;
-  std::printf("\n== %s: %zu vertices, %zu triangles\n", name.c_str(), mesh.vertex_count(), mesh.triangle_count());
+  std::printf("\n== %s: %zu vertices, %zu triangles\n", base_name.c_str(), mesh.vertex_count(), mesh.triangle_count());
   std::fflush(stdout);
   const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, 16);
   snap_positions(mesh.positions, grid);
