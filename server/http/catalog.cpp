@@ -1,5 +1,9 @@
 #include "catalog.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +16,21 @@ namespace lodglobe::serve {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+FileHandle::~FileHandle() {
+  if (fd >= 0) ::close(fd);
+}
+
 namespace {
+
+// `path` opened before LodDataset::open maps it: when the path names the same inode, of the mapped
+// size, before and after, the descriptor reads the mapped bytes (files are replaced by rename,
+// write_file_atomically, so a new version is a new inode). Otherwise null: the mapping is copied.
+std::shared_ptr<const FileHandle> same_file(std::shared_ptr<const FileHandle> opened, const std::string& path, size_t size) {
+  struct stat a {}, b {};
+  if (!opened || ::fstat(opened->fd, &a) != 0 || ::stat(path.c_str(), &b) != 0) return nullptr;
+  if (a.st_dev != b.st_dev || a.st_ino != b.st_ino || !S_ISREG(a.st_mode) || size_t(a.st_size) != size) return nullptr;
+  return opened;
+}
 
 std::string hex32(uint32_t v) {
   char b[16];
@@ -66,7 +84,7 @@ std::shared_ptr<Dataset> describe(const std::string& id, const std::string& path
   detail["chunks"] = chunks;
   d->detail_json = detail.dump();
   d->hello = {{"type", "hello"},
-              {"protocol", 1},
+              {"protocol", 2},
               {"dataset", id},
               {"n", f.n()},
               {"m", f.m()},
@@ -130,8 +148,11 @@ uint64_t resolve_vertices(const Dataset& d, std::string_view kind, std::string_v
   return resolve_vertices(d, kind, v);
 }
 
-void Catalog::add(const std::string& id, const std::string& path, std::shared_ptr<const LodDataset> lod) {
-  datasets_.push_back(describe(id, path, std::move(lod)));
+void Catalog::add(const std::string& id, const std::string& path, std::shared_ptr<const LodDataset> lod,
+                  std::shared_ptr<const FileHandle> file) {
+  auto d = describe(id, path, std::move(lod));
+  d->file = std::move(file);
+  datasets_.push_back(std::move(d));
 }
 
 void Catalog::load_dir(const fs::path& dir) {
@@ -144,11 +165,14 @@ void Catalog::load_dir(const fs::path& dir) {
   for (const fs::path& p : files) {
     const std::string id = p.stem().string();
     try {
+      const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
+      auto opened = fd >= 0 ? std::make_shared<const FileHandle>(fd) : nullptr;
       auto lod = std::make_shared<const LodDataset>(LodDataset::open(p.string()));
-      add(id, p.string(), std::move(lod));
+      auto file = same_file(std::move(opened), p.string(), lod->file().bytes().size());
+      add(id, p.string(), std::move(lod), std::move(file));
       const Dataset& d = *datasets_.back();
       log_json({{"type", "dataset"}, {"status", "loaded"}, {"id", id}, {"file", p.string()}, {"n", d.n()}, {"m", d.m()},
-                {"chunks", d.lod->file().chunk_count()}});
+                {"chunks", d.lod->file().chunk_count()}, {"sendfile", d.file != nullptr}});
     } catch (const std::exception& e) {
       failed_++;
       log_json({{"type", "dataset"}, {"status", "skipped"}, {"id", id}, {"file", p.string()}, {"reason", e.what()}});

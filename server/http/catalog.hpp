@@ -15,10 +15,23 @@
 
 namespace lodglobe::serve {
 
+// The .lod file open once more, for sendfile(2): the WebSocket stream hands the kernel the page
+// cache's pages instead of copying them out of the mapping. Checked at load to be the mapped inode.
+struct FileHandle {
+  int fd = -1;
+  explicit FileHandle(int f) : fd(f) {}
+  FileHandle(const FileHandle&) = delete;
+  FileHandle& operator=(const FileHandle&) = delete;
+  ~FileHandle();
+};
+
 struct Dataset {
   std::string id;    // the file stem
   std::string path;
   std::shared_ptr<const LodDataset> lod;
+  // null when the data set was added from memory (tests) or the file changed while it was opened:
+  // the stream then writes from the mapping.
+  std::shared_ptr<const FileHandle> file;
   std::string fingerprint;  // hex digest of the file's CRCs: part of every ETag, changes with the bytes
   uint32_t base_crc = 0;
   uint64_t chunk_records = 0;  // records per chunk (the last may hold fewer)
@@ -46,8 +59,10 @@ class Catalog {
   // Loads every *.lod directly in `dir` (sorted by name; not recursive). Logs one line per file.
   // Safe to call once, from any thread, while readers poll ready().
   void load_dir(const std::filesystem::path& dir);
-  // Adds one already opened data set (tests, benchmarks).
-  void add(const std::string& id, const std::string& path, std::shared_ptr<const LodDataset> lod);
+  // Adds one already opened data set (tests, benchmarks). `file`: the same file open for reading
+  // (optional, see Dataset::file).
+  void add(const std::string& id, const std::string& path, std::shared_ptr<const LodDataset> lod,
+           std::shared_ptr<const FileHandle> file = nullptr);
   void mark_ready() { ready_.store(true, std::memory_order_release); }
 
   bool ready() const { return ready_.load(std::memory_order_acquire); }

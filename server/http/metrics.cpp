@@ -44,10 +44,10 @@ void Metrics::observe_request(std::string_view route, int status, double seconds
   latency_[std::string(route)].observe(seconds);
 }
 
-void Metrics::ws_sent(uint64_t bytes, uint64_t records, bool chunk) {
+void Metrics::ws_sent(uint64_t bytes, uint64_t records, uint64_t chunks) {
   ws_bytes_ += bytes;
   ws_records_ += records;
-  if (chunk) ws_chunks_++;
+  ws_chunks_ += chunks;
 }
 
 void Metrics::ws_time_to_base(double seconds) {

@@ -32,7 +32,7 @@ class Metrics {
   void observe_request(std::string_view route, int status, double seconds, uint64_t bytes);
   void ws_opened() { ws_open_++; ws_total_++; }
   void ws_closed() { ws_open_--; }
-  void ws_sent(uint64_t bytes, uint64_t records, bool chunk);
+  void ws_sent(uint64_t bytes, uint64_t records, uint64_t chunks);
   void ws_time_to_base(double seconds);
 
   std::atomic<int64_t> connections_open{0};

@@ -4,6 +4,10 @@
 // turns into a websocket_session on upgrade, explicit timeouts on every operation, limits on every
 // input. Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
 // only moves bytes, enforces limits and time, and keeps the books.
+#include <sys/sendfile.h>
+#include <sys/socket.h>
+#include <sys/uio.h>
+
 #include <optional>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
@@ -108,16 +112,159 @@ class Server {
   net::steady_timer watchdog_;
 };
 
+
+// ---------------------------------------------------------------------------------------------
+// The WebSocket stream's next layer: a tcp_stream whose writes send the bytes that lie in the data
+// set's mapping with sendfile(2) from the same file instead of copying them. Server frames are not
+// masked, so a binary message's payload goes on the wire exactly as it is in the file; only the
+// frame header and our batch header are copied (sendmsg with MSG_MORE, so they leave in one
+// segment with the payload). Every write Beast makes (messages, pings, pongs, close frames) comes
+// through here one at a time (its write lock), so nothing interleaves; reads pass straight through.
+// Measured on loopback at 64 clients: with one ~20 KB chunk per message it changed little (the
+// kernel's per-write and wakeup work dominated, not the copy); with batches of chunks (up to
+// 256 KiB, stream_protocol.hpp) each message is one large zero-copy write.
+
+class MappedStream {
+ public:
+  using executor_type = beast::tcp_stream::executor_type;
+
+  explicit MappedStream(beast::tcp_stream&& s) : next_(std::move(s)) {}
+
+  executor_type get_executor() noexcept { return next_.get_executor(); }
+  beast::tcp_stream& next_layer() noexcept { return next_; }
+  const beast::tcp_stream& next_layer() const noexcept { return next_; }
+
+  // Bytes in [bytes.data(), + size) are sent from `fd` at the same offset (fd < 0: copied).
+  void set_source(std::span<const uint8_t> bytes, int fd) {
+    map_ = bytes;
+    fd_ = fd;
+  }
+
+  template <class MutableBuffers, class Handler>
+  auto async_read_some(const MutableBuffers& b, Handler&& h) {
+    return next_.async_read_some(b, std::forward<Handler>(h));
+  }
+
+  template <class ConstBuffers, class Handler>
+  auto async_write_some(const ConstBuffers& b, Handler&& h) {
+    return net::async_initiate<Handler, void(beast::error_code, size_t)>(
+        [this](auto handler, const ConstBuffers& buffers) {
+          WriteOp<ConstBuffers, std::decay_t<decltype(handler)>>(std::move(handler), *this, buffers);
+        },
+        h, b);
+  }
+
+ private:
+  // One attempt, non-blocking: the buffers before the first mapped one with sendmsg, then that
+  // mapped one with sendfile. Stops at the first short write (the caller, net::async_write, comes
+  // back with the rest). would_block when nothing at all could be sent.
+  template <class ConstBuffers>
+  beast::error_code write_now(const ConstBuffers& buffers, size_t& sent) {
+    sent = 0;
+    const int sock = next_.socket().native_handle();
+    constexpr size_t kMaxIov = 16;
+    iovec iov[kMaxIov];
+    size_t niov = 0, iov_bytes = 0;
+    auto flush = [&](bool more) -> int {  // 1 all sent, 0 short write, -1 error in errno
+      if (niov == 0) return 1;
+      msghdr mh{};
+      mh.msg_iov = iov;
+      mh.msg_iovlen = niov;
+      ssize_t r;
+      do r = ::sendmsg(sock, &mh, MSG_NOSIGNAL | MSG_DONTWAIT | (more ? MSG_MORE : 0));
+      while (r < 0 && errno == EINTR);
+      if (r < 0) return -1;
+      sent += size_t(r);
+      const bool all = size_t(r) == iov_bytes;
+      niov = iov_bytes = 0;
+      return all ? 1 : 0;
+    };
+    auto error = [&]() -> beast::error_code {
+      if (sent > 0) return {};  // report what went; the error comes back on the next attempt
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return net::error::would_block;
+      return beast::error_code(errno, boost::system::system_category());
+    };
+    for (auto it = net::buffer_sequence_begin(buffers); it != net::buffer_sequence_end(buffers); ++it) {
+      const net::const_buffer b = *it;
+      if (b.size() == 0) continue;
+      const auto* p = static_cast<const uint8_t*>(b.data());
+      const bool mapped = fd_ >= 0 && p >= map_.data() && p + b.size() <= map_.data() + map_.size();
+      if (!mapped) {
+        if (niov == kMaxIov) break;
+        iov[niov++] = iovec{const_cast<uint8_t*>(p), b.size()};
+        iov_bytes += b.size();
+        continue;
+      }
+      const int f = flush(true);
+      if (f < 0) return error();
+      if (f == 0) return {};
+      off_t off = off_t(p - map_.data());
+      ssize_t r;
+      do r = ::sendfile(sock, fd_, &off, b.size());
+      while (r < 0 && errno == EINTR);
+      if (r < 0) return error();
+      sent += size_t(r);
+      return {};  // one mapped buffer per attempt: keeps the loop simple, and a chunk is one buffer
+    }
+    if (flush(false) < 0) return error();
+    return {};
+  }
+
+  // Beast's composed-operation base: completion through the handler's executor, never inline
+  // (complete(false, ...) posts), so a run of writes that all succeed at once does not recurse.
+  template <class ConstBuffers, class Handler>
+  class WriteOp : public beast::async_base<Handler, executor_type> {
+   public:
+    WriteOp(Handler&& h, MappedStream& s, const ConstBuffers& b)
+        : beast::async_base<Handler, executor_type>(std::move(h), s.get_executor()), s_(s), b_(b) {
+      (*this)({}, false);
+    }
+    void operator()(beast::error_code ec, bool cont = true) {
+      size_t n = 0;
+      if (!ec) {
+        ec = s_.write_now(b_, n);
+        if (ec == net::error::would_block) {
+          s_.next_.socket().async_wait(tcp::socket::wait_write, std::move(*this));
+          return;
+        }
+      }
+      this->complete(cont, ec, n);
+    }
+
+   private:
+    MappedStream& s_;
+    ConstBuffers b_;
+  };
+
+  beast::tcp_stream next_;
+  std::span<const uint8_t> map_;
+  int fd_ = -1;
+};
+
+// Closing the WebSocket tears the TCP connection down the way Beast does for a tcp_stream.
+template <class Handler>
+void async_teardown(beast::role_type role, MappedStream& s, Handler&& h) {
+  using boost::beast::async_teardown;
+  async_teardown(role, s.next_layer(), std::forward<Handler>(h));
+}
+inline void teardown(beast::role_type role, MappedStream& s, beast::error_code& ec) {
+  using boost::beast::websocket::teardown;
+  teardown(role, s.next_layer().socket(), ec);
+}
+
 // ---------------------------------------------------------------------------------------------
 // WebSocket session: pumps StreamCursor. At most one async_write outstanding; the next message is
 // made only when the previous write has completed; binary payloads point into the memory mapping.
-// So a session holds one 16-byte header and one small JSON string at most, however slow its reader.
+// So a session holds one batch header (<= 148 bytes) and one small JSON string at most, however
+// slow its reader.
 
 class WebSocketSession : public Session, public std::enable_shared_from_this<WebSocketSession> {
  public:
   WebSocketSession(beast::tcp_stream&& stream, Server& srv, ConnectionSlot slot, const Dataset& d, StreamStart start,
                    std::string remote)
-      : ws_(std::move(stream)), srv_(srv), slot_(std::move(slot)), d_(d), cursor_(d, start), remote_(std::move(remote)) {}
+      : ws_(std::move(stream)), srv_(srv), slot_(std::move(slot)), d_(d), cursor_(d, start), remote_(std::move(remote)) {
+    ws_.next_layer().set_source(d.lod->file().bytes(), d.file ? d.file->fd : -1);
+  }
 
   ~WebSocketSession() override {
     srv_.remove(this);
@@ -247,7 +394,8 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     auto done = beast::bind_front_handler(&WebSocketSession::on_write, shared_from_this());
     if (out_->binary) {
       ws_.binary(true);
-      const std::array<net::const_buffer, 2> bufs = {net::buffer(out_->header), net::buffer(out_->payload.data(), out_->payload.size())};
+      const std::array<net::const_buffer, 2> bufs = {net::buffer(out_->header.data(), out_->header_size),
+                                                     net::buffer(out_->payload.data(), out_->payload.size())};
       ws_.async_write(bufs, std::move(done));
     } else {
       ws_.text(true);
@@ -262,7 +410,7 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
       return;
     }
     bytes_sent_ += n;
-    srv_.metrics().ws_sent(n, out_->records, out_->records > 0);
+    srv_.metrics().ws_sent(n, out_->records, out_->chunks);
     if (out_->base) srv_.metrics().ws_time_to_base(seconds_since(start_));
     out_.reset();
     pump();
@@ -272,7 +420,7 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     if (ec && why_.empty()) why_ = "close failed: " + ec.message();
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
+  websocket::stream<MappedStream> ws_;
   Server& srv_;
   ConnectionSlot slot_;
   const Dataset& d_;

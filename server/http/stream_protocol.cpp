@@ -91,20 +91,49 @@ std::optional<StreamCursor::Message> StreamCursor::next() {
   if (base_pending_) {
     base_pending_ = false;
     msg.binary = msg.base = true;
-    msg.header = frame_header(kFrameBase, kNoChunk, 0, 0);
+    const auto h = frame_header(kFrameBase, kNoChunk, 0, 0);
+    std::copy(h.begin(), h.end(), msg.header.begin());
+    msg.header_size = h.size();
     msg.payload = f.base_bytes();
     return msg;
   }
   if (paused_) return std::nullopt;
   if (next_chunk_ < stop_chunk_) {
-    const ChunkInfo& c = f.chunk(next_chunk_);
+    // The chunks from next_chunk_ on that fit the batch and lie back to back in the file (they do
+    // in a .lod; the check keeps the payload one span of the mapping whatever the file says).
+    const size_t first = next_chunk_;
+    const ChunkInfo& c0 = f.chunk(first);
+    uint64_t bytes = c0.size, records = c0.record_count;
+    size_t end = first + 1;
+    while (end < stop_chunk_ && end - first < kBatchMaxChunks) {
+      const ChunkInfo& prev = f.chunk(end - 1);
+      const ChunkInfo& c = f.chunk(end);
+      if (c.offset != prev.offset + prev.size || bytes + c.size > kBatchMaxBytes) break;
+      bytes += c.size;
+      records += c.record_count;
+      ++end;
+    }
     msg.binary = true;
-    msg.header = frame_header(kFrameRecords, uint32_t(next_chunk_), c.first_record, c.record_count);
-    msg.payload = f.chunk_bytes(next_chunk_);
-    msg.records = c.record_count;
-    records_sent_ += c.record_count;
-    chunks_sent_++;
-    next_chunk_++;
+    const auto h = frame_header(kFrameRecords, uint32_t(first), c0.first_record, uint32_t(records));
+    std::copy(h.begin(), h.end(), msg.header.begin());
+    auto put32 = [&](size_t at, uint32_t v) {
+      for (int i = 0; i < 4; ++i) msg.header[at + size_t(i)] = uint8_t(v >> (8 * i));
+    };
+    const size_t k = end - first;
+    put32(kFrameHeaderBytes, uint32_t(k));
+    for (size_t i = 0; i < k; ++i) {
+      put32(kFrameHeaderBytes + 4 + 8 * i, f.chunk(first + i).size);
+      put32(kFrameHeaderBytes + 8 + 8 * i, f.chunk(first + i).record_count);
+    }
+    msg.header_size = kFrameHeaderBytes + 4 + 8 * k;
+    msg.header[2] = uint8_t(msg.header_size);
+    msg.header[3] = uint8_t(msg.header_size >> 8);
+    msg.payload = {f.chunk_bytes(first).data(), size_t(bytes)};
+    msg.records = records;
+    msg.chunks = k;
+    records_sent_ += records;
+    chunks_sent_ += k;
+    next_chunk_ = end;
     return msg;
   }
   if (done_sent_) return std::nullopt;

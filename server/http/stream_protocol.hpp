@@ -16,12 +16,20 @@
 
 namespace lodglobe::serve {
 
-// Binary message header, little endian, 16 bytes, followed by the payload:
-//   u8 type (1 base mesh, 2 record batch) | u8 version (1) | u16 header bytes (16)
-//   u32 chunk index (0xffffffff for the base) | u32 first record | u32 record count
-constexpr uint8_t kFrameBase = 1, kFrameRecords = 2, kFrameVersion = 1;
+// Binary message header, little endian, followed by the payload (server/README.md):
+//   u8 type (1 base mesh, 2 record batch) | u8 version (2) | u16 header bytes (16, or 20 + 8k)
+//   u32 first chunk index (0xffffffff for the base) | u32 first record | u32 record count (all k)
+//   batch only: u32 k (chunks in the batch) | k x (u32 chunk bytes, u32 chunk records)
+// A batch's payload is its k chunks back to back, as they lie in the file.
+constexpr uint8_t kFrameBase = 1, kFrameRecords = 2, kFrameVersion = 2;
 constexpr size_t kFrameHeaderBytes = 16;
 constexpr uint32_t kNoChunk = 0xffffffffu;
+// A batch holds at most this many chunks and (unless a single chunk is larger) this many bytes:
+// large enough that the kernel gets one big zero-copy write per message (one chunk per message
+// cost a write, a completion and a wakeup of the reader per ~20 KB), small enough that a target,
+// pause or from message takes effect within about a quarter of a mebibyte.
+constexpr size_t kBatchMaxChunks = 16, kBatchMaxBytes = 256 * 1024;
+constexpr size_t kBatchHeaderMax = kFrameHeaderBytes + 4 + 8 * kBatchMaxChunks;
 
 std::array<uint8_t, kFrameHeaderBytes> frame_header(uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count);
 
@@ -41,12 +49,14 @@ class StreamCursor {
 
   struct Message {
     bool binary = false;
-    std::string text;                                  // text messages
-    std::array<uint8_t, kFrameHeaderBytes> header{};   // binary: header, then payload
-    std::span<const uint8_t> payload;                  // into the data set's mapping
-    uint64_t records = 0;
+    std::string text;                               // text messages
+    std::array<uint8_t, kBatchHeaderMax> header{};  // binary: header_size bytes of header, then payload
+    size_t header_size = 0;
+    std::span<const uint8_t> payload;               // into the data set's mapping
+    uint64_t records = 0, chunks = 0;
     bool base = false, done = false;
-    size_t bytes() const { return binary ? header.size() + payload.size() : text.size(); }
+    std::span<const uint8_t> header_bytes() const { return {header.data(), header_size}; }
+    size_t bytes() const { return binary ? header_size + payload.size() : text.size(); }
   };
   // The next message to send, or nullopt when there is nothing to send (paused, or done until the
   // client moves the target or resumes from elsewhere).

@@ -89,11 +89,19 @@ Msg read(Client& c) {
   return {c.ws.got_text(), beast::buffers_to_string(b.data())};
 }
 
-struct Frame {
-  uint8_t type = 0;
+// One chunk of a record batch.
+struct Piece {
   uint32_t chunk = 0, first = 0, count = 0;
   std::string payload;
 };
+struct Frame {
+  uint8_t type = 0;
+  uint32_t chunk = 0, first = 0, count = 0;  // the header's: batch = first chunk, first record, all its records
+  std::string payload;                       // everything after the header
+  std::vector<Piece> chunks;                 // a batch's chunks, which tile the payload
+};
+// Protocol 2 (server/README.md): the base with a 16-byte header; a batch with 20 + 8k bytes: k, then
+// each chunk's size and record count. Throws when the header does not describe the payload exactly.
 Frame parse_frame(const std::string& s) {
   Frame f;
   if (s.size() < 16) throw std::runtime_error("binary message shorter than its header");
@@ -104,11 +112,35 @@ Frame parse_frame(const std::string& s) {
   };
   f.type = uint8_t(s[0]);
   const size_t header = uint8_t(s[2]) | uint8_t(s[3]) << 8;
-  if (s[1] != 1 || header != 16) throw std::runtime_error("unexpected frame header version or size");
+  if (s[1] != 2) throw std::runtime_error("unexpected frame header version");
+  if (header > s.size()) throw std::runtime_error("header size beyond the message");
   f.chunk = u32(4);
   f.first = u32(8);
   f.count = u32(12);
   f.payload = s.substr(header);
+  if (f.type == 1) {
+    if (header != 16) throw std::runtime_error("base header is not 16 bytes");
+    return f;
+  }
+  if (header < 20) throw std::runtime_error("batch header shorter than 20 bytes");
+  const uint32_t k = u32(16);
+  if (k == 0 || header != 20 + 8 * size_t(k)) throw std::runtime_error("batch header size is not 20 + 8k");
+  size_t at = 0;
+  uint32_t record = f.first, records = 0;
+  for (uint32_t i = 0; i < k; ++i) {
+    Piece p;
+    p.chunk = f.chunk + i;
+    p.first = record;
+    p.count = u32(24 + 8 * size_t(i));
+    const size_t size = u32(20 + 8 * size_t(i));
+    if (at + size > f.payload.size()) throw std::runtime_error("batch chunk sizes exceed the payload");
+    p.payload = f.payload.substr(at, size);
+    at += size;
+    record += p.count;
+    records += p.count;
+    f.chunks.push_back(std::move(p));
+  }
+  if (at != f.payload.size() || records != f.count) throw std::runtime_error("batch chunks do not tile the payload or add up to its record count");
   return f;
 }
 
@@ -125,6 +157,7 @@ bool same_mesh(const ScalarMesh& a, const ScalarMesh& b) {
 struct Received {
   json hello, done;
   std::vector<uint32_t> chunks;
+  std::vector<size_t> batch_chunks, batch_bytes;  // per record batch: its chunks and payload bytes
   bool got_base = false;
 };
 Received receive(Client& c, const LodFile& f, StreamDecoder& dec, uint64_t upto, bool expect_hello = true) {
@@ -153,17 +186,22 @@ Received receive(Client& c, const LodFile& f, StreamDecoder& dec, uint64_t upto,
       continue;
     }
     check(fr.type == 2, "binary message type is 1 or 2");
-    check(fr.chunk < f.chunk_count(), "chunk index in range");
-    const ChunkInfo& ci = f.chunk(fr.chunk);
-    check(fr.first == ci.first_record && fr.count == ci.record_count, "frame header matches the chunk index");
-    check(same_bytes(fr.payload, f.chunk_bytes(fr.chunk)), "chunk " + std::to_string(fr.chunk) + " bytes equal the file's");
-    r.chunks.push_back(fr.chunk);
-    keep.push_back(std::move(fr.payload));
-    if (dec.vertex_count() < upto || (upto == f.n() && !dec.complete())) {
-      const std::string& bytes = keep.back();
-      dec.begin_chunk(fr.chunk, {reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()});
-      const uint64_t want = upto - dec.vertex_count();
-      dec.step(upto == f.n() ? SIZE_MAX : size_t(want));
+    r.batch_chunks.push_back(fr.chunks.size());
+    r.batch_bytes.push_back(fr.payload.size());
+    for (Piece& p : fr.chunks) {
+      check(p.chunk < f.chunk_count(), "chunk index in range");
+      if (p.chunk >= f.chunk_count()) return r;
+      const ChunkInfo& ci = f.chunk(p.chunk);
+      check(p.first == ci.first_record && p.count == ci.record_count, "batch header matches the chunk index");
+      check(same_bytes(p.payload, f.chunk_bytes(p.chunk)), "chunk " + std::to_string(p.chunk) + " bytes equal the file's");
+      r.chunks.push_back(p.chunk);
+      keep.push_back(std::move(p.payload));
+      if (dec.vertex_count() < upto || (upto == f.n() && !dec.complete())) {
+        const std::string& bytes = keep.back();
+        dec.begin_chunk(p.chunk, {reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()});
+        const uint64_t want = upto - dec.vertex_count();
+        dec.step(upto == f.n() ? SIZE_MAX : size_t(want));
+      }
     }
   }
 }
@@ -188,6 +226,15 @@ int stream_checks(const std::string& host, const std::string& port, const std::s
     check(r.got_base, "straight: base sent");
     check(r.chunks.size() == f.chunk_count(), "straight: every chunk sent");
     for (size_t i = 0; i < r.chunks.size(); ++i) check(r.chunks[i] == i, "straight: chunks in order");
+    // Batches: several chunks per message when they fit, never over 256 KiB unless a single chunk is.
+    bool bounded = true, batched = false;
+    for (size_t i = 0; i < r.batch_bytes.size(); ++i) {
+      bounded = bounded && (r.batch_bytes[i] <= 256 * 1024 || r.batch_chunks[i] == 1) && r.batch_chunks[i] <= 16;
+      batched = batched || r.batch_chunks[i] > 1;
+    }
+    check(bounded, "straight: each batch at most 16 chunks and 256 KiB (or one chunk)");
+    check(batched || f.chunk_count() < 2 || f.chunk_bytes(0).size() + f.chunk_bytes(1).size() > 256 * 1024,
+          "straight: consecutive chunks share a batch");
     check(dec.complete() && same_mesh(dec.mesh(), full), "straight stream decodes to mesh_at(n)");
     c->ws.close(websocket::close_code::normal);
   }
@@ -346,14 +393,13 @@ int stream_whole(const std::string& host, const std::string& port, const std::st
 //   - SO_RCVBUF 4 KiB: its TCP window closes after a few KiB unread;
 //   - TCP_MAXSEG 1460 (Ethernet's MSS): Linux sizes the *server's* kernel send buffer from the
 //     peer's MSS (tcp_sndbuf_expand: 2 x the initial window x the memory per segment), which on
-//     loopback (MSS ~64 KiB) comes to megabytes: the whole 1.2 MB test stream fits; with 1460 it
+//     loopback (MSS ~64 KiB) comes to megabytes: the whole 1.26 MB test stream fits; with 1460 it
 //     is ~64 KiB, as for a client across a real network.
 // So the kernels hold ~70 KiB of each stream, and the rest can only wait in the server process (a
 // server that buffered) or not be made yet (backpressure). The server's frames are parsed here
 // (RFC 6455: unmasked, possibly fragmented); pings are answered.
 
 constexpr int kSlowRcvbuf = 4096, kSlowMss = 1460, kTrickleBytes = 256;  // trickle: 256 B every 100 ms
-constexpr uint64_t kFrameHeader = 16;                                    // the binary messages' header
 
 void send_all(int fd, const std::string& bytes) {
   size_t at = 0;
@@ -418,7 +464,7 @@ struct SlowStream {
   std::string msg;               // the message being assembled from frames
   bool msg_text = false, in_msg = false;
   uint64_t received = 0;         // socket bytes read
-  uint64_t binary_bytes = 0;     // binary message bytes (headers included), as the server counts them
+  uint64_t binary_bytes = 0;     // binary message payloads (after the protocol's header)
   bool hello = false, base = false, done = false, closed = false;
   size_t next_chunk = 0;
   uint64_t records = 0;
@@ -449,13 +495,13 @@ void slow_message(SlowStream& s, const LodFile& f) {
     return;
   }
   if (!s.hello || s.done) return s.fail("binary message before hello or after done");
-  s.binary_bytes += s.msg.size();
   Frame fr;
   try {
     fr = parse_frame(s.msg);
   } catch (const std::exception& e) {
     return s.fail(e.what());
   }
+  s.binary_bytes += fr.payload.size();
   if (fr.type == 1) {
     if (s.base || s.next_chunk != 0) return s.fail("base mesh twice or after a chunk");
     if (fr.chunk != 0xffffffffu || !same_bytes(fr.payload, f.base_bytes())) return s.fail("base message differs from the file's base");
@@ -463,14 +509,16 @@ void slow_message(SlowStream& s, const LodFile& f) {
     return;
   }
   if (fr.type != 2 || !s.base) return s.fail("record batch before the base, or unknown message type");
-  if (fr.chunk != s.next_chunk || fr.chunk >= f.chunk_count())
-    return s.fail("chunk " + std::to_string(fr.chunk) + " where " + std::to_string(s.next_chunk) + " was due");
-  const ChunkInfo& ci = f.chunk(fr.chunk);
-  if (fr.first != ci.first_record || fr.count != ci.record_count) return s.fail("chunk " + std::to_string(fr.chunk) + ": header differs from the index");
-  if (!same_bytes(fr.payload, f.chunk_bytes(fr.chunk))) return s.fail("chunk " + std::to_string(fr.chunk) + ": bytes differ from the file's");
-  s.records += fr.count;
-  s.next_chunk++;
-  if (s.keep) s.kept.push_back(std::move(fr.payload));
+  for (Piece& p : fr.chunks) {
+    if (p.chunk != s.next_chunk || p.chunk >= f.chunk_count())
+      return s.fail("chunk " + std::to_string(p.chunk) + " where " + std::to_string(s.next_chunk) + " was due");
+    const ChunkInfo& ci = f.chunk(p.chunk);
+    if (p.first != ci.first_record || p.count != ci.record_count) return s.fail("chunk " + std::to_string(p.chunk) + ": header differs from the index");
+    if (!same_bytes(p.payload, f.chunk_bytes(p.chunk))) return s.fail("chunk " + std::to_string(p.chunk) + ": bytes differ from the file's");
+    s.records += p.count;
+    s.next_chunk++;
+    if (s.keep) s.kept.push_back(std::move(p.payload));
+  }
 }
 
 // Takes the whole frames off s.buf.
@@ -558,9 +606,10 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
   auto since = [](Steady::time_point t) { return std::chrono::duration<double>(Steady::now() - t).count(); };
   const LodDataset ds = LodDataset::open(file);
   const LodFile& f = ds.file();
-  uint64_t stream_bytes = kFrameHeader + f.base_bytes().size();
-  for (size_t i = 0; i < f.chunk_count(); ++i) stream_bytes += kFrameHeader + f.chunk_bytes(i).size();
-  std::printf("slow-readers: stream-bytes %llu (base and %zu chunks with their headers)\n", (unsigned long long)stream_bytes, f.chunk_count());
+  // The payloads (the message headers' few bytes apart, which depend on how chunks are batched).
+  uint64_t stream_bytes = f.base_bytes().size();
+  for (size_t i = 0; i < f.chunk_count(); ++i) stream_bytes += f.chunk_bytes(i).size();
+  std::printf("slow-readers: stream-bytes %llu (base and %zu chunks, without the message headers)\n", (unsigned long long)stream_bytes, f.chunk_count());
 
   std::vector<SlowStream> ss(static_cast<size_t>(count));
   for (int i = 0; i < count; ++i) {

@@ -2,7 +2,7 @@
 # A deliberately slow WebSocket reader does not grow server memory past the bound: a stream session
 # holds at most a small fixed amount (256 KiB) however slow its reader (server/README.md,
 # "Backpressure"). 40 streams that read nothing, or 256 bytes every 100 ms, on a data set whose stream
-# (~1.2 MB) is far more than the kernels then hold for each of them (~70 KiB: serve_client.cpp,
+# (~1.26 MB) is far more than the kernels then hold for each of them (~70 KiB: serve_client.cpp,
 # slow_readers, says why). While they are stalled:
 #   (a) the server's anonymous memory (and RSS) grows by at most 256 KiB per slow session;
 #   (b) backpressure engaged: each stalled stream still has more than twice the bound left to send,
@@ -28,11 +28,14 @@ finish() {
   exit
 }
 
-# The data set: etopo20 on the level-7 icosphere (163,842 vertices), K = 1 to build in half the time
-# of K = 2: a ~1.2 MB stream in 41 chunks.
+# The data set: etopo20 at 150,000 random points of the plane, K = 1 to build in half the time of
+# K = 2: a ~1.26 MB stream in 38 chunks. (Not the icosphere: its records on the lattice (format 2)
+# take ~27 bits, and a level-7 stream of ~0.56 MB is too short for check (b) below, which needs
+# well over twice the 256 KiB bound plus what the kernels hold.)
 mkdir -p "$WORK/data"
 t0=$(date +%s)
-"$LODGLOBE" build --grid "$DATA/etopo20.cdf" --icosphere 7 --k 1 --quiet --out "$WORK/data/slow.lod" >/dev/null
+"$LODGLOBE" build --grid "$DATA/etopo20.cdf" --planar-random 150000 --window=-180,180,-90,90 --position-bits 20 --k 1 \
+  --quiet --out "$WORK/data/slow.lod" >/dev/null
 check "build the data set ($(($(date +%s) - t0)) s)" test -s "$WORK/data/slow.lod"
 [ "$failures" -eq 0 ] || finish
 

@@ -80,15 +80,22 @@ export class StreamConnection {
     if (data.byteLength < HEADER_MIN) return;
     const type = view.getUint8(0);
     const headerSize = view.getUint16(2, true);
-    const bytes = new Uint8Array(data, headerSize);
-    if (type === 1) this.handlers.onBase(bytes);
+    if (headerSize > data.byteLength) return;
+    if (type === 1) this.handlers.onBase(new Uint8Array(data, headerSize));
     else if (type === 2) {
-      this.handlers.onChunk({
-        index: view.getUint32(4, true),
-        firstRecord: view.getUint32(8, true),
-        recordCount: view.getUint32(12, true),
-        bytes,
-      });
+      // A batch (protocol 2): k whole chunks back to back, each with its size and record count in
+      // the header; each is handed on as its own chunk.
+      const first = view.getUint32(4, true);
+      const k = headerSize >= 20 ? view.getUint32(16, true) : 0;
+      if (k === 0 || headerSize < 20 + 8 * k) return;
+      let offset = headerSize, record = view.getUint32(8, true);
+      for (let i = 0; i < k; i += 1) {
+        const size = view.getUint32(20 + 8 * i, true), recordCount = view.getUint32(24 + 8 * i, true);
+        if (offset + size > data.byteLength) return;
+        this.handlers.onChunk({ index: first + i, firstRecord: record, recordCount, bytes: new Uint8Array(data, offset, size) });
+        offset += size;
+        record += recordCount;
+      }
     }
   }
 
