@@ -137,6 +137,12 @@ bool LatticeLocator::in_circumcircle(const Refiner& r, uint32_t f, const Vec3& x
   return det > 0;
 }
 
+int LatticeLocator::conflicts(const Refiner& r, uint32_t f, uint32_t x_id) const {
+  const Triangle& t = r.face(f);
+  const int hull = exact::orient3d(at(t[0]), at(t[1]), at(t[2]), points_->point(x_id)) > 0;
+  return 2 * hull + (in_circumcircle(r, f, direction(x_id)) ? 1 : 0);
+}
+
 bool LatticeLocator::cavity(const Refiner& r, CavityKind kind, uint32_t x_id, uint32_t f0, size_t max_faces,
                             std::vector<uint32_t>& out) const {
   const Vec3 x = direction(x_id);

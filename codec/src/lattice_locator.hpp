@@ -43,6 +43,8 @@ class LatticeLocator {
   enum class CavityKind { hull, sphere };
   bool cavity(const Refiner& r, CavityKind kind, uint32_t x, uint32_t f0, size_t max_faces,
               std::vector<uint32_t>& out) const;
+  // Both conflict tests of face f with lattice point x: 2 * hull + sphere.
+  int conflicts(const Refiner& r, uint32_t f, uint32_t x) const;
   // x (a unit vector) inside the circumcircle of face f on the sphere of directions.
   bool in_circumcircle(const Refiner& r, uint32_t f, const Vec3& x) const;
   // Lattice point id as a unit vector.
@@ -59,6 +61,7 @@ class LatticeLocator {
       std::fill(seen_.begin(), seen_.end(), 0);
       epoch_ = 1;
     }
+    if (from >= seen_.size()) return;
     frontier_.assign(1, from);
     seen_[from] = epoch_;
     for (int d = 1; d <= kNearRings; ++d) {

@@ -99,7 +99,8 @@ struct RecordModels {
   // Drift corrections (FORMAT.md, "Drift control"): a flag per record, then per stencil vertex.
   rc::Bit any_correction;
   // Lattice records: "the PI is the predicted cavity", "the seed is the face the point falls in".
-  rc::Bit predicted_pi[2], seed_located;  // [0]: the hull cavity, [1]: the sphere's Delaunay cavity
+  rc::Bit predicted_pi[2], seed_located;
+  rc::Bit pi_lattice[kPiContexts * 4];  // the walk's bits, also in context of LatticeLocator::conflicts  // [0]: the hull cavity, [1]: the sphere's Delaunay cavity
   // "The point is within kNearRings rings of the previous record's", then "in this ring". The
   // first bit spares a decoder the walk over all the rings for the points that are far.
   rc::Bit near_any, near_ring[LatticeLocator::kNearRings];
@@ -350,6 +351,7 @@ void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
   const uint64_t records = params_.record_count();
   const size_t record_chunks = size_t(params_.chunk_count() - 1);
   if (refiner_->vertex_count() == 0) throw StreamError("chunk " + std::to_string(index) + ": no base mesh yet");
+  if (!failed_.empty()) throw StreamError("chunk " + std::to_string(index) + ": the decoder stopped at an earlier error (" + failed_ + ")");
   if (chunk_ && chunk_->remaining > 0)
     throw StreamError("chunk " + std::to_string(index) + ": chunk " + std::to_string(chunk_->index) + " is not finished");
   const uint64_t next = records_applied();
@@ -372,6 +374,7 @@ void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
 }
 
 size_t StreamDecoder::step(size_t max_records) {
+  if (!failed_.empty()) throw StreamError("the decoder stopped at an earlier error (" + failed_ + ")");
   if (!chunk_) throw StreamError("no chunk begun");
   ChunkState& c = *chunk_;
   Refiner& r = *refiner_;
@@ -381,8 +384,10 @@ size_t StreamDecoder::step(size_t max_records) {
     const uint64_t n = params_.n;
     for (uint32_t v = 0; v < n; ++v) {
       int32_t q;
-      if (!model.decode(c.dec, q) || c.dec.overrun())
-        throw StreamError("chunk " + std::to_string(c.index) + " (final corrections): corrupt at vertex " + std::to_string(v));
+      if (!model.decode(c.dec, q) || c.dec.overrun()) {
+        failed_ = "chunk " + std::to_string(c.index) + " (final corrections): corrupt at vertex " + std::to_string(v);
+        throw StreamError(failed_);
+      }
       if (params_.integer_values) r.set_value(v, std::round(r.value(v)) + double(q));
       else r.set_value(v, r.value(v) + double(q) * params_.final_step);
     }
@@ -396,7 +401,8 @@ size_t StreamDecoder::step(size_t max_records) {
     const uint64_t record = records_applied();
     const uint32_t v = uint32_t(r.vertex_count());
     auto fail = [&](const std::string& what) -> void {
-      throw StreamError("chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what);
+      failed_ = "chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what;
+      throw StreamError(failed_);
     };
     Vec3 position;
     if (lattice_) {
@@ -444,8 +450,8 @@ size_t StreamDecoder::step(size_t max_records) {
           seed = rc::decode_uniform(c.dec, slots);
           if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
         }
-        ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
-          return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
+        ok = walk_pi(r, seed, c.pi, [&](uint32_t g, size_t visited, int kind) {
+          return c.dec.bit(c.models.pi_lattice[pi_context(visited, kind) * 4 + lat.conflicts(r, g, x)]) == 1;
         });
       }
       if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
@@ -668,9 +674,17 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
         return b == 1;
       });
     };
+    uint32_t lattice_point = 0;
+    // Lattice records: the walk's bits in context of the two conflict tests for the face.
+    auto walk_lattice = [&](uint32_t seed) {
+      return walk_pi(dec, seed, pi, [&](uint32_t g, size_t visited, int kind) {
+        const int b = in_set(pi_target, g);
+        enc.bit(models->pi_lattice[pi_context(visited, kind) * 4 + locator->conflicts(dec, g, lattice_point)], b);
+        return b == 1;
+      });
+    };
     size_t before = enc.bytes_so_far();
     size_t after = before;
-    uint32_t lattice_point = 0;
     if (locator) {
       // Position first (the rank of its lattice point), then the PI: predicted, or walked from
       // the face the point falls in, or from a coded seed.
@@ -724,11 +738,11 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
         if (located >= 0) enc.bit(models->seed_located, seed_located);
         if (seed_located) {
           ++out.stats.pi_seed_located;
-          ok = walk_explicit(uint32_t(located));
+          ok = walk_lattice(uint32_t(located));
         } else {
           ++out.stats.pi_seed_coded;
           rc::encode_uniform(enc, min_slot, uint32_t(dec.face_slots()));
-          ok = walk_explicit(min_slot);
+          ok = walk_lattice(min_slot);
         }
       }
       if (!ok || pi.size() != pi_target.size() || !pi_ring(dec, pi, ring, coarse))

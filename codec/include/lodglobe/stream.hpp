@@ -10,6 +10,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "lodglobe/hierarchy.hpp"
@@ -75,6 +76,7 @@ class StreamDecoder {
   // Applies up to `max_records` records of the current chunk (the final chunk: all corrections at
   // once); returns how many records were applied. The decoder can stop inside a chunk and go on
   // later: it keeps its position and coder state (the bytes must stay alive until the chunk ends).
+  // After a StreamError from a record, every later step() and begin_chunk() throws StreamError.
   size_t step(size_t max_records = SIZE_MAX);
   bool in_chunk() const;
   // Decodes chunk after chunk from `chunk(i)` until `vertices` vertices are present (or the whole
@@ -98,6 +100,9 @@ class StreamDecoder {
   // Lattice streams: generated at the first record (the base mesh needs none, and a browser
   // draws it first), then kept beside the refiner.
   std::unique_ptr<LatticeLocator> lattice_;
+  // A record that fails can leave the refiner half changed (and the lattice not told): the decoder
+  // then refuses to go on, with this message.
+  std::string failed_;
   bool final_applied_ = false;
 };
 
