@@ -13,6 +13,7 @@ add_library(lodglobe_http STATIC
   http/mesh_cache.cpp
   http/static_files.cpp
   http/catalog.cpp
+  http/keyframes.cpp
   http/mesh_encode.cpp
   http/gzip.cpp
   http/router.cpp

@@ -13,7 +13,7 @@ namespace {
 struct ServeArgs {
   std::string data, listen = "127.0.0.1:8080", web;
   unsigned threads = 0;
-  double cache_mb = 256;
+  double cache_mb = 256, keyframe_mb = 128;
   long long max_connections = 1024;
   double request_timeout = 10, keepalive_timeout = 30, ws_idle_timeout = 60, shutdown_timeout = 5;
   long long header_limit = 8192, body_limit = 16384, ws_message_limit = 4096;
@@ -46,6 +46,8 @@ int run_serve(const ServeArgs& a) {
   }
   if (!(a.cache_mb >= 0) || a.cache_mb > 1e6) throw InputError("--cache-mb must be >= 0");
   c.cache_bytes = size_t(a.cache_mb * 1024 * 1024);
+  if (!(a.keyframe_mb >= 0) || a.keyframe_mb > 1e6) throw InputError("--keyframe-mb must be >= 0");
+  c.keyframe_bytes = size_t(a.keyframe_mb * 1024 * 1024);
   if (a.max_connections < 1) throw InputError("--max-connections must be >= 1");
   c.max_connections = size_t(a.max_connections);
   c.request_timeout = ms(a.request_timeout, "--request-timeout");
@@ -71,6 +73,9 @@ Run add_serve(CLI::App& app) {
   c->add_option("--threads", a->threads, "network threads and mesh threads, each (default: one per core)")->envname("LODGLOBE_THREADS");
   c->add_option("--web", a->web, "directory of static files served at / (the browser globe)")->envname("LODGLOBE_WEB");
   c->add_option("--cache-mb", a->cache_mb, "budget of the /mesh result cache in MiB (default 256)")->envname("LODGLOBE_CACHE_MB");
+  c->add_option("--keyframe-mb", a->keyframe_mb,
+                 "budget in MiB of the meshes kept at chunk boundaries, from which /mesh decodes (default 128; 0: from the base)")
+      ->envname("LODGLOBE_KEYFRAME_MB");
   c->add_option("--max-connections", a->max_connections, "open connections beyond this get 503 (default 1024)")
       ->envname("LODGLOBE_MAX_CONNECTIONS");
   c->add_option("--request-timeout", a->request_timeout, "seconds for a whole request head to arrive (default 10)")

@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "keyframes.hpp"
 #include "lodglobe/lod_dataset.hpp"
 
 namespace lodglobe::serve {
@@ -71,8 +72,11 @@ class Catalog {
   const std::vector<std::shared_ptr<const Dataset>>& all() const { return datasets_; }
   size_t failed() const { return failed_; }
   std::string list_json() const;
+  // Decoder keyframes of every data set, for /mesh (keyframes.hpp).
+  KeyframeCache& keyframes() const { return keyframes_; }
 
  private:
+  mutable KeyframeCache keyframes_;
   std::vector<std::shared_ptr<const Dataset>> datasets_;
   size_t failed_ = 0;
   std::atomic<bool> ready_{false};

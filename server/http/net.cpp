@@ -657,7 +657,9 @@ Server::Server(const ServerConfig& cfg)
       router_(catalog_, cache_, metrics_, RouterConfig{cfg.web_dir}, [this](std::function<void()> f) { net::post(compute_, std::move(f)); }),
       acceptor_(net::make_strand(ioc_)),
       signals_(ioc_, SIGINT, SIGTERM),
-      watchdog_(ioc_) {}
+      watchdog_(ioc_) {
+  catalog_.keyframes().set_budget(cfg.keyframe_bytes);
+}
 
 int Server::run() {
   beast::error_code ec;
@@ -679,7 +681,7 @@ int Server::run() {
   std::printf("lodglobe serve: listening on %s\n", url.c_str());
   std::fflush(stdout);
   log_json({{"type", "listen"}, {"url", url}, {"threads", threads_}, {"data", cfg_.data_dir.string()},
-            {"web", cfg_.web_dir ? cfg_.web_dir->string() : ""}, {"cache_bytes", cfg_.cache_bytes},
+            {"web", cfg_.web_dir ? cfg_.web_dir->string() : ""}, {"cache_bytes", cfg_.cache_bytes}, {"keyframe_bytes", cfg_.keyframe_bytes},
             {"max_connections", cfg_.max_connections}});
 
   // Load in the background: /healthz answers at once, /readyz turns 200 when the data is in.

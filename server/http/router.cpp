@@ -209,6 +209,7 @@ void Router::handle(const HttpRequest& req, std::function<void(HttpResponse)> do
   if (route == "metrics") {
     std::string text = metrics_.render();
     cache_.render_prometheus(text);
+    catalog_.keyframes().render_prometheus(text);
     HttpResponse r;
     r.set_body(std::move(text), "text/plain; version=0.0.4; charset=utf-8");
     r.headers.emplace_back("Cache-Control", "no-store");
@@ -358,10 +359,11 @@ void Router::mesh(const Dataset& d, const HttpRequest& req, const Query& query, 
   const std::string key = d.id + '\n' + std::to_string(n) + '\n' + fmt->name + (gz ? "\ngz" : "");
   auto lod = d.lod;
   MeshFormatInfo f = *fmt;
+  KeyframeCache* keyframes = &catalog_.keyframes();
   cache_.get(
       key,
-      [lod, n, f, gz]() -> Blob {
-        std::string body = encode_mesh_for_http(lod->mesh_at(n), f);
+      [lod, n, f, gz, keyframes, id = d.id]() -> Blob {
+        std::string body = encode_mesh_for_http(keyframes->mesh_at(id, *lod, n), f);
         if (gz) body = gzip_compress(body);
         return std::make_shared<const std::string>(std::move(body));
       },

@@ -16,6 +16,7 @@ struct ServerConfig {
   unsigned threads = 0;                     // 0: one per core
   std::optional<std::filesystem::path> web_dir;
   size_t cache_bytes = 256u << 20;
+  size_t keyframe_bytes = 128u << 20;       // decoder keyframes for /mesh (keyframes.hpp)
   size_t max_connections = 1024;
   std::chrono::milliseconds request_timeout{10'000};   // whole request head, and each response write
   std::chrono::milliseconds keepalive_timeout{30'000}; // idle between requests on one connection

@@ -79,8 +79,9 @@ get /api/v1/datasets/nope
 check "unknown id: 404 JSON" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body' && grep -q 'served: tiny' '$WORK/body'"
 get /api/v1/nothing; check "unknown API path: 404" [ "$code" = 404 ]
 
-# /mesh = lodglobe extract, byte for byte.
-for V in "$M" $(((M + N) / 2)) "$N"; do
+# /mesh = lodglobe extract, byte for byte. After the middle count, the next ones start at the chunk
+# boundary it kept (keyframes.hpp), the last from its own.
+for V in "$M" $(((M + N) / 2)) $(((M + N) / 2 + 1)) $(((M + N) / 2 - 1)) "$N"; do
   "$LODGLOBE" extract "$WORK/data/tiny.lod" --vertices "$V" --out "$WORK/x-$V.ply" >/dev/null
   get "/api/v1/datasets/tiny/mesh?vertices=$V&format=ply"
   check "mesh ply at $V: 200" [ "$code" = 200 ]

@@ -6,6 +6,11 @@
 #include <thread>
 
 #include "gzip.hpp"
+#include "keyframes.hpp"
+#include "lodglobe/grid.hpp"
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/icosphere.hpp"
+#include "lodglobe/lod_writer.hpp"
 #include "mesh_cache.hpp"
 #include "router.hpp"
 #include "static_files.hpp"
@@ -112,4 +117,76 @@ TEST_CASE("static files: traversal refused, MIME types", "[serve]") {
   CHECK(mime_type("a.MJS").substr(0, 15) == "text/javascript");
   CHECK(mime_type("index.html").substr(0, 9) == "text/html");
   CHECK(mime_type("noext") == "application/octet-stream");
+}
+
+namespace {
+// A small .lod (etopo20 on the level-4 icosphere, 2,562 vertices) in chunks of 128 records, so
+// that a request can fall between, on and right after chunk boundaries.
+lodglobe::LodDataset small_lod(const lodglobe::testing::TempDir& dir) {
+  using namespace lodglobe;
+  const LatLonGrid grid = read_netcdf_grid(parse_grid_spec("/usr/share/ferret-vis/data/etopo20.cdf:ROSE"));
+  ScalarMesh input = make_icosphere(4);
+  input.values = sample_grid(grid, input.positions, false);
+  const PositionGrid pg = stream_grid(Domain::sphere, input.positions, 16);
+  snap_positions(input.positions, pg);
+  BuildOptions o;
+  o.base_vertices = 200;
+  const Hierarchy h = build_hierarchy(input, o);
+  LodWriteOptions wo;
+  wo.stream.chunk_records = 128;
+  const std::string path = dir.file("small.lod");
+  write_lod(path, h, input, pg, {{"name", "small"}, {"radius", 6371000.0}}, wo);
+  return LodDataset::open(path);
+}
+
+bool same_mesh(const lodglobe::ScalarMesh& a, const lodglobe::ScalarMesh& b) {
+  return a.domain == b.domain && a.radius == b.radius && a.positions == b.positions && a.values == b.values &&
+         a.triangles == b.triangles && a.keep == b.keep;
+}
+}  // namespace
+
+TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, in any order", "[serve]") {
+  const lodglobe::testing::TempDir dir("keyframes");
+  const lodglobe::LodDataset lod = small_lod(dir);
+  const uint64_t m = lod.m(), n = lod.n(), cr = 128;
+  REQUIRE(n - m > 6 * cr);
+  KeyframeCache kc(64u << 20);
+  // Between boundaries, on one, just past one, back down, the ends, and n (final corrections).
+  const std::vector<uint64_t> counts = {m + 5 * cr + 37, m + 5 * cr + 90, m + 5 * cr, m + 5 * cr + 1, m + 2 * cr + 3,
+                                        m, m + 1, n - 1, n, m + 6 * cr - 1, n};
+  for (uint64_t v : counts) {
+    INFO("vertices " << v);
+    REQUIRE(same_mesh(kc.mesh_at("small", lod, v), lod.mesh_at(v)));
+  }
+  const KeyframeCache::Stats st = kc.stats();
+  CHECK(st.hits > 0);  // e.g. m + 5cr + 90 starts at m + 5cr, kept by the request before it
+  CHECK(st.entries > 0);
+  CHECK(st.bytes <= st.budget);
+  // The second request decoded only from the boundary the first one kept.
+  KeyframeCache fresh(64u << 20);
+  (void)fresh.mesh_at("small", lod, m + 5 * cr + 37);
+  const uint64_t first = fresh.stats().records_decoded;
+  (void)fresh.mesh_at("small", lod, m + 5 * cr + 90);
+  CHECK(first == 5 * cr + 37);
+  CHECK(fresh.stats().records_decoded - first == 90);
+  CHECK(fresh.stats().hits == 1);
+  CHECK_THROWS(kc.mesh_at("small", lod, n + 1));
+}
+
+TEST_CASE("keyframes: the byte budget bounds what is kept; 0 keeps nothing", "[serve]") {
+  const lodglobe::testing::TempDir dir("keyframes-budget");
+  const lodglobe::LodDataset lod = small_lod(dir);
+  const uint64_t m = lod.m(), cr = 128;
+  KeyframeCache none(0);
+  for (uint64_t v : {m + cr + 10, m + 3 * cr + 10}) REQUIRE(same_mesh(none.mesh_at("small", lod, v), lod.mesh_at(v)));
+  CHECK(none.stats().entries == 0);
+  CHECK(none.stats().hits == 0);
+  // Room for about one keyframe of ~m + 3cr vertices: keeping a second one evicts the first.
+  const size_t one = KeyframeCache::mesh_bytes(lod.mesh_at(m + 3 * cr));
+  KeyframeCache small(one + one / 2);
+  for (uint64_t v : {m + 3 * cr + 10, m + 2 * cr + 10, m + 3 * cr + 20}) REQUIRE(same_mesh(small.mesh_at("small", lod, v), lod.mesh_at(v)));
+  const KeyframeCache::Stats st = small.stats();
+  CHECK(st.bytes <= st.budget);
+  CHECK(st.evictions >= 1);
+  CHECK(st.entries == 1);
 }

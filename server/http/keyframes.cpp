@@ -1,0 +1,98 @@
+#include "keyframes.hpp"
+
+namespace lodglobe::serve {
+
+size_t KeyframeCache::mesh_bytes(const ScalarMesh& m) {
+  return sizeof(ScalarMesh) + m.positions.capacity() * sizeof(Vec3) + m.values.capacity() * sizeof(double) +
+         m.triangles.capacity() * sizeof(Triangle) + m.keep.capacity();
+}
+
+void KeyframeCache::set_budget(size_t bytes) {
+  std::lock_guard g(mu_);
+  budget_ = bytes;
+  trim_locked();
+}
+
+void KeyframeCache::trim_locked() {
+  while (bytes_ > budget_ && !lru_.empty()) {
+    Entry& e = lru_.back();
+    bytes_ -= mesh_bytes(*e.mesh);
+    index_.erase({e.id, e.vertices});
+    lru_.pop_back();
+    evictions_++;
+  }
+}
+
+void KeyframeCache::keep_locked(const std::string& id, uint64_t vertices, std::shared_ptr<const ScalarMesh> mesh) {
+  const size_t b = mesh_bytes(*mesh);
+  if (b > budget_ || index_.count({id, vertices})) return;  // too big to keep, or kept meanwhile by another request
+  lru_.push_front(Entry{id, vertices, std::move(mesh)});
+  index_[{id, vertices}] = lru_.begin();
+  bytes_ += b;
+  kept_++;
+  trim_locked();
+}
+
+ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices) {
+  const uint64_t m = lod.m(), n = lod.n();
+  if (vertices < m || vertices > n) return lod.mesh_at(vertices);  // its range error
+  const StreamParams params = StreamParams::from_json(lod.metadata().at("stream"));
+  const uint64_t cr = params.chunk_records;
+  // The last chunk boundary at or below the target; restore() takes meshes at boundaries only, and
+  // not at n (the final corrections follow the last records).
+  const uint64_t boundary = m + (vertices - m) / cr * cr;
+
+  std::shared_ptr<const ScalarMesh> from;
+  bool keeping = false;
+  {
+    std::lock_guard g(mu_);
+    keeping = budget_ > 0;
+    auto it = index_.upper_bound({id, vertices});
+    if (it != index_.begin() && (--it)->first.first == id) {
+      lru_.splice(lru_.begin(), lru_, it->second);  // most recently used
+      from = it->second->mesh;
+      hits_++;
+    } else {
+      misses_++;
+    }
+  }
+  StreamDecoder dec = from ? StreamDecoder(params) : lod.decoder();
+  if (from) dec.restore(*from);
+  const uint64_t start = dec.vertex_count();
+  auto chunk = [&](size_t i) { return lod.file().chunk_bytes(i); };
+  if (keeping && boundary > start && boundary < n) {
+    dec.refine_to(boundary, chunk);
+    auto snapshot = std::make_shared<const ScalarMesh>(dec.mesh());
+    std::lock_guard g(mu_);
+    keep_locked(id, boundary, std::move(snapshot));
+  }
+  dec.refine_to(vertices, chunk);
+  ScalarMesh out = dec.mesh();
+  out.radius = lod.base().radius;
+  {
+    std::lock_guard g(mu_);
+    records_ += vertices - start;
+  }
+  return out;
+}
+
+KeyframeCache::Stats KeyframeCache::stats() const {
+  std::lock_guard g(mu_);
+  return Stats{hits_, misses_, kept_, evictions_, uint64_t(lru_.size()), uint64_t(bytes_), uint64_t(budget_), records_};
+}
+
+void KeyframeCache::render_prometheus(std::string& out) const {
+  const Stats s = stats();
+  auto line = [&](const char* name, const char* type, const char* help, uint64_t v) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " + std::to_string(v) + "\n";
+  };
+  line("lodglobe_keyframe_hits_total", "counter", "/mesh decodes that started at a kept chunk-boundary mesh", s.hits);
+  line("lodglobe_keyframe_misses_total", "counter", "/mesh decodes that started at the base mesh", s.misses);
+  line("lodglobe_keyframe_kept_total", "counter", "chunk-boundary meshes kept", s.kept);
+  line("lodglobe_keyframe_evictions_total", "counter", "kept meshes dropped for the budget", s.evictions);
+  line("lodglobe_keyframe_bytes", "gauge", "bytes of kept meshes", s.bytes);
+  line("lodglobe_keyframe_budget_bytes", "gauge", "--keyframe-mb", s.budget);
+  line("lodglobe_mesh_records_decoded_total", "counter", "records applied to make /mesh results", s.records_decoded);
+}
+
+}  // namespace lodglobe::serve

@@ -1,0 +1,64 @@
+// Decoder keyframes for /mesh: the refiner's mesh at chunk boundaries, kept so that a request for
+// a vertex count never asked before decodes only from the nearest earlier boundary instead of from
+// the base (at level 8, ~96k records from the base take ~2.7 s; a chunk is 4,096 records).
+//
+// Kept lazily: a decode from keyframe K (or the base) to N stops at the last chunk boundary B <= N
+// on its way and keeps the mesh there, so the next requests near N (a slider, the same view at
+// another target, other formats) start at B. Least recently used keyframes are dropped to stay
+// within a byte budget shared by all data sets (--keyframe-mb).
+//
+// Exactness: StreamDecoder::restore(mesh at a chunk boundary) continues exactly as the decoder that
+// made the mesh would have (codec's test "starting at chunk i from the mesh at its start equals
+// sequential decoding"), so the result is byte for byte LodDataset::mesh_at (test_serve checks it).
+#pragma once
+#include <cstdint>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "lodglobe/lod_dataset.hpp"
+
+namespace lodglobe::serve {
+
+class KeyframeCache {
+ public:
+  explicit KeyframeCache(size_t budget_bytes = 128u << 20) : budget_(budget_bytes) {}
+  void set_budget(size_t bytes);
+
+  // lod.mesh_at(vertices), from the nearest kept keyframe at or below `vertices`; keeps the chunk
+  // boundary just below `vertices` when it is past that keyframe. `id` names the data set (the
+  // cache is shared). Thread-safe; decoding runs outside the lock. Throws as mesh_at does.
+  ScalarMesh mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices);
+
+  struct Stats {
+    uint64_t hits = 0;       // decodes that started at a keyframe
+    uint64_t misses = 0;     // decodes that started at the base
+    uint64_t kept = 0, evictions = 0, entries = 0, bytes = 0, budget = 0;
+    uint64_t records_decoded = 0;  // records applied by mesh_at calls, all data sets
+  };
+  Stats stats() const;
+  void render_prometheus(std::string& out) const;
+
+  static size_t mesh_bytes(const ScalarMesh& m);
+
+ private:
+  struct Entry {
+    std::string id;
+    uint64_t vertices;
+    std::shared_ptr<const ScalarMesh> mesh;
+  };
+  using Lru = std::list<Entry>;  // front: most recently used
+  void keep_locked(const std::string& id, uint64_t vertices, std::shared_ptr<const ScalarMesh> mesh);
+  void trim_locked();
+
+  mutable std::mutex mu_;
+  size_t budget_;
+  size_t bytes_ = 0;
+  Lru lru_;
+  std::map<std::pair<std::string, uint64_t>, Lru::iterator> index_;
+  uint64_t hits_ = 0, misses_ = 0, kept_ = 0, evictions_ = 0, records_ = 0;
+};
+
+}  // namespace lodglobe::serve
