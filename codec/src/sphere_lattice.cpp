@@ -72,17 +72,16 @@ int64_t LatticePoints::find(const Vec3& p) const {
 }
 
 std::shared_ptr<const LatticePoints> LatticePoints::get(int level, const PositionGrid& grid) {
-  // Weak references: a lattice lives as long as some decoder uses it, and is generated once for
-  // all the decoders that use it at the same time.
+  // Kept for the life of the process: a server makes a decoder per cold request, and generating
+  // a level-8 lattice (~0.3 s) each time would cost more than most decodes. The cache holds one
+  // lattice per (level, bits) a process has met — the data sets it serves.
   static std::mutex mutex;
-  static std::map<std::pair<int, int>, std::weak_ptr<const LatticePoints>> cache;
+  static std::map<std::pair<int, int>, std::shared_ptr<const LatticePoints>> cache;
   if (!grid_supported(grid)) throw InputError("lattice: the position grid is not the sphere's grid with at most 21 bits");
   std::lock_guard<std::mutex> lock(mutex);
   auto& slot = cache[{level, grid.bits}];
-  if (auto p = slot.lock()) return p;
-  auto p = std::make_shared<const LatticePoints>(level, grid);
-  slot = p;
-  return p;
+  if (!slot) slot = std::make_shared<const LatticePoints>(level, grid);
+  return slot;
 }
 
 // ---------------------------------------------------------------------------------------------
