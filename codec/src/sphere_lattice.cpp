@@ -124,11 +124,24 @@ namespace exact {
 namespace {
 __extension__ typedef __int128 i128;  // GCC, Clang and Emscripten all have it
 int sign(i128 x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
-// |coordinates| <= 2^25 (differences of points): each 2x2 minor < 2^51 in int64, each product
-// with a third coordinate < 2^77, the sum < 2^79 — exact in 128 bits.
+// |coordinates| <= 2^26 (differences of points): each product of two is below 2^52 and each 2x2
+// minor below 2^53, so both are exact in double. Only the last products and their sum round; a
+// sum larger than its error bound has the right sign (a static filter, which is what makes this
+// cheap in WebAssembly, where 128-bit products are library calls), and the rest are computed
+// exactly in 128-bit integers.
 int det3(int64_t ax, int64_t ay, int64_t az, int64_t bx, int64_t by, int64_t bz, int64_t cx, int64_t cy, int64_t cz) {
-  const i128 d = i128(ax) * (by * cz - bz * cy) - i128(ay) * (bx * cz - bz * cx) + i128(az) * (bx * cy - by * cx);
-  return sign(d);
+  const double m0 = double(by) * double(cz) - double(bz) * double(cy);
+  const double m1 = double(bx) * double(cz) - double(bz) * double(cx);
+  const double m2 = double(bx) * double(cy) - double(by) * double(cx);
+  const double t0 = double(ax) * m0, t1 = double(ay) * m1, t2 = double(az) * m2;
+  const double d = t0 - t1 + t2;
+  // Three roundings of products and two of sums, each at most 2^-53 of a value below the sum of
+  // magnitudes: 2^-50 of it bounds them all.
+  const double bound = (std::abs(t0) + std::abs(t1) + std::abs(t2)) * 0x1p-50;
+  if (d > bound) return 1;
+  if (d < -bound) return -1;
+  const i128 e = i128(ax) * (by * cz - bz * cy) - i128(ay) * (bx * cz - bz * cx) + i128(az) * (bx * cy - by * cx);
+  return sign(e);
 }
 }  // namespace
 

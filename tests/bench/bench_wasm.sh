@@ -8,7 +8,8 @@ BUILD=${1:-build}
 OUT="$BUILD/bench"
 mkdir -p "$OUT"
 LOD=${2:-$OUT/bench_wasm_etopo5_l7.lod}
-if [[ ! -f "$LOD" ]]; then
+# (Re)built when missing or unreadable, e.g. a file of an older format version.
+if [[ -z "${2:-}" ]] && ! "$BUILD/server/lodglobe" info "$LOD" >/dev/null 2>&1; then
   "$BUILD/server/lodglobe" build --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 7 --keep-isovalue 0 \
     --locks tiered --base-vertices 4000 --max-error 0.5 --curve-points 0 --out "$LOD" --quiet
 fi
