@@ -48,15 +48,29 @@ void LatticeLocator::add_vertex(uint32_t v, uint32_t id) {
   const LatticePoint& x = points_->point(id);
   // Vertices come in increasing id, so the first one in a cell is its lowest: the same cells
   // whether the vertices came one record at a time or all at once from a snapshot.
-  for (int j = 0; j < int(cells_.size()); ++j) {
-    uint32_t& c = cells_[size_t(j)][cell(x, j)];
-    if (c == kEmpty) c = v;
+  // The cell at a coarser level is the finest one's coordinates shifted (floor of a floor).
+  const int finest = int(cells_.size()) - 1;
+  const size_t fine = cell(x, finest);
+  const size_t side = size_t(1) << finest;
+  const size_t face = fine / (side * side), u = (fine / side) % side, w = fine % side;
+  for (int j = finest; j >= 0; --j) {
+    const int shift = finest - j;
+    const size_t s = size_t(1) << j;
+    uint32_t& c = cells_[size_t(j)][(face * s + (u >> shift)) * s + (w >> shift)];
+    if (c != kEmpty) break;  // set here, so set at every coarser level too
+    c = v;
   }
 }
 
 uint32_t LatticeLocator::nearby_vertex(const LatticePoint& x) const {
-  for (int j = int(cells_.size()) - 1; j >= 0; --j) {
-    const uint32_t c = cells_[size_t(j)][cell(x, j)];
+  const int finest = int(cells_.size()) - 1;
+  const size_t fine = cell(x, finest);
+  const size_t side = size_t(1) << finest;
+  const size_t face = fine / (side * side), u = (fine / side) % side, w = fine % side;
+  for (int j = finest; j >= 0; --j) {
+    const int shift = finest - j;
+    const size_t s = size_t(1) << j;
+    const uint32_t c = cells_[size_t(j)][(face * s + (u >> shift)) * s + (w >> shift)];
     if (c != kEmpty) return c;
   }
   for (uint32_t c : cells_[0])

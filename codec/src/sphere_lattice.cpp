@@ -37,38 +37,41 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
     for (auto& nb : neighbours_) std::sort(nb.begin(), nb.end());
   }
   points_.resize(ico.positions.size());
-  std::vector<std::pair<uint64_t, uint32_t>> keyed(ico.positions.size());
+  // Grid position -> id: an open-addressing hash table at most half full (one or two cache
+  // misses a lookup; a decoder restored from a snapshot looks up every vertex it is given).
+  int table_bits = 1;
+  while ((size_t(1) << table_bits) < 2 * ico.positions.size()) ++table_bits;
+  table_shift_ = 64 - table_bits;
+  table_keys_.assign(size_t(1) << table_bits, kNoKey);
+  table_ids_.assign(size_t(1) << table_bits, 0);
   for (size_t i = 0; i < ico.positions.size(); ++i) {
     for (int c = 0; c < 3; ++c) {
       // Exact: a power-of-two scaling of a float; the check guards the 2^-24 argument above.
-      const double s = ico.positions[i][c] * kLatticeScale;
-      if (s != std::nearbyint(s) || std::abs(s) > kLatticeScale)
+      const double sc = ico.positions[i][c] * kLatticeScale;
+      if (sc != std::nearbyint(sc) || std::abs(sc) > kLatticeScale)
         throw InputError("lattice: a grid coordinate is not a multiple of 2^-24");
-      points_[i][c] = int32_t(s);
+      points_[i][c] = int32_t(sc);
     }
-    const auto q = grid.quantize(ico.positions[i]);
-    keyed[i] = {uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42, uint32_t(i)};
-  }
-  std::sort(keyed.begin(), keyed.end());
-  for (size_t i = 1; i < keyed.size(); ++i)
-    if (keyed[i].first == keyed[i - 1].first)
-      throw InputError("lattice: two level-" + std::to_string(level) + " points snap to one grid point; use more --position-bits");
-  // Kept as two arrays (12 bytes a point): the 16-byte pairs are dropped here.
-  sorted_keys_.resize(keyed.size());
-  ids_by_key_.resize(keyed.size());
-  for (size_t i = 0; i < keyed.size(); ++i) {
-    sorted_keys_[i] = keyed[i].first;
-    ids_by_key_[i] = keyed[i].second;
+    const uint64_t key = grid_key(grid.quantize(ico.positions[i]));
+    size_t slot = size_t((key * 0x9E3779B97F4A7C15ull) >> table_shift_);
+    while (table_keys_[slot] != kNoKey) {
+      if (table_keys_[slot] == key)
+        throw InputError("lattice: two level-" + std::to_string(level) + " points snap to one grid point; use more --position-bits");
+      slot = (slot + 1) & (table_keys_.size() - 1);
+    }
+    table_keys_[slot] = key;
+    table_ids_[slot] = uint32_t(i);
   }
 }
 
 int64_t LatticePoints::find(const Vec3& p) const {
   const auto q = grid_.quantize(p);
   if (grid_.dequantize(q) != p) return -1;
-  const uint64_t key = uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42;
-  const auto it = std::lower_bound(sorted_keys_.begin(), sorted_keys_.end(), key);
-  if (it == sorted_keys_.end() || *it != key) return -1;
-  return int64_t(ids_by_key_[size_t(it - sorted_keys_.begin())]);
+  const uint64_t key = grid_key(q);
+  for (size_t slot = size_t((key * 0x9E3779B97F4A7C15ull) >> table_shift_);; slot = (slot + 1) & (table_keys_.size() - 1)) {
+    if (table_keys_[slot] == key) return int64_t(table_ids_[slot]);
+    if (table_keys_[slot] == kNoKey) return -1;
+  }
 }
 
 std::shared_ptr<const LatticePoints> LatticePoints::get(int level, const PositionGrid& grid) {

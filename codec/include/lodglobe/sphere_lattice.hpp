@@ -54,8 +54,13 @@ class LatticePoints {
   PositionGrid grid_;
   std::vector<LatticePoint> points_;
   std::vector<std::array<uint32_t, 6>> neighbours_;
-  std::vector<uint64_t> sorted_keys_;  // packed grid coordinates, ascending
-  std::vector<uint32_t> ids_by_key_;   // the lattice id of each sorted key
+  static constexpr uint64_t kNoKey = ~uint64_t(0);
+  static uint64_t grid_key(const std::array<int32_t, 3>& q) {
+    return uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42;
+  }
+  int table_shift_ = 63;
+  std::vector<uint64_t> table_keys_;  // packed grid coordinates (kNoKey: empty slot)
+  std::vector<uint32_t> table_ids_;
 };
 
 // Which lattice points are present, with ranks among the absent ones (a Fenwick tree of absent
