@@ -228,11 +228,13 @@ Vec3 predict_position(const Refiner& r, Domain domain, const std::vector<uint32_
 
 bool in_set(const std::vector<uint32_t>& set, uint32_t f) { return std::find(set.begin(), set.end(), f) != set.end(); }
 
-bool same_set(std::vector<uint32_t> a, std::vector<uint32_t> b) {
+// Whether two small face sets (at most kMaxPiTriangles, no repeats) are equal, without allocating:
+// same size and every face of one in the other.
+bool same_set(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
   if (a.size() != b.size()) return false;
-  std::sort(a.begin(), a.end());
-  std::sort(b.begin(), b.end());
-  return a == b;
+  for (uint32_t f : a)
+    if (!in_set(b, f)) return false;
+  return true;
 }
 
 // The lattice beside a decoder's refiner, which holds stream vertices 0..N-1.
