@@ -23,20 +23,24 @@ LatticeLocator::LatticeLocator(std::shared_ptr<const LatticePoints> points, size
   for (int j = 0; j < levels; ++j) cells_[size_t(j)].assign(6 * (size_t(1) << (2 * j)), kEmpty);
 }
 
-size_t LatticeLocator::cell(const LatticePoint& x, int level) const {
+LatticeLocator::CubeCell LatticeLocator::finest_cell(const LatticePoint& x) const {
   int a = 0;
   for (int i = 1; i < 3; ++i)
     if (std::abs(x[i]) > std::abs(x[a])) a = i;
   const int64_t big = std::abs(int64_t(x[a]));
-  const int face = 2 * a + (x[a] < 0 ? 1 : 0);
-  const int64_t side = int64_t(1) << level;
+  const int64_t side = int64_t(1) << (cells_.size() - 1);
   auto coord = [&](int i) {
     // floor((x_i / |x_a| + 1) / 2 * side) in integers: exact, the same everywhere.
-    int64_t c = ((int64_t(x[i]) + big) * side) / (2 * big);
-    return std::clamp<int64_t>(c, 0, side - 1);
+    const int64_t c = ((int64_t(x[i]) + big) * side) / (2 * big);
+    return size_t(std::clamp<int64_t>(c, 0, side - 1));
   };
-  const int64_t u = coord((a + 1) % 3), v = coord((a + 2) % 3);
-  return size_t((face * side + u) * side + v);
+  return {size_t(2 * a + (x[a] < 0 ? 1 : 0)), coord((a + 1) % 3), coord((a + 2) % 3)};
+}
+
+size_t LatticeLocator::cell_at(const CubeCell& c, int level) const {
+  const int shift = int(cells_.size()) - 1 - level;
+  const size_t side = size_t(1) << level;
+  return (c.face * side + (c.u >> shift)) * side + (c.w >> shift);
 }
 
 void LatticeLocator::add_vertex(uint32_t v, uint32_t id) {
@@ -45,32 +49,20 @@ void LatticeLocator::add_vertex(uint32_t v, uint32_t id) {
     throw InputError("lattice: point " + std::to_string(id) + " is not an absent point of the lattice");
   presence_.set_present(id);
   lattice_of_[v] = id;
-  const LatticePoint& x = points_->point(id);
   // Vertices come in increasing id, so the first one in a cell is its lowest: the same cells
   // whether the vertices came one record at a time or all at once from a snapshot.
-  // The cell at a coarser level is the finest one's coordinates shifted (floor of a floor).
-  const int finest = int(cells_.size()) - 1;
-  const size_t fine = cell(x, finest);
-  const size_t side = size_t(1) << finest;
-  const size_t face = fine / (side * side), u = (fine / side) % side, w = fine % side;
-  for (int j = finest; j >= 0; --j) {
-    const int shift = finest - j;
-    const size_t s = size_t(1) << j;
-    uint32_t& c = cells_[size_t(j)][(face * s + (u >> shift)) * s + (w >> shift)];
+  const CubeCell fine = finest_cell(points_->point(id));
+  for (int j = int(cells_.size()) - 1; j >= 0; --j) {
+    uint32_t& c = cells_[size_t(j)][cell_at(fine, j)];
     if (c != kEmpty) break;  // set here, so set at every coarser level too
     c = v;
   }
 }
 
 uint32_t LatticeLocator::nearby_vertex(const LatticePoint& x) const {
-  const int finest = int(cells_.size()) - 1;
-  const size_t fine = cell(x, finest);
-  const size_t side = size_t(1) << finest;
-  const size_t face = fine / (side * side), u = (fine / side) % side, w = fine % side;
-  for (int j = finest; j >= 0; --j) {
-    const int shift = finest - j;
-    const size_t s = size_t(1) << j;
-    const uint32_t c = cells_[size_t(j)][(face * s + (u >> shift)) * s + (w >> shift)];
+  const CubeCell fine = finest_cell(x);
+  for (int j = int(cells_.size()) - 1; j >= 0; --j) {
+    const uint32_t c = cells_[size_t(j)][cell_at(fine, j)];
     if (c != kEmpty) return c;
   }
   for (uint32_t c : cells_[0])

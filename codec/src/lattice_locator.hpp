@@ -74,7 +74,7 @@ class LatticeLocator {
           next_.push_back(w);
           if (!presence_.present(w)) absent_.push_back(w);
         }
-      if (f(static_cast<const std::vector<uint32_t>&>(absent_), d)) return;
+      if (f(absent_, d)) return;
       frontier_.swap(next_);
     }
   }
@@ -85,7 +85,13 @@ class LatticeLocator {
   int apply_tie_rule(const Refiner& r, uint32_t f, const LatticePoint& x) const;
   // A present vertex near x: the lowest stream id in the finest non-empty cube-map cell around x.
   uint32_t nearby_vertex(const LatticePoint& x) const;
-  size_t cell(const LatticePoint& x, int level) const;
+  // The cube-map cell of x at the finest level; the cell at a coarser level j is the finest one's
+  // coordinates shifted (a floor of a floor): cell_at(c, j) is its index in cells_[j].
+  struct CubeCell {
+    size_t face, u, w;
+  };
+  CubeCell finest_cell(const LatticePoint& x) const;
+  size_t cell_at(const CubeCell& c, int level) const;
 
   std::shared_ptr<const LatticePoints> points_;
   LatticePresence presence_;

@@ -9,8 +9,9 @@ namespace lodglobe {
 
 LodDataset LodDataset::open(const std::string& path) { return LodDataset(LodFile::open(path)); }
 
-LodDataset::LodDataset(LodFile file) : file_(std::move(file)) {
-  const StreamParams params = StreamParams::from_json(file_.metadata().at("stream"));
+LodDataset::LodDataset(LodFile file)
+    : file_(std::move(file)), params_(StreamParams::from_json(file_.metadata().at("stream"))) {
+  const StreamParams& params = params_;
   const DracoDecoded d = decode_draco(file_.base_bytes(), file_.name() + ": base mesh");
   if (d.mesh.vertex_count() != params.m || d.int_values.size() != params.m)
     throw InputError(file_.name() + ": the base mesh has " + std::to_string(d.mesh.vertex_count()) +
@@ -29,7 +30,7 @@ LodDataset::LodDataset(LodFile file) : file_(std::move(file)) {
 }
 
 StreamDecoder LodDataset::decoder() const {
-  StreamDecoder dec(StreamParams::from_json(file_.metadata().at("stream")));
+  StreamDecoder dec(params_);
   dec.set_base(base_.positions, base_ints_, base_.triangles);
   return dec;
 }

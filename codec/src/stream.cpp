@@ -634,6 +634,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   rc::Encoder enc;
   auto models = std::make_unique<RecordModels>();
   std::vector<uint32_t> ring, pi_target, pi, cavity, cavity_tried;
+  std::vector<int> nonempty_rings;
   std::vector<RingTriangle> coarse;
   // Lattice streams: the encoder's own locator beside its decoder (the same state a client's
   // decoder builds), and each input vertex's lattice point.
@@ -693,27 +694,28 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       lattice_point = lattice_of_original[orig];
       if (locator->points().position(lattice_point) != pos)
         throw std::logic_error("encode_stream: a lattice point does not reproduce its vertex's position");
-      // Within the rings? (The encoder walks them all to know; a decoder only when the point is near.)
+      // Within the rings? One walk finds the ring and notes the non-empty rings before it, whose
+      // "not here" bits follow the "near" bit (a decoder walks the rings only when it is set).
       int near_d = 0;
       uint32_t index = 0, count = 0;
-      const uint32_t prev = locator->lattice_of(v - 1);
-      locator->for_each_ring(prev, [&](const std::vector<uint32_t>& ring_absent, int d) {
+      nonempty_rings.clear();
+      locator->for_each_ring(locator->lattice_of(v - 1), [&](const std::vector<uint32_t>& ring_absent, int d) {
         const auto it = std::find(ring_absent.begin(), ring_absent.end(), lattice_point);
-        if (it == ring_absent.end()) return false;
+        if (it == ring_absent.end()) {
+          if (!ring_absent.empty()) nonempty_rings.push_back(d);
+          return false;
+        }
         near_d = d, index = uint32_t(it - ring_absent.begin()), count = uint32_t(ring_absent.size());
         return true;
       });
-      const bool near = near_d > 0;
-      enc.bit(models->near_any, near);
-      if (near) {
-        locator->for_each_ring(prev, [&](const std::vector<uint32_t>& ring_absent, int d) {
-          if (ring_absent.empty()) return false;
-          if (d < LatticeLocator::kNearRings) enc.bit(models->near_ring[d - 1], d == near_d);
-          return d == near_d;
-        });
+      enc.bit(models->near_any, near_d > 0);
+      if (near_d > 0) {
+        for (int d : nonempty_rings) enc.bit(models->near_ring[d - 1], 0);
+        if (near_d < LatticeLocator::kNearRings) enc.bit(models->near_ring[near_d - 1], 1);
         rc::encode_uniform(enc, index, count);
+      } else {
+        rc::encode_uniform(enc, locator->presence().absent_rank(lattice_point), locator->presence().absent_count());
       }
-      if (!near) rc::encode_uniform(enc, locator->presence().absent_rank(lattice_point), locator->presence().absent_count());
       after = enc.bytes_so_far();
       out.stats.position_bits += 8.0 * double(after - before);
       before = after;

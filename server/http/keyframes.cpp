@@ -1,4 +1,5 @@
 #include "keyframes.hpp"
+#include "metrics.hpp"
 
 namespace lodglobe::serve {
 
@@ -36,8 +37,7 @@ void KeyframeCache::keep_locked(const std::string& id, uint64_t vertices, std::s
 ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices) {
   const uint64_t m = lod.m(), n = lod.n();
   if (vertices < m || vertices > n) return lod.mesh_at(vertices);  // its range error
-  const StreamParams params = StreamParams::from_json(lod.metadata().at("stream"));
-  const uint64_t cr = params.chunk_records;
+  const uint64_t cr = lod.params().chunk_records;
   // The last chunk boundary at or below the target; restore() takes meshes at boundaries only, and
   // not at n (the final corrections follow the last records).
   const uint64_t boundary = m + (vertices - m) / cr * cr;
@@ -56,7 +56,7 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
       misses_++;
     }
   }
-  StreamDecoder dec = from ? StreamDecoder(params) : lod.decoder();
+  StreamDecoder dec = from ? StreamDecoder(lod.params()) : lod.decoder();
   if (from) dec.restore(*from);
   const uint64_t start = dec.vertex_count();
   auto chunk = [&](size_t i) { return lod.file().chunk_bytes(i); };
@@ -83,16 +83,14 @@ KeyframeCache::Stats KeyframeCache::stats() const {
 
 void KeyframeCache::render_prometheus(std::string& out) const {
   const Stats s = stats();
-  auto line = [&](const char* name, const char* type, const char* help, uint64_t v) {
-    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " + std::to_string(v) + "\n";
-  };
-  line("lodglobe_keyframe_hits_total", "counter", "/mesh decodes that started at a kept chunk-boundary mesh", s.hits);
-  line("lodglobe_keyframe_misses_total", "counter", "/mesh decodes that started at the base mesh", s.misses);
-  line("lodglobe_keyframe_kept_total", "counter", "chunk-boundary meshes kept", s.kept);
-  line("lodglobe_keyframe_evictions_total", "counter", "kept meshes dropped for the budget", s.evictions);
-  line("lodglobe_keyframe_bytes", "gauge", "bytes of kept meshes", s.bytes);
-  line("lodglobe_keyframe_budget_bytes", "gauge", "--keyframe-mb", s.budget);
-  line("lodglobe_mesh_records_decoded_total", "counter", "records applied to make /mesh results", s.records_decoded);
+
+  render_scalar(out, "lodglobe_keyframe_hits_total", "counter", "/mesh decodes that started at a kept chunk-boundary mesh", s.hits);
+  render_scalar(out, "lodglobe_keyframe_misses_total", "counter", "/mesh decodes that started at the base mesh", s.misses);
+  render_scalar(out, "lodglobe_keyframe_kept_total", "counter", "chunk-boundary meshes kept", s.kept);
+  render_scalar(out, "lodglobe_keyframe_evictions_total", "counter", "kept meshes dropped for the budget", s.evictions);
+  render_scalar(out, "lodglobe_keyframe_bytes", "gauge", "bytes of kept meshes", s.bytes);
+  render_scalar(out, "lodglobe_keyframe_budget_bytes", "gauge", "--keyframe-mb", s.budget);
+  render_scalar(out, "lodglobe_mesh_records_decoded_total", "counter", "records applied to make /mesh results", s.records_decoded);
 }
 
 }  // namespace lodglobe::serve

@@ -1,4 +1,5 @@
 #include "mesh_cache.hpp"
+#include "metrics.hpp"
 
 namespace lodglobe::serve {
 
@@ -61,17 +62,14 @@ MeshCache::Stats MeshCache::stats() const {
 
 void MeshCache::render_prometheus(std::string& out) const {
   const Stats s = stats();
-  auto line = [&](const char* name, const char* type, const char* help, uint64_t v) {
-    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " +
-           std::to_string(v) + "\n";
-  };
-  line("lodglobe_mesh_cache_hits_total", "counter", "/mesh requests answered from the cache.", s.hits);
-  line("lodglobe_mesh_cache_misses_total", "counter", "/mesh requests that computed a mesh.", s.misses);
-  line("lodglobe_mesh_cache_joins_total", "counter", "/mesh requests that waited for an identical one in flight.", s.joins);
-  line("lodglobe_mesh_cache_evictions_total", "counter", "Entries evicted to stay within --cache-mb.", s.evictions);
-  line("lodglobe_mesh_cache_entries", "gauge", "Entries in the mesh cache.", s.entries);
-  line("lodglobe_mesh_cache_bytes", "gauge", "Bytes held by the mesh cache.", s.bytes);
-  line("lodglobe_mesh_cache_capacity_bytes", "gauge", "The cache's byte budget (--cache-mb).", s.capacity);
+
+  render_scalar(out, "lodglobe_mesh_cache_hits_total", "counter", "/mesh requests answered from the cache.", s.hits);
+  render_scalar(out, "lodglobe_mesh_cache_misses_total", "counter", "/mesh requests that computed a mesh.", s.misses);
+  render_scalar(out, "lodglobe_mesh_cache_joins_total", "counter", "/mesh requests that waited for an identical one in flight.", s.joins);
+  render_scalar(out, "lodglobe_mesh_cache_evictions_total", "counter", "Entries evicted to stay within --cache-mb.", s.evictions);
+  render_scalar(out, "lodglobe_mesh_cache_entries", "gauge", "Entries in the mesh cache.", s.entries);
+  render_scalar(out, "lodglobe_mesh_cache_bytes", "gauge", "Bytes held by the mesh cache.", s.bytes);
+  render_scalar(out, "lodglobe_mesh_cache_capacity_bytes", "gauge", "The cache's byte budget (--cache-mb).", s.capacity);
 }
 
 }  // namespace lodglobe::serve

@@ -10,10 +10,17 @@ std::string num(double v) {
   std::snprintf(b, sizeof b, "%.9g", v);
   return b;
 }
-void scalar(std::string& out, const char* name, const char* type, const char* help, double v) {
-  out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " + num(v) + "\n";
+void scalar_line(std::string& out, const char* name, const char* type, const char* help, const std::string& v) {
+  out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " + v + "\n";
 }
 }  // namespace
+
+void render_scalar(std::string& out, const char* name, const char* type, const char* help, double v) {
+  scalar_line(out, name, type, help, num(v));
+}
+void render_scalar(std::string& out, const char* name, const char* type, const char* help, uint64_t v) {
+  scalar_line(out, name, type, help, std::to_string(v));
+}
 
 void Histogram::observe(double seconds) {
   size_t i = 0;
@@ -71,16 +78,16 @@ std::string Metrics::render() const {
            "# TYPE lodglobe_ws_time_to_base_seconds histogram\n";
     ws_time_to_base_.render(out, "lodglobe_ws_time_to_base_seconds", "");
   }
-  scalar(out, "lodglobe_http_bytes_sent_total", "counter", "HTTP body bytes sent.", double(http_bytes_));
-  scalar(out, "lodglobe_ws_sessions_open", "gauge", "Open WebSocket stream sessions.", double(ws_open_));
-  scalar(out, "lodglobe_ws_sessions_total", "counter", "WebSocket stream sessions accepted.", double(ws_total_));
-  scalar(out, "lodglobe_ws_bytes_sent_total", "counter", "WebSocket payload bytes sent (messages, headers included).", double(ws_bytes_));
-  scalar(out, "lodglobe_ws_records_sent_total", "counter", "Vertex-split records sent over WebSocket.", double(ws_records_));
-  scalar(out, "lodglobe_ws_chunks_sent_total", "counter", "Record batches (chunks) sent over WebSocket.", double(ws_chunks_));
-  scalar(out, "lodglobe_connections_open", "gauge", "Open TCP connections (HTTP and WebSocket).", double(connections_open));
-  scalar(out, "lodglobe_connections_rejected_total", "counter", "Connections answered 503 at --max-connections.", double(connections_rejected));
-  scalar(out, "lodglobe_datasets_loaded", "gauge", "Data sets being served.", double(datasets_loaded));
-  scalar(out, "lodglobe_datasets_failed", "gauge", "Files in --data that failed validation and are skipped.", double(datasets_failed));
+  render_scalar(out, "lodglobe_http_bytes_sent_total", "counter", "HTTP body bytes sent.", double(http_bytes_));
+  render_scalar(out, "lodglobe_ws_sessions_open", "gauge", "Open WebSocket stream sessions.", double(ws_open_));
+  render_scalar(out, "lodglobe_ws_sessions_total", "counter", "WebSocket stream sessions accepted.", double(ws_total_));
+  render_scalar(out, "lodglobe_ws_bytes_sent_total", "counter", "WebSocket payload bytes sent (messages, headers included).", double(ws_bytes_));
+  render_scalar(out, "lodglobe_ws_records_sent_total", "counter", "Vertex-split records sent over WebSocket.", double(ws_records_));
+  render_scalar(out, "lodglobe_ws_chunks_sent_total", "counter", "Record batches (chunks) sent over WebSocket.", double(ws_chunks_));
+  render_scalar(out, "lodglobe_connections_open", "gauge", "Open TCP connections (HTTP and WebSocket).", double(connections_open));
+  render_scalar(out, "lodglobe_connections_rejected_total", "counter", "Connections answered 503 at --max-connections.", double(connections_rejected));
+  render_scalar(out, "lodglobe_datasets_loaded", "gauge", "Data sets being served.", double(datasets_loaded));
+  render_scalar(out, "lodglobe_datasets_failed", "gauge", "Files in --data that failed validation and are skipped.", double(datasets_failed));
   return out;
 }
 

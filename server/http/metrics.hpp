@@ -12,6 +12,10 @@
 
 namespace lodglobe::serve {
 
+// Appends one scalar metric with its HELP and TYPE lines (shared by every part that renders some).
+void render_scalar(std::string& out, const char* name, const char* type, const char* help, double v);
+void render_scalar(std::string& out, const char* name, const char* type, const char* help, uint64_t v);
+
 class Histogram {
  public:
   // Upper bounds in seconds: 0.5 ms to 10 s covers a cached 304 to an uncached full-resolution mesh.

@@ -67,94 +67,94 @@ void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_d
   const Hierarchy h = build_hierarchy(mesh, o);
   std::printf("  built in %.1f s: n = %zu, m = %zu\n", seconds_since(t0), h.n(), h.m());
   for (const Variant& variant : variants) {
-  const std::string name = base_name + variant.suffix;
-  const std::string path = out_dir + "/bench_size_" + name + ".lod";
-  LodWriteOptions wo;
-  wo.stream.max_error = 0.5;
-  wo.stream.lattice_level = variant.lattice_level;
-  wo.curve_points = 30;
-  t0 = std::chrono::steady_clock::now();
-  const LodWriteResult w = write_lod(path, h, mesh, grid, {{"name", name}}, wo);
-  std::printf("  %s: encoded in %.1f s (with the 30-point error curve)\n", name.c_str(), seconds_since(t0));
-  if (variant.lattice_level >= 0) {
-    const auto& st = w.stream.stats;
-    const double R0 = double(h.removal_count());
-    std::printf("  lattice records: PI predicted %.2f %%, seed = located face %.2f %%, seed coded %.2f %%\n",
-                100.0 * double(st.pi_predicted) / R0, 100.0 * double(st.pi_seed_located) / R0,
-                100.0 * double(st.pi_seed_coded) / R0);
-  }
-
-  Row r;
-  r.name = name;
-  r.n = h.n();
-  r.m = h.m();
-  r.stream_bytes = w.bytes;
-  r.base_bytes = w.base_bytes;
-  r.final_bytes = w.stream.stats.final_bytes;
-  const double R = double(h.removal_count());
-  r.conn_bits = w.stream.stats.connectivity_bits / R;
-  r.pos_bits = w.stream.stats.position_bits / R;
-  r.detail_bits = w.stream.stats.detail_bits / R;
-  r.corr_bits = w.stream.stats.correction_bits / R;
-  r.max_error = w.stream.max_final_error;
-
-  // Draco single-rate at the same precision.
-  double lo = mesh.values[0], hi = lo;
-  for (double v : mesh.values) lo = std::min(lo, v), hi = std::max(hi, v);
-  int value_bits = 1;
-  while ((hi - lo) / double((1u << value_bits) - 1) > 1.0) ++value_bits;  // step <= 1: error <= 0.5
-  for (int speed : {0, 3}) {
-    DracoEncodeOptions d;
-    d.position_bits = 16;
-    d.value_bits = value_bits;
-    d.speed = speed;
-    const auto bytes = encode_draco(mesh, d);
-    (speed == 0 ? r.draco0 : r.draco3) = bytes.size();
-    if (speed == 0) {
-      const DracoDecoded back = decode_draco(bytes, "draco");
-      double worst = 0;
-      std::vector<double> sorted_in = mesh.values, sorted_out = back.mesh.values;
-      std::sort(sorted_in.begin(), sorted_in.end());
-      std::sort(sorted_out.begin(), sorted_out.end());
-      for (size_t i = 0; i < sorted_in.size(); ++i) worst = std::max(worst, std::abs(sorted_in[i] - sorted_out[i]));
-      std::printf("  Draco: value attribute %d bits (step %.3f), sorted-value max difference %.3f\n", value_bits,
-                  (hi - lo) / double((1u << value_bits) - 1), worst);
+    const std::string name = base_name + variant.suffix;
+    const std::string path = out_dir + "/bench_size_" + name + ".lod";
+    LodWriteOptions wo;
+    wo.stream.max_error = 0.5;
+    wo.stream.lattice_level = variant.lattice_level;
+    wo.curve_points = 30;
+    t0 = std::chrono::steady_clock::now();
+    const LodWriteResult w = write_lod(path, h, mesh, grid, {{"name", name}}, wo);
+    std::printf("  %s: encoded in %.1f s (with the 30-point error curve)\n", name.c_str(), seconds_since(t0));
+    if (variant.lattice_level >= 0) {
+      const auto& st = w.stream.stats;
+      const double R0 = double(h.removal_count());
+      std::printf("  lattice records: PI predicted %.2f %%, seed = located face %.2f %%, seed coded %.2f %%\n",
+                  100.0 * double(st.pi_predicted) / R0, 100.0 * double(st.pi_seed_located) / R0,
+                  100.0 * double(st.pi_seed_coded) / R0);
     }
-  }
-  r.raw = mesh.vertex_count() * 16 + mesh.triangle_count() * 12;
-  {
-    std::vector<int32_t> q(mesh.values.size());
-    for (size_t i = 0; i < q.size(); ++i) q[i] = int32_t(std::llround(mesh.values[i]));
-    std::vector<char> buf(ZSTD_compressBound(q.size() * 4));
-    r.zstd_values = ZSTD_compress(buf.data(), buf.size(), q.data(), q.size() * 4, 19);
-  }
 
-  // Native decoding speed over the whole stream.
-  const LodDataset ds = LodDataset::open(path);
-  t0 = std::chrono::steady_clock::now();
-  StreamDecoder dec = ds.decoder();
-  dec.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
-  const double s = seconds_since(t0);
-  r.decode_rate = R / s;
+    Row r;
+    r.name = name;
+    r.n = h.n();
+    r.m = h.m();
+    r.stream_bytes = w.bytes;
+    r.base_bytes = w.base_bytes;
+    r.final_bytes = w.stream.stats.final_bytes;
+    const double R = double(h.removal_count());
+    r.conn_bits = w.stream.stats.connectivity_bits / R;
+    r.pos_bits = w.stream.stats.position_bits / R;
+    r.detail_bits = w.stream.stats.detail_bits / R;
+    r.corr_bits = w.stream.stats.correction_bits / R;
+    r.max_error = w.stream.max_final_error;
 
-  // Error against bytes received: header, metadata, index and base first, then chunk by chunk.
-  std::ofstream csv(out_dir + "/bench_size_" + name + "_curve.csv");
-  csv << "vertices,bytes_received,relative_l2\n";
-  const auto& f = ds.file();
-  for (const auto& p : ds.metadata()["error_curve"]) {
-    const uint64_t v = p["vertices"].get<uint64_t>();
-    uint64_t bytes = f.chunk(0).offset;  // everything before the first chunk
-    const uint64_t records = v - ds.m();
-    for (size_t c = 0; c + 1 < f.chunk_count(); ++c) {
-      const auto& ci = f.chunk(c);
-      if (records >= uint64_t(ci.first_record) + ci.record_count) bytes += ci.size;
-      else if (records > ci.first_record) bytes += ci.size;  // the chunk that holds record v - m - 1 is needed whole
+    // Draco single-rate at the same precision.
+    double lo = mesh.values[0], hi = lo;
+    for (double v : mesh.values) lo = std::min(lo, v), hi = std::max(hi, v);
+    int value_bits = 1;
+    while ((hi - lo) / double((1u << value_bits) - 1) > 1.0) ++value_bits;  // step <= 1: error <= 0.5
+    for (int speed : {0, 3}) {
+      DracoEncodeOptions d;
+      d.position_bits = 16;
+      d.value_bits = value_bits;
+      d.speed = speed;
+      const auto bytes = encode_draco(mesh, d);
+      (speed == 0 ? r.draco0 : r.draco3) = bytes.size();
+      if (speed == 0) {
+        const DracoDecoded back = decode_draco(bytes, "draco");
+        double worst = 0;
+        std::vector<double> sorted_in = mesh.values, sorted_out = back.mesh.values;
+        std::sort(sorted_in.begin(), sorted_in.end());
+        std::sort(sorted_out.begin(), sorted_out.end());
+        for (size_t i = 0; i < sorted_in.size(); ++i) worst = std::max(worst, std::abs(sorted_in[i] - sorted_out[i]));
+        std::printf("  Draco: value attribute %d bits (step %.3f), sorted-value max difference %.3f\n", value_bits,
+                    (hi - lo) / double((1u << value_bits) - 1), worst);
+      }
     }
-    if (v == ds.n()) bytes = f.bytes().size();
-    csv << v << "," << bytes << "," << p["relative_l2"].get<double>() << "\n";
-  }
-  std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core)\n", h.removal_count(), s, r.decode_rate);
-  rows.push_back(r);
+    r.raw = mesh.vertex_count() * 16 + mesh.triangle_count() * 12;
+    {
+      std::vector<int32_t> q(mesh.values.size());
+      for (size_t i = 0; i < q.size(); ++i) q[i] = int32_t(std::llround(mesh.values[i]));
+      std::vector<char> buf(ZSTD_compressBound(q.size() * 4));
+      r.zstd_values = ZSTD_compress(buf.data(), buf.size(), q.data(), q.size() * 4, 19);
+    }
+
+    // Native decoding speed over the whole stream.
+    const LodDataset ds = LodDataset::open(path);
+    t0 = std::chrono::steady_clock::now();
+    StreamDecoder dec = ds.decoder();
+    dec.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
+    const double s = seconds_since(t0);
+    r.decode_rate = R / s;
+
+    // Error against bytes received: header, metadata, index and base first, then chunk by chunk.
+    std::ofstream csv(out_dir + "/bench_size_" + name + "_curve.csv");
+    csv << "vertices,bytes_received,relative_l2\n";
+    const auto& f = ds.file();
+    for (const auto& p : ds.metadata()["error_curve"]) {
+      const uint64_t v = p["vertices"].get<uint64_t>();
+      uint64_t bytes = f.chunk(0).offset;  // everything before the first chunk
+      const uint64_t records = v - ds.m();
+      for (size_t c = 0; c + 1 < f.chunk_count(); ++c) {
+        const auto& ci = f.chunk(c);
+        if (records >= uint64_t(ci.first_record) + ci.record_count) bytes += ci.size;
+        else if (records > ci.first_record) bytes += ci.size;  // the chunk that holds record v - m - 1 is needed whole
+      }
+      if (v == ds.n()) bytes = f.bytes().size();
+      csv << v << "," << bytes << "," << p["relative_l2"].get<double>() << "\n";
+    }
+    std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core)\n", h.removal_count(), s, r.decode_rate);
+    rows.push_back(r);
   }
 }
 

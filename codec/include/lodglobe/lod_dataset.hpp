@@ -21,6 +21,8 @@ class LodDataset {
   const nlohmann::json& metadata() const { return file_.metadata(); }
   uint64_t n() const { return file_.n(); }
   uint64_t m() const { return file_.m(); }
+  // The metadata's "stream" object, parsed once at open.
+  const StreamParams& params() const { return params_; }
 
   // The base mesh as decoded (vertex i is stream vertex i; values are the coarse coefficients).
   const ScalarMesh& base() const { return base_; }
@@ -44,6 +46,7 @@ class LodDataset {
 
  private:
   LodFile file_;
+  StreamParams params_;
   ScalarMesh base_;
   std::vector<int32_t> base_ints_;
 };
