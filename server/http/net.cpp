@@ -1,8 +1,12 @@
 // The network side of `lodglobe serve`, and the only translation unit that includes Beast (each one
-// costs ~20 s to compile here). Shaped like Beast's advanced server: one io_context run by a thread
-// pool, a listener, one strand per connection (the accepted socket's executor), an http_session that
-// turns into a websocket_session on upgrade, explicit timeouts on every operation, limits on every
-// input. Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
+// costs ~20 s to compile here). Shaped like Beast's advanced server, a listener, one strand per
+// connection (the accepted socket's executor), an http_session that turns into a websocket_session
+// on upgrade, explicit timeouts on every operation, limits on every input; but with one io_context
+// per network thread (as nginx has one event loop per worker) instead of one shared by all: the
+// listener hands each accepted socket to the next context in turn, and a connection lives on that
+// thread for its whole life. Measured with bench_serve (64 WebSocket clients, 2 cores): a shared
+// context run by 2 threads spent a third more CPU per byte than one thread alone (futex wakeups and
+// scheduler-lock handoffs between the threads on every completion); separate contexts do not. Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
 // only moves bytes, enforces limits and time, and keeps the books.
 #include <sys/sendfile.h>
 #include <sys/socket.h>
@@ -10,6 +14,8 @@
 
 #include <optional>
 #include <boost/asio/dispatch.hpp>
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -104,7 +110,11 @@ class Server {
   std::unordered_map<Session*, std::weak_ptr<Session>> sessions_;
   std::atomic<int64_t> over_limit_{0};  // connections being answered 503
   std::atomic<bool> stopping_{false};
-  net::io_context ioc_;
+  // contexts_[0] also runs the listener, the signal set and the shutdown watchdog. Each has a work
+  // guard until shutdown, so that a thread with no connection yet does not return from run().
+  std::vector<std::unique_ptr<net::io_context>> contexts_;
+  std::vector<net::executor_work_guard<net::io_context::executor_type>> keep_running_;
+  size_t next_context_ = 0;  // the listener's round-robin position (touched only by the listener)
   net::thread_pool compute_;  // mesh_at and encoders: never on the network threads
   Router router_;
   tcp::acceptor acceptor_;
@@ -120,9 +130,16 @@ class Server {
 // frame header and our batch header are copied (sendmsg with MSG_MORE, so they leave in one
 // segment with the payload). Every write Beast makes (messages, pings, pongs, close frames) comes
 // through here one at a time (its write lock), so nothing interleaves; reads pass straight through.
-// Measured on loopback at 64 clients: with one ~20 KB chunk per message it changed little (the
-// kernel's per-write and wakeup work dominated, not the copy); with batches of chunks (up to
-// 256 KiB, stream_protocol.hpp) each message is one large zero-copy write.
+//
+// Write-ahead: Asio's async_write hands a stream at most 64 KiB per write_some (transfer_all's
+// default_max_transfer_size), so a 256 KiB batch took four sendfile calls and four completions,
+// where nginx sends a whole file in one. The session names the payload of the message it is about
+// to write (expect_payload); when write_some reaches it, one sendfile sends as much of the rest of
+// it as the socket takes. write_some still reports no more than it was given; the bytes sent ahead
+// are checked off, without a system call, against the next write_some calls, which Beast makes for
+// exactly those bytes (one frame is written under one write lock, the payload last). If the next
+// call is for anything else, the stream fails rather than put bytes on the wire out of order.
+// Measured with bench_serve (64 clients): syscalls per stream 37 -> 13 sendfile.
 
 class MappedStream {
  public:
@@ -139,6 +156,9 @@ class MappedStream {
     map_ = bytes;
     fd_ = fd;
   }
+
+  // The mapped payload of the message about to be written (empty: none); see write-ahead above.
+  void expect_payload(std::span<const uint8_t> payload) { payload_ = payload; }
 
   template <class MutableBuffers, class Handler>
   auto async_read_some(const MutableBuffers& b, Handler&& h) {
@@ -161,6 +181,7 @@ class MappedStream {
   template <class ConstBuffers>
   beast::error_code write_now(const ConstBuffers& buffers, size_t& sent) {
     sent = 0;
+    if (!ahead_.empty()) return check_off_ahead(buffers, sent);
     const int sock = next_.socket().native_handle();
     constexpr size_t kMaxIov = 16;
     iovec iov[kMaxIov];
@@ -198,15 +219,37 @@ class MappedStream {
       const int f = flush(true);
       if (f < 0) return error();
       if (f == 0) return {};
+      // Inside the expected payload: send on to its end (write-ahead), else just this buffer.
+      const uint8_t* end = p + b.size();
+      if (p >= payload_.data() && end <= payload_.data() + payload_.size()) end = payload_.data() + payload_.size();
       off_t off = off_t(p - map_.data());
       ssize_t r;
-      do r = ::sendfile(sock, fd_, &off, b.size());
+      do r = ::sendfile(sock, fd_, &off, size_t(end - p));
       while (r < 0 && errno == EINTR);
       if (r < 0) return error();
-      sent += size_t(r);
+      const size_t mine = std::min(size_t(r), b.size());
+      sent += mine;
+      if (size_t(r) > mine) ahead_ = std::span<const uint8_t>(p + mine, size_t(r) - mine);
       return {};  // one mapped buffer per attempt: keeps the loop simple, and a chunk is one buffer
     }
     if (flush(false) < 0) return error();
+    return {};
+  }
+
+  // Bytes already on the wire (write-ahead): Beast's next write_some calls must be for exactly
+  // these, in order; they complete without a system call.
+  template <class ConstBuffers>
+  beast::error_code check_off_ahead(const ConstBuffers& buffers, size_t& sent) {
+    for (auto it = net::buffer_sequence_begin(buffers); it != net::buffer_sequence_end(buffers) && !ahead_.empty(); ++it) {
+      const net::const_buffer b = *it;
+      if (b.size() == 0) continue;
+      if (static_cast<const uint8_t*>(b.data()) != ahead_.data()) break;
+      const size_t n = std::min(b.size(), ahead_.size());
+      sent += n;
+      ahead_ = ahead_.subspan(n);
+      if (n < b.size()) break;
+    }
+    if (sent == 0) return net::error::fault;  // never expected: a write between a frame's pieces
     return {};
   }
 
@@ -239,6 +282,8 @@ class MappedStream {
   beast::tcp_stream next_;
   std::span<const uint8_t> map_;
   int fd_ = -1;
+  std::span<const uint8_t> payload_;  // the message being written's mapped payload
+  std::span<const uint8_t> ahead_;    // sent ahead of Beast's write_some calls, not yet reported
 };
 
 // Closing the WebSocket tears the TCP connection down the way Beast does for a tcp_stream.
@@ -255,7 +300,7 @@ inline void teardown(beast::role_type role, MappedStream& s, beast::error_code& 
 // ---------------------------------------------------------------------------------------------
 // WebSocket session: pumps StreamCursor. At most one async_write outstanding; the next message is
 // made only when the previous write has completed; binary payloads point into the memory mapping.
-// So a session holds one batch header (<= 148 bytes) and one small JSON string at most, however
+// So a session holds one batch header (<= 532 bytes) and one small JSON string at most, however
 // slow its reader.
 
 class WebSocketSession : public Session, public std::enable_shared_from_this<WebSocketSession> {
@@ -396,6 +441,7 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
       ws_.binary(true);
       const std::array<net::const_buffer, 2> bufs = {net::buffer(out_->header.data(), out_->header_size),
                                                      net::buffer(out_->payload.data(), out_->payload.size())};
+      ws_.next_layer().expect_payload(out_->payload);
       ws_.async_write(bufs, std::move(done));
     } else {
       ws_.text(true);
@@ -405,6 +451,7 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
 
   void on_write(beast::error_code ec, size_t n) {
     writing_ = false;
+    ws_.next_layer().expect_payload({});
     if (ec) {
       if (why_.empty()) why_ = "write failed: " + ec.message();
       return;
@@ -648,17 +695,26 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
 
 unsigned pick_threads(unsigned t) { return t ? t : std::max(1u, std::thread::hardware_concurrency()); }
 
+// Concurrency hint 1: each context is run by one thread (other threads still post to it: the
+// compute pool's results, stop() at shutdown; Asio keeps its locks for that).
+std::vector<std::unique_ptr<net::io_context>> make_contexts(unsigned n) {
+  std::vector<std::unique_ptr<net::io_context>> v;
+  for (unsigned i = 0; i < n; ++i) v.push_back(std::make_unique<net::io_context>(1));
+  return v;
+}
+
 Server::Server(const ServerConfig& cfg)
     : cfg_(cfg),
       threads_(pick_threads(cfg.threads)),
       cache_(cfg.cache_bytes),
-      ioc_(int(threads_)),
+      contexts_(make_contexts(threads_)),
       compute_(threads_),
       router_(catalog_, cache_, metrics_, RouterConfig{cfg.web_dir}, [this](std::function<void()> f) { net::post(compute_, std::move(f)); }),
-      acceptor_(net::make_strand(ioc_)),
-      signals_(ioc_, SIGINT, SIGTERM),
-      watchdog_(ioc_) {
+      acceptor_(net::make_strand(*contexts_[0])),
+      signals_(*contexts_[0], SIGINT, SIGTERM),
+      watchdog_(*contexts_[0]) {
   catalog_.keyframes().set_budget(cfg.keyframe_bytes);
+  for (auto& c : contexts_) keep_running_.push_back(net::make_work_guard(*c));
 }
 
 int Server::run() {
@@ -698,8 +754,8 @@ int Server::run() {
   accept();
 
   std::vector<std::thread> pool;
-  for (unsigned i = 1; i < threads_; ++i) pool.emplace_back([this] { ioc_.run(); });
-  ioc_.run();
+  for (unsigned i = 1; i < threads_; ++i) pool.emplace_back([this, i] { contexts_[i]->run(); });
+  contexts_[0]->run();
   for (auto& t : pool) t.join();
   compute_.stop();
   compute_.join();
@@ -708,7 +764,8 @@ int Server::run() {
 }
 
 void Server::accept() {
-  acceptor_.async_accept(net::make_strand(ioc_), beast::bind_front_handler(&Server::on_accept, this));
+  net::io_context& home = *contexts_[next_context_++ % contexts_.size()];
+  acceptor_.async_accept(net::make_strand(home), beast::bind_front_handler(&Server::on_accept, this));
 }
 
 void Server::on_accept(beast::error_code ec, tcp::socket socket) {
@@ -758,7 +815,8 @@ void Server::watch_shutdown(Clock::time_point deadline) {
     const size_t left = session_count();
     if (left == 0 || Clock::now() >= deadline) {
       if (left) log_json({{"type", "shutdown"}, {"warning", "deadline passed"}, {"sessions_dropped", left}});
-      ioc_.stop();
+      keep_running_.clear();
+      for (auto& c : contexts_) c->stop();
       return;
     }
     watch_shutdown(deadline);

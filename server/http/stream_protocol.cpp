@@ -65,6 +65,7 @@ void StreamCursor::set_target(uint64_t vertices) {
 
 void StreamCursor::set_from(uint64_t record) {
   const LodFile& f = d_.lod->file();
+  batch_index_ = 0;  // a jump: small batches first again
   if (record < f.record_count()) {
     next_chunk_ = f.chunk_of_record(record);
   } else {  // every record is there: what follows them (v1: the final corrections chunk)
@@ -108,7 +109,7 @@ std::optional<StreamCursor::Message> StreamCursor::next() {
     while (end < stop_chunk_ && end - first < kBatchMaxChunks) {
       const ChunkInfo& prev = f.chunk(end - 1);
       const ChunkInfo& c = f.chunk(end);
-      if (c.offset != prev.offset + prev.size || bytes + c.size > kBatchMaxBytes) break;
+      if (c.offset != prev.offset + prev.size || bytes + c.size > batch_byte_limit(batch_index_)) break;
       bytes += c.size;
       records += c.record_count;
       ++end;
@@ -134,6 +135,7 @@ std::optional<StreamCursor::Message> StreamCursor::next() {
     records_sent_ += records;
     chunks_sent_ += k;
     next_chunk_ = end;
+    ++batch_index_;
     return msg;
   }
   if (done_sent_) return std::nullopt;

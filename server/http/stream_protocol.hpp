@@ -3,6 +3,7 @@
 // one message at a time, the next asked for only when the previous write has completed, so a
 // session never holds more than one message (binary ones point into the memory mapping).
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -24,12 +25,19 @@ namespace lodglobe::serve {
 constexpr uint8_t kFrameBase = 1, kFrameRecords = 2, kFrameVersion = 2;
 constexpr size_t kFrameHeaderBytes = 16;
 constexpr uint32_t kNoChunk = 0xffffffffu;
-// A batch holds at most this many chunks and (unless a single chunk is larger) this many bytes:
-// large enough that the kernel gets one big zero-copy write per message (one chunk per message
-// cost a write, a completion and a wakeup of the reader per ~20 KB), small enough that a target,
-// pause or from message takes effect within about a quarter of a mebibyte.
-constexpr size_t kBatchMaxChunks = 16, kBatchMaxBytes = 256 * 1024;
+// Batches grow: the first after the start (or after a `from`) holds at most 64 KiB, each next one
+// twice as much, up to 1 MiB and 64 chunks (unless a single chunk is larger). Small first batches
+// let a viewer show the first refinement early; large later ones amortize the per-message cost,
+// which on loopback was most of the server's CPU: bench_serve at 64 clients, batches of at most
+// 256 KiB (13 messages per level-8 stream) 0.40 ms of server CPU per MB, up to 1 MiB 0.27 ms. A
+// client message (target, pause, from) takes effect from the next batch. A session holds only a
+// batch's header however large the batch: the payload is a view of the mapping (net.cpp).
+constexpr size_t kBatchMaxChunks = 64, kBatchFirstBytes = 64 * 1024, kBatchMaxBytes = 1024 * 1024;
 constexpr size_t kBatchHeaderMax = kFrameHeaderBytes + 4 + 8 * kBatchMaxChunks;
+// The byte limit of the batch with this index since the start or the last `from` (0, 1, ...).
+constexpr size_t batch_byte_limit(size_t index) {
+  return index >= 4 ? kBatchMaxBytes : std::min(kBatchMaxBytes, kBatchFirstBytes << index);
+}
 
 std::array<uint8_t, kFrameHeaderBytes> frame_header(uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count);
 
@@ -79,6 +87,7 @@ class StreamCursor {
   size_t next_chunk_ = 0, stop_chunk_ = 0;
   bool hello_sent_ = false, base_pending_ = true, paused_ = false, done_sent_ = false;
   uint64_t records_sent_ = 0, chunks_sent_ = 0;
+  size_t batch_index_ = 0;  // batches since the start or the last `from` (their size grows)
 };
 
 }  // namespace lodglobe::serve

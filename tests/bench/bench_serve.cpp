@@ -15,6 +15,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -71,6 +72,22 @@ double cpu_seconds(pid_t pid) {
     if (i == 15) st = std::stod(field);
   }
   return (ut + st) / double(sysconf(_SC_CLK_TCK));
+}
+
+// CPU seconds of nginx's workers: the master's children (the master itself does nothing in a run).
+double children_cpu_seconds(pid_t master) {
+  std::ifstream f("/proc/" + std::to_string(master) + "/task/" + std::to_string(master) + "/children");
+  double s = 0;
+  for (pid_t p; f >> p;) s += cpu_seconds(p);
+  return s;
+}
+
+// CPU seconds of this process (all the client threads).
+double own_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  auto sec = [](const timeval& t) { return double(t.tv_sec) + double(t.tv_usec) * 1e-6; };
+  return sec(u.ru_utime) + sec(u.ru_stime);
 }
 
 // A process's peak resident set (VmHWM) in MiB, and its reset to the current RSS (clear_refs 5).
@@ -132,7 +149,7 @@ WsResult stream_once(const std::string& port, const std::string& target) {
   WsResult r;
   const auto t0 = Clock::now();
   try {
-    net::io_context ioc;
+    static thread_local net::io_context ioc;  // one per client thread, as the HTTP clients have
     tcp::socket s(ioc);
     s.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))));
     const std::string upgrade = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + port +
@@ -220,13 +237,15 @@ HttpLoad merge(const std::vector<HttpLoad>& loads) {
   }
   return all;
 }
+// fresh: a new connection for every request (Connection: close), as a WebSocket stream has.
 HttpLoad http_loop(const std::string& port, double seconds, const std::function<std::string(uint64_t)>& next_target,
-                   uint64_t max_requests = UINT64_MAX) {
+                   uint64_t max_requests = UINT64_MAX, bool fresh = false) {
   HttpLoad l;
   net::io_context ioc;
   tcp::socket s(ioc);
+  const tcp::endpoint ep(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port)));
   beast::error_code cec;
-  s.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))), cec);
+  s.connect(ep, cec);
   if (cec) {
     l.errors++;
     return l;
@@ -237,6 +256,19 @@ HttpLoad http_loop(const std::string& port, double seconds, const std::function<
     http::request<http::empty_body> req(http::verb::get, next_target(i), 11);
     req.set(http::field::host, "127.0.0.1");
     const auto r0 = Clock::now();
+    if (fresh) {
+      req.set(http::field::connection, "close");
+      if (i > 0) {
+        beast::error_code ignore;
+        s.close(ignore);
+        b.clear();
+        s.connect(ep, cec);
+        if (cec) {
+          l.errors++;
+          break;
+        }
+      }
+    }
     // The head through Beast; the body straight off the socket into a scratch buffer and dropped,
     // as curl or wrk would: a client that collected megabytes into a string would measure its own
     // copying, not the server. Both servers send a Content-Length.
@@ -346,17 +378,29 @@ int main(int argc, char** argv) {
     reset_peak_rss(srv.pid);
     return cpu_seconds(srv.pid);
   };
-  // records: WebSocket rows (0 elsewhere); cpu < 0: not measured (nginx).
+  // records: WebSocket rows (0 elsewhere); cpu: the server's CPU seconds in the row (< 0: not
+  // measured); client_cpu: this process's (< 0: not shown); peak RSS for lodglobe rows only.
   auto row = [&](const std::string& test, const std::string& server, int n, double wall, uint64_t count, uint64_t bytes,
-                 double cpu, const std::vector<double>& lat, uint64_t errors, uint64_t records = 0) {
+                 double cpu, const std::vector<double>& lat, uint64_t errors, uint64_t records = 0, double client_cpu = -1) {
     const double p50 = percentile(lat, 0.5) * 1e3, p95 = percentile(lat, 0.95) * 1e3, p99 = percentile(lat, 0.99) * 1e3;
     const double mbs = double(bytes) / 1e6 / wall, mbcpu = cpu > 0 ? double(bytes) / 1e6 / cpu : 0;
-    const double rps = double(records) / wall, peak = cpu >= 0 ? peak_rss_mib(srv.pid) : 0;
+    const bool ours = server == "lodglobe";
+    const double rps = double(records) / wall, peak = ours ? peak_rss_mib(srv.pid) : 0;
     std::string extra;
     if (records > 0) extra += "  " + std::to_string(std::llround(rps)) + " rec/s";
     if (cpu >= 0) {
-      char b[96];
-      std::snprintf(b, sizeof b, "  cpu %.1f s (%.0f%%)  peak RSS %.1f MiB", cpu, 100 * cpu / wall, peak);
+      char b[64];
+      std::snprintf(b, sizeof b, "  cpu %.1f s (%.0f%%)", cpu, 100 * cpu / wall);
+      extra += b;
+    }
+    if (client_cpu >= 0) {
+      char b[64];
+      std::snprintf(b, sizeof b, "  client cpu %.1f s", client_cpu);
+      extra += b;
+    }
+    if (ours) {
+      char b[64];
+      std::snprintf(b, sizeof b, "  peak RSS %.1f MiB", peak);
       extra += b;
     }
     std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f  p95 %7.2f  p99 %7.2f ms%s%s\n",
@@ -418,38 +462,71 @@ int main(int argc, char** argv) {
               "for %.0f s; /s = streams completed per second, rec/s = records received per second (all clients), p = time from\n"
               "connect to the base mesh; cpu = the server's CPU time in the run (%% of one core), peak RSS = its VmHWM in the run\n",
               seconds);
+  // Rounds alternate (lodglobe, nginx, lodglobe, nginx, ...), each seconds / rounds long, and the
+  // rows add them up: on a shared VM the machine's speed drifts by tens of per cent over a minute,
+  // and back-to-back halves put both servers under the same drift.
+  const int rounds = ngx.pid > 0 ? 3 : 1;
   for (int n : clients) {
-    const double c0 = begin_row();
-    const auto t0 = Clock::now();
-    // Each client streams again and again until `seconds` have passed (at least once).
-    auto rs = in_threads(n, [&](int) {
-      std::vector<WsResult> mine;
-      do mine.push_back(stream_once(port, "/api/v1/datasets/" + id + "/stream"));
-      while (secs(t0, Clock::now()) < seconds);
-      return mine;
-    });
-    const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
+    double ws_wall = 0, ws_cpu = 0, ws_client = 0;
     uint64_t bytes = 0, errors = 0, streams = 0, records = 0;
     std::vector<double> to_base;
-    for (auto& mine : rs)
-      for (auto& r : mine) {
-        bytes += r.bytes;
-        records += r.records;
-        errors += !r.ok;
-        streams++;
-        to_base.push_back(r.to_base);
+    struct NginxRow {
+      double wall = 0, cpu = 0, client = 0;
+      HttpLoad load;
+    } ng[2];
+    reset_peak_rss(srv.pid);
+    for (int round = 0; round < rounds; ++round) {
+      const double slice = seconds / rounds;
+      {
+        const double c0 = cpu_seconds(srv.pid), k0 = own_cpu_seconds();
+        const auto t0 = Clock::now();
+        // Each client streams again and again until the slice has passed (at least once).
+        auto rs = in_threads(n, [&](int) {
+          std::vector<WsResult> mine;
+          do mine.push_back(stream_once(port, "/api/v1/datasets/" + id + "/stream"));
+          while (secs(t0, Clock::now()) < slice);
+          return mine;
+        });
+        ws_wall += secs(t0, Clock::now());
+        ws_cpu += cpu_seconds(srv.pid) - c0;
+        ws_client += own_cpu_seconds() - k0;
+        for (auto& mine : rs)
+          for (auto& r : mine) {
+            bytes += r.bytes;
+            records += r.records;
+            errors += !r.ok;
+            streams++;
+            to_base.push_back(r.to_base);
+          }
       }
-    row("ws_stream", "lodglobe", n, wall, streams, bytes, cpu, to_base, errors, records);
-    if (ngx.pid > 0) {
-      // The same bytes from nginx as one static file, to the same number of HTTP clients (each on its
-      // own keep-alive connection, again and again); p = time to the whole file.
-      const auto n0 = Clock::now();
-      auto ls = in_threads(n, [&](int) { return http_loop(nport, seconds, [](uint64_t) { return std::string("/bench/stream"); }); });
-      const double nwall = secs(n0, Clock::now());
-      const HttpLoad all = merge(ls);
-      row("static_stream", "nginx", n, nwall, all.requests, all.bytes, -1, all.latency, all.errors);
-      const double ratio = (double(bytes) / wall) / (double(all.bytes) / nwall);
-      std::printf("  %-22s %.2f x nginx's MB/s with %d clients (target >= 0.8)\n", "ws_stream / nginx", ratio, n);
+      // The same bytes from nginx as one static file, to the same number of HTTP clients: each
+      // request on a new connection (as each WebSocket stream is: the like-for-like peer), and again
+      // and again on one keep-alive connection per client (whose receive buffer the kernel has long
+      // grown to the whole file, so each response is one sendfile); p = time to the whole file.
+      for (int k = 0; k < 2 && ngx.pid > 0; ++k) {
+        NginxRow& g = ng[k];
+        const double c0 = children_cpu_seconds(ngx.pid), k0 = own_cpu_seconds();
+        const auto n0 = Clock::now();
+        auto ls = in_threads(n, [&](int) {
+          return http_loop(nport, slice, [](uint64_t) { return std::string("/bench/stream"); }, UINT64_MAX, k == 0);
+        });
+        g.wall += secs(n0, Clock::now());
+        g.cpu += children_cpu_seconds(ngx.pid) - c0;
+        g.client += own_cpu_seconds() - k0;
+        g.load = merge({g.load, merge(ls)});
+      }
+    }
+    row("ws_stream", "lodglobe", n, ws_wall, streams, bytes, ws_cpu, to_base, errors, records, ws_client);
+    for (int k = 0; k < 2 && ngx.pid > 0; ++k) {
+      const NginxRow& g = ng[k];
+      const HttpLoad& all = g.load;
+      row(k == 0 ? "static_stream" : "static_stream_keepalive", "nginx", n, g.wall, all.requests, all.bytes, g.cpu, all.latency,
+          all.errors, 0, g.client);
+      const double ratio = (double(bytes) / ws_wall) / (double(all.bytes) / g.wall);
+      std::printf("  %-22s %.2f x nginx's MB/s with %d clients%s; CPU per MB: server %.2f vs %.2f ms, client %.2f vs %.2f ms\n",
+                  k == 0 ? "ws_stream / nginx" : "  (keep-alive)", ratio, n, k == 0 ? " (target >= 0.8)" : "",
+                  1e3 * ws_cpu / (double(bytes) / 1e6), 1e3 * g.cpu / (double(all.bytes) / 1e6), 1e3 * ws_client / (double(bytes) / 1e6),
+                  1e3 * g.client / (double(all.bytes) / 1e6));
     }
   }
 
@@ -491,11 +568,12 @@ int main(int argc, char** argv) {
       if (server == "nginx" && ngx.pid <= 0) continue;
       const std::string p = server == "nginx" ? nport : port;
       const std::string prefix = server == "nginx" ? "/bench" : "/api/v1/datasets/" + id;
-      const pid_t cpu_pid = server == "nginx" ? -1 : srv.pid;
-      const double c0 = cpu_pid > 0 ? begin_row() : 0;
+      auto server_cpu = [&] { return server == "nginx" ? children_cpu_seconds(ngx.pid) : cpu_seconds(srv.pid); };
+      if (server == "lodglobe") begin_row();
+      const double c0 = server_cpu();
       const auto t0 = Clock::now();
       auto ls = in_threads(n, [&](int) { return http_loop(p, seconds, piece_target(prefix)); });
-      const double wall = secs(t0, Clock::now()), cpu = cpu_pid > 0 ? cpu_seconds(cpu_pid) - c0 : -1;
+      const double wall = secs(t0, Clock::now()), cpu = server_cpu() - c0;
       const HttpLoad all = merge(ls);
       row("http_pieces", server, n, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
     }

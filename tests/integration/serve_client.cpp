@@ -226,15 +226,20 @@ int stream_checks(const std::string& host, const std::string& port, const std::s
     check(r.got_base, "straight: base sent");
     check(r.chunks.size() == f.chunk_count(), "straight: every chunk sent");
     for (size_t i = 0; i < r.chunks.size(); ++i) check(r.chunks[i] == i, "straight: chunks in order");
-    // Batches: several chunks per message when they fit, never over 256 KiB unless a single chunk is.
-    bool bounded = true, batched = false;
+    // Batches: several chunks per message when they fit; batch j at most min(64 KiB * 2^j, 1 MiB)
+    // and 64 chunks unless a single chunk is larger (server/README.md).
+    bool bounded = true, batched = false, grown = false;
     for (size_t i = 0; i < r.batch_bytes.size(); ++i) {
-      bounded = bounded && (r.batch_bytes[i] <= 256 * 1024 || r.batch_chunks[i] == 1) && r.batch_chunks[i] <= 16;
+      const size_t limit = std::min<size_t>(size_t(1) << 20, size_t(64 * 1024) << std::min<size_t>(i, 4));
+      bounded = bounded && (r.batch_bytes[i] <= limit || r.batch_chunks[i] == 1) && r.batch_chunks[i] <= 64;
       batched = batched || r.batch_chunks[i] > 1;
+      grown = grown || r.batch_bytes[i] > 64 * 1024;
     }
-    check(bounded, "straight: each batch at most 16 chunks and 256 KiB (or one chunk)");
-    check(batched || f.chunk_count() < 2 || f.chunk_bytes(0).size() + f.chunk_bytes(1).size() > 256 * 1024,
+    check(bounded, "straight: batch j at most min(64 KiB * 2^j, 1 MiB) and 64 chunks (or one chunk)");
+    check(batched || f.chunk_count() < 2 || f.chunk_bytes(0).size() + f.chunk_bytes(1).size() > 64 * 1024,
           "straight: consecutive chunks share a batch");
+    check(grown || f.bytes().size() < 512 * 1024, "straight: later batches are larger than the first");
+    if (!r.batch_bytes.empty()) check(r.batch_bytes[0] <= 64 * 1024 || r.batch_chunks[0] == 1, "straight: the first batch is at most 64 KiB");
     check(dec.complete() && same_mesh(dec.mesh(), full), "straight stream decodes to mesh_at(n)");
     c->ws.close(websocket::close_code::normal);
   }
