@@ -167,6 +167,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     DracoEncodeOptions d;
     d.position_bits = o.position_bits;
     d.value_bits = o.value_bits;
+    d.speed = o.draco_speed;
     const DracoEncoded e = encode_draco_payload(p, d, false);
     bin = e.bytes;
     pad4(bin, 0);  // Draco's data needs no alignment, but the chunk does

@@ -89,6 +89,7 @@ std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const Mes
       DracoEncodeOptions d;
       d.position_bits = o.position_bits;
       d.value_bits = o.value_bits;
+      d.speed = o.draco_speed;
       d.value_name = o.value_name;
       d.units = o.units;
       return encode_draco(mesh, d);

@@ -51,6 +51,9 @@ check "Debian's draco_decoder reads it" bash -c "draco_decoder -i '$WORK/m.drc' 
 check "with 1000 vertices" grep -aq "element vertex 1000" "$WORK/m-drc.ply"
 "$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --out "$WORK/m.glb" >/dev/null
 check "extract .glb is glTF binary" bash -c "head -c 4 '$WORK/m.glb' | grep -q glTF"
+"$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --draco-speed 0 --out "$WORK/m0.drc" >/dev/null
+check "--draco-speed 0 decodes to the same 1000 vertices" bash -c "draco_decoder -i '$WORK/m0.drc' -o '$WORK/m0.ply' >/dev/null && grep -aq 'element vertex 1000' '$WORK/m0.ply'"
+check "--draco-speed 0 is no larger than the default (6)" [ "$(stat -c %s "$WORK/m0.drc")" -le "$(stat -c %s "$WORK/m.drc")" ]
 "$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --format json --out "$WORK/m.txt" >/dev/null
 check "extract --format json" grep -q '"vertex_count":1000' "$WORK/m.txt"
 "$LODGLOBE" extract "$WORK/a.lod" --error 0.5 --out "$WORK/e.ply" >/dev/null
@@ -64,6 +67,8 @@ expect_exit2 "not netCDF" "netcdf|not a" build --grid "$WORK/m.ply" --icosphere 
 expect_exit2 "unknown variable lists the available" "available: ROSE" build --grid "$DATA/etopo60.cdf:FOO" --icosphere 3 --out "$WORK/x.lod"
 expect_exit2 "bad level" "level" build --grid "$DATA/etopo60.cdf" --icosphere 12 --out "$WORK/x.lod"
 expect_exit2 "no input" "exactly one" build --out "$WORK/x.lod"
+expect_exit2 "draco speed out of range" "out of range.*0 \(smallest\)" extract "$WORK/a.lod" --vertices 1000 --draco-speed 11 --out "$WORK/x.drc"
+expect_exit2 "draco speed for a PLY" "applies to drc and glb" extract "$WORK/a.lod" --vertices 1000 --draco-speed 3 --out "$WORK/x.ply"
 expect_exit2 "position bits past float precision" "at most 22" build --grid "$DATA/etopo60.cdf" --icosphere 3 --position-bits 24 --out "$WORK/x.lod"
 expect_exit2 "bad cost" "cost" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost fancy --out "$WORK/x.lod"
 expect_exit2 "bad K" "k" build --grid "$DATA/etopo60.cdf" --icosphere 2 --k 0 --out "$WORK/x.lod"

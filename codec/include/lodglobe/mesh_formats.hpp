@@ -26,6 +26,11 @@ const char* file_extension(MeshFormat f);  // with the dot: ".glb" (for both glb
 struct MeshFormatOptions {
   int position_bits = 16;      // drc and glb: Draco quantization over the mesh's box (0 = exact float32)
   int value_bits = 0;          // drc and glb: Draco quantization of the value (0 = exact float32)
+  // drc and glb: Draco's encoder speed, 0 (smallest) .. 10 (fastest). 6, not Draco's usual 3: /mesh
+  // encodes on request, and for a 100k-vertex level-8 mesh speed 6 took 163 ms against 286 ms for
+  // glb (97 against 169 ms for drc) for 1.2 % (2.4 %) more bytes. Speeds 8-10 save another fifth of
+  // the time for 3 % (8 %) more. (The .lod's base mesh has its own options, the smallest.)
+  int draco_speed = 6;
   bool ascii_ply = false;      // ply: ascii instead of binary little-endian
   std::string value_name = "value";  // ply property, Draco attribute name, glTF/JSON metadata
   std::string units;           // of the value, e.g. "m": Draco metadata, glTF extras, JSON
