@@ -83,7 +83,7 @@ std::shared_ptr<Dataset> describe(const std::string& id, const std::string& path
   detail["fingerprint"] = d->fingerprint;
   detail["chunks"] = chunks;
   d->detail_json = detail.dump();
-  d->hello = {{"type", "hello"},
+  const json hello = {{"type", "hello"},
               {"protocol", 2},
               {"dataset", id},
               {"n", f.n()},
@@ -93,6 +93,8 @@ std::shared_ptr<Dataset> describe(const std::string& id, const std::string& path
               {"chunk_records", d->chunk_records},
               {"base_bytes", f.base_bytes().size()},
               {"metadata", f.metadata()}};
+  d->hello_head = hello.dump();
+  d->hello_head.pop_back();  // the closing brace: StreamCursor appends the session's fields
   return d;
 }
 

@@ -38,7 +38,9 @@ struct Dataset {
   uint64_t chunk_records = 0;  // records per chunk (the last may hold fewer)
   nlohmann::json summary;      // one entry of GET /api/v1/datasets
   std::string detail_json;     // the body of GET /api/v1/datasets/{id}
-  nlohmann::json hello;        // the stream's hello message, without per-session fields
+  // The stream's hello message without its per-session fields and closing brace, serialized once
+  // (a dump of the metadata per session was a measurable part of a short stream's cost).
+  std::string hello_head;
 
   uint64_t n() const { return lod->n(); }
   uint64_t m() const { return lod->m(); }

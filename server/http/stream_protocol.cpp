@@ -82,11 +82,8 @@ std::optional<StreamCursor::Message> StreamCursor::next() {
   Message msg;
   if (!hello_sent_) {
     hello_sent_ = true;
-    json hello = d_.hello;
-    hello["target_vertices"] = target_;
-    hello["first_chunk"] = next_chunk_;
-    hello["base"] = base_pending_;
-    msg.text = hello.dump();
+    msg.text = d_.hello_head + ",\"target_vertices\":" + std::to_string(target_) + ",\"first_chunk\":" +
+               std::to_string(next_chunk_) + ",\"base\":" + (base_pending_ ? "true" : "false") + "}";
     return msg;
   }
   if (base_pending_) {
