@@ -31,7 +31,7 @@ struct BuildArgs {
   unsigned long long seed = 1;
   double max_missing = 0.5;
   bool quiet = false;
-  int position_bits = 16;
+  int position_bits = -1;  // -1: 20 on an icosphere (lattice records), else 16
   double max_error = -1;
   bool lossless = false;
   unsigned chunk_records = 4096;
@@ -106,10 +106,16 @@ int run_build(const BuildArgs& a) {
 
   // Positions are quantized once, here, to the grid the stream carries: the builder, the encoder and
   // every decoder then use the same coordinates (codec/FORMAT.md, "Positions").
-  const PositionGrid pgrid = stream_grid(mesh.domain, mesh.positions, a.position_bits);
+  // On an icosphere the records name lattice points, so finer positions cost nothing per record,
+  // and at level 8 the polygon-of-influence prediction needs them: on the 16-bit grid the snapping
+  // moves points by more than the sphere bulges over an edge, and a third of the holes matched
+  // neither cavity (ETOPO5 level 8: 2,043,091 bytes at 16 bits, 1,823,239 at 20, 1,821,947 at 21;
+  // the base mesh grows by 5.6 KB).
+  const int position_bits = a.position_bits >= 0 ? a.position_bits : a.icosphere >= 0 ? 20 : 16;
+  const PositionGrid pgrid = stream_grid(mesh.domain, mesh.positions, position_bits);
   snap_positions(mesh.positions, pgrid);
   if (const std::string problem = validate_mesh(mesh); !problem.empty())
-    throw InputError("after quantizing positions to " + std::to_string(a.position_bits) +
+    throw InputError("after quantizing positions to " + std::to_string(position_bits) +
                      " bits the mesh is not valid (" + problem + "): use more --position-bits");
 
   BuildOptions opt;
@@ -195,7 +201,7 @@ Run add_build(CLI::App& app) {
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
   c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
   c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");
-  c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 16)");
+  c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 20 with --icosphere, else 16)");
   c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");
   c->add_flag("--lossless", a->lossless, "exact integers (ETOPO5's metres), otherwise within 1e-6 of the range (the default)");
   c->add_option("--value-step", a->value_step, "quantization step of base values and details (default: the error bound)");

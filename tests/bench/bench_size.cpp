@@ -1,10 +1,13 @@
 // bench_size: how big the progressive stream is, and how fast it decodes. For ETOPO5 on sphere level
 // 8 (655,362 vertices) and on the paper's planar set (25,000 random points), K = 2, coastline kept
-// (tiered), final values within 0.5 m (--max-error 0.5), 16-bit positions:
+// (tiered), final values within 0.5 m (--max-error 0.5); positions on the grid `lodglobe build`
+// uses by default (20 bits on the icosphere, whose records name lattice points; 16 on the plane),
+// and the sphere again on the 16-bit grid (the default before, for comparison):
 //   - bits per record split into connectivity / position / detail, the final corrections, the base;
 //   - side by side in the same run: Draco single-rate encoding of the full-resolution mesh with the
-//     value attribute at the same precision (16-bit positions, value error <= 0.5 m), at Draco's best
-//     compression (speed 0) and its default (speed 3); the raw float32 mesh; zstd -19 of the
+//     value attribute (value error <= 0.5 m) and 16-bit positions, the precision the issue names, at
+//     Draco's best compression (speed 0) and its default (speed 3), and Draco at speed 3 with the
+//     stream's own position bits (equal precision when those are finer); the raw float32 mesh; zstd -19 of the
 //     quantized values alone (integers of 1 m: error <= 0.5 m);
 //   - the error a viewer sees against the bytes received while streaming (CSV);
 //   - the native decoder's speed (records/s) decoding the whole stream.
@@ -42,7 +45,8 @@ struct Row {
   size_t n = 0, m = 0;
   uint64_t stream_bytes = 0, base_bytes = 0, final_bytes = 0;
   double conn_bits = 0, pos_bits = 0, detail_bits = 0, corr_bits = 0;  // per record
-  uint64_t draco0 = 0, draco3 = 0, raw = 0, zstd_values = 0;
+  uint64_t draco0 = 0, draco3 = 0, draco3_same = 0, raw = 0, zstd_values = 0;  // Draco at 16 bits; at the stream's bits
+  int bits = 16;
   double decode_rate = 0, max_error = 0;
 };
 
@@ -54,10 +58,12 @@ struct Variant {
 };
 
 void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base,
-         const std::vector<Variant>& variants) {
-  std::printf("\n== %s: %zu vertices, %zu triangles\n", base_name.c_str(), mesh.vertex_count(), mesh.triangle_count());
+         const std::vector<Variant>& variants, int position_bits) {
+  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions\n", base_name.c_str(), mesh.vertex_count(),
+              mesh.triangle_count(), position_bits);
   std::fflush(stdout);
-  const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, 16);
+  const ScalarMesh unsnapped = mesh;  // Draco's references quantize the original positions themselves
+  const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, position_bits);
   snap_positions(mesh.positions, grid);
   BuildOptions o;
   o.keep_isovalues = {0};
@@ -86,6 +92,7 @@ void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_d
 
     Row r;
     r.name = name;
+    r.bits = position_bits;
     r.n = h.n();
     r.m = h.m();
     r.stream_bytes = w.bytes;
@@ -103,13 +110,13 @@ void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_d
     for (double v : mesh.values) lo = std::min(lo, v), hi = std::max(hi, v);
     int value_bits = 1;
     while ((hi - lo) / double((1u << value_bits) - 1) > 1.0) ++value_bits;  // step <= 1: error <= 0.5
-    for (int speed : {0, 3}) {
+    for (int speed : {0, 3, -3}) {
       DracoEncodeOptions d;
-      d.position_bits = 16;
+      d.position_bits = speed < 0 ? position_bits : 16;
       d.value_bits = value_bits;
-      d.speed = speed;
-      const auto bytes = encode_draco(mesh, d);
-      (speed == 0 ? r.draco0 : r.draco3) = bytes.size();
+      d.speed = std::abs(speed);
+      const auto bytes = encode_draco(unsnapped, d);
+      (speed == 0 ? r.draco0 : speed == 3 ? r.draco3 : r.draco3_same) = bytes.size();
       if (speed == 0) {
         const DracoDecoded back = decode_draco(bytes, "draco");
         double worst = 0;
@@ -181,31 +188,35 @@ int main(int argc, char** argv) {
   {
     ScalarMesh s = make_icosphere(level);
     s.values = sample_grid(grid, s.positions);
-    run("sphere-l" + std::to_string(level), std::move(s), out, rows, 4000, {{"", level}, {"-seeded", -1}});
+    run("sphere-l" + std::to_string(level), s, out, rows, 4000, {{"", level}}, 20);
+    run("sphere-l" + std::to_string(level) + "-16bit", std::move(s), out, rows, 4000, {{"", level}, {"-seeded", -1}}, 16);
   }
   {
     ScalarMesh p = make_planar_random(size_t(planar), 1);
     p.values = sample_window(grid, p.positions, PlanarWindow{});
-    run("planar-" + std::to_string(planar), std::move(p), out, rows, 500, {{"", -1}});
+    run("planar-" + std::to_string(planar), std::move(p), out, rows, 500, {{"", -1}}, 16);
   }
-  std::printf("\nbench_size — stream vs single-rate, 16-bit positions, final values within 0.5 m\n");
-  std::printf("%-18s %9s %7s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s | %6s %6s | %10s\n", "data", "n", "m",
-              "conn", "pos", "detail", "drift", "final", "stream B", "base B", "draco-s0", "draco-s3", "raw f32", "zstd vals",
-              "/d-s0", "/d-s3", "dec rec/s");
+  std::printf("\nbench_size — stream vs single-rate, final values within 0.5 m; Draco with 16-bit positions (d-s0, d-s3) and with the\n"
+              "stream's own position bits (d-s3 same: equal precision)\n");
+  std::printf("%-22s %9s %7s %4s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s %10s | %6s %6s %6s | %10s\n", "data", "n",
+              "m", "bits", "conn", "pos", "detail", "drift", "final", "stream B", "base B", "draco-s0", "draco-s3", "d-s3 same",
+              "raw f32", "zstd vals", "/d-s0", "/d-s3", "/same", "dec rec/s");
   std::ofstream csv(out + "/bench_size.csv");
-  csv << "data,n,m,conn_bits,pos_bits,detail_bits,drift_correction_bits,final_bits,stream_bytes,base_bytes,draco_s0,draco_s3,raw_f32,zstd19_values,ratio_s0,ratio_s3,decode_records_per_s,max_final_error\n";
+  csv << "data,n,m,position_bits,conn_bits,pos_bits,detail_bits,drift_correction_bits,final_bits,stream_bytes,base_bytes,draco_s0,draco_s3,"
+         "draco_s3_same_bits,raw_f32,zstd19_values,ratio_s0,ratio_s3,ratio_s3_same_bits,decode_records_per_s,max_final_error\n";
   for (const Row& r : rows) {
     const double R = double(r.n - r.m);
     const double fin = 8.0 * double(r.final_bytes) / R;
-    std::printf("%-18s %9zu %7zu | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu | %6.3f %6.3f | %10.0f\n",
-                r.name.c_str(), r.n, r.m, r.conn_bits, r.pos_bits, r.detail_bits, r.corr_bits, fin,
+    const double b = double(r.stream_bytes);
+    std::printf("%-22s %9zu %7zu %4d | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu %10llu | %6.3f %6.3f %6.3f | %10.0f\n",
+                r.name.c_str(), r.n, r.m, r.bits, r.conn_bits, r.pos_bits, r.detail_bits, r.corr_bits, fin,
                 (unsigned long long)r.stream_bytes, (unsigned long long)r.base_bytes, (unsigned long long)r.draco0,
-                (unsigned long long)r.draco3, (unsigned long long)r.raw, (unsigned long long)r.zstd_values,
-                double(r.stream_bytes) / double(r.draco0), double(r.stream_bytes) / double(r.draco3), r.decode_rate);
-    csv << r.name << "," << r.n << "," << r.m << "," << r.conn_bits << "," << r.pos_bits << "," << r.detail_bits << "," << r.corr_bits << ","
-        << fin << "," << r.stream_bytes << "," << r.base_bytes << "," << r.draco0 << "," << r.draco3 << "," << r.raw
-        << "," << r.zstd_values << "," << double(r.stream_bytes) / double(r.draco0) << ","
-        << double(r.stream_bytes) / double(r.draco3) << "," << r.decode_rate << "," << r.max_error << "\n";
+                (unsigned long long)r.draco3, (unsigned long long)r.draco3_same, (unsigned long long)r.raw,
+                (unsigned long long)r.zstd_values, b / double(r.draco0), b / double(r.draco3), b / double(r.draco3_same), r.decode_rate);
+    csv << r.name << "," << r.n << "," << r.m << "," << r.bits << "," << r.conn_bits << "," << r.pos_bits << "," << r.detail_bits << ","
+        << r.corr_bits << "," << fin << "," << r.stream_bytes << "," << r.base_bytes << "," << r.draco0 << "," << r.draco3 << ","
+        << r.draco3_same << "," << r.raw << "," << r.zstd_values << "," << b / double(r.draco0) << "," << b / double(r.draco3) << ","
+        << b / double(r.draco3_same) << "," << r.decode_rate << "," << r.max_error << "\n";
   }
   std::printf("(bits per record; targets: stream <= 1.25 x Draco single-rate (stretch 1.0); decoder >= 3 M records/s native)\n");
   return 0;
