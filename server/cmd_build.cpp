@@ -31,6 +31,7 @@ struct BuildArgs {
   unsigned long long seed = 1;
   double max_missing = 0.5;
   bool quiet = false;
+  int order_bins = 1;     // BuildOptions::order_bins (the library's default is 0, exact order)
   int position_bits = -1;  // -1: 20 on an icosphere (lattice records), else 16
   double max_error = -1;
   bool lossless = false;
@@ -121,6 +122,7 @@ int run_build(const BuildArgs& a) {
   BuildOptions opt;
   opt.k = a.k;
   opt.cost = parse_cost(a.cost);
+  opt.order_bins = a.order_bins;
   opt.lock_mode = parse_lock_mode(a.locks);
   opt.keep_isovalues = a.isovalues;
   opt.base_vertices = size_t(a.base_vertices);
@@ -147,6 +149,7 @@ int run_build(const BuildArgs& a) {
   meta["radius"] = h.radius;
   meta["k"] = h.k;
   meta["cost"] = to_string(h.cost);
+  meta["order_bins"] = a.order_bins;
   meta["locks"] = {{"mode", to_string(h.lock_mode)}, {"isovalues", h.keep_isovalues},
                    {"mask", !mesh.keep.empty()}, {"locked", stats.locked}};
   LodWriteOptions wo;
@@ -196,6 +199,9 @@ Run add_build(CLI::App& app) {
   c->add_option("--name", a->name, "data set name (default: the output file's stem)");
   c->add_option("--k", a->k, "localization: the K-ring of each local problem (1..8, default 2)");
   c->add_option("--cost", a->cost, "removal order: paper (formula 1), detail (|b|) or l2 (exact L2 error)");
+  c->add_option("--order-bins", a->order_bins,
+                "costs within 2^(1/B) of each other are removed in a spatial order, so consecutive records lie close "
+                "together and cost fewer bits (default 1; 0: exact cost order, the paper's)");
   c->add_option("--keep-isovalue", a->isovalues, "keep vertices whose 1-ring crosses this value (repeatable; 0 = coastlines)");
   c->add_option("--locks", a->locks, "strict (locked vertices are never removed) or tiered (removed after all others)");
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");

@@ -104,6 +104,41 @@ struct OMeshView {
   }
 };
 
+// A fixed spatial order of the vertices (BuildOptions::order_bins): the Morton (Z-order) index of
+// the point on a 2^20 x 2^20 grid over each cube-map face (sphere: the dominant axis and its sign
+// pick the face, the other two coordinates divided by it the place), or over the bounding square
+// (plane). Consecutive indices are mostly neighbours; the curve's jumps are rare.
+uint64_t interleave(uint32_t a, uint32_t b) {
+  uint64_t m = 0;
+  for (int i = 0; i < 20; ++i) m |= uint64_t((a >> i) & 1) << (2 * i) | uint64_t((b >> i) & 1) << (2 * i + 1);
+  return m;
+}
+std::vector<uint64_t> spatial_order(const ScalarMesh& in) {
+  constexpr double kCells = 1 << 20;
+  auto cell = [&](double t) { return uint32_t(std::clamp(t * kCells, 0.0, kCells - 1)); };  // t in [0, 1]
+  std::vector<uint64_t> key(in.vertex_count());
+  if (in.domain == Domain::sphere) {
+    for (size_t v = 0; v < key.size(); ++v) {
+      const Vec3& p = in.positions[v];
+      int a = 0;
+      for (int i = 1; i < 3; ++i)
+        if (std::abs(p[i]) > std::abs(p[a])) a = i;
+      const double d = std::abs(p[a]);
+      const uint64_t face = uint64_t(2 * a + (p[a] < 0 ? 1 : 0));
+      const double u = d > 0 ? p[(a + 1) % 3] / d : 0, w = d > 0 ? p[(a + 2) % 3] / d : 0;
+      key[v] = face << 40 | interleave(cell(0.5 * (u + 1)), cell(0.5 * (w + 1)));
+    }
+  } else {
+    double lo[2] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max()}, hi[2] = {-lo[0], -lo[1]};
+    for (const Vec3& p : in.positions)
+      for (int c = 0; c < 2; ++c) lo[c] = std::min(lo[c], p[c]), hi[c] = std::max(hi[c], p[c]);
+    const double side = std::max({hi[0] - lo[0], hi[1] - lo[1], 1e-300});
+    for (size_t v = 0; v < key.size(); ++v)
+      key[v] = interleave(cell((in.positions[v][0] - lo[0]) / side), cell((in.positions[v][1] - lo[1]) / side));
+  }
+  return key;
+}
+
 class Builder {
  public:
   Builder(const ScalarMesh& in, const BuildOptions& opt)
@@ -137,6 +172,9 @@ class Builder {
     }
     blocked_.assign(n, 0);
     visit_.assign(n, 0);
+    if (opt.order_bins < 0 || opt.order_bins > 64)
+      throw InputError("--order-bins must be between 0 (exact cost order) and 64 (got " + std::to_string(opt.order_bins) + ")");
+    if (opt.order_bins > 0) spatial_order_ = spatial_order(in);
   }
 
   Hierarchy run(BuildStats* stats) {
@@ -374,7 +412,13 @@ class Builder {
       cost = opt_.cost == CostKind::detail ? std::abs(detail_)
                                            : std::sqrt(op_.removal_error2(af_.data()));
     }
-    heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, cost});
+    if (opt_.order_bins > 0) {
+      // Near-equal costs in one bin, taken in spatial order (BuildOptions::order_bins).
+      const double bin = std::floor(std::log2(std::max(cost, 1e-300)) * double(opt_.order_bins));
+      heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, bin, spatial_order_[v]});
+    } else {
+      heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, cost});
+    }
   }
 
   const ScalarMesh& in_;
@@ -383,6 +427,7 @@ class Builder {
   std::vector<Vec3> pos_;
   std::vector<double> values_;
   std::vector<uint8_t> locked_, blocked_;
+  std::vector<uint64_t> spatial_order_;  // BuildOptions::order_bins > 0 only
   std::vector<uint32_t> visit_;
   uint32_t generation_ = 0;
   IndexedHeap heap_;

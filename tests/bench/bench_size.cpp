@@ -2,7 +2,9 @@
 // 8 (655,362 vertices) and on the paper's planar set (25,000 random points), K = 2, coastline kept
 // (tiered), final values within 0.5 m (--max-error 0.5); positions on the grid `lodglobe build`
 // uses by default (20 bits on the icosphere, whose records name lattice points; 16 on the plane),
-// and the sphere again on the 16-bit grid (the default before, for comparison):
+// removals among near-equal costs in spatial order (--order-bins 1, lodglobe build's default); and
+// the same in exact cost order, and the sphere on the 16-bit grid in exact order (both the
+// defaults before this release), for comparison:
 //   - bits per record split into connectivity / position / detail, the final corrections, the base;
 //   - side by side in the same run: Draco single-rate encoding of the full-resolution mesh with the
 //     value attribute (value error <= 0.5 m) and 16-bit positions, the precision the issue names, at
@@ -58,9 +60,10 @@ struct Variant {
 };
 
 void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base,
-         const std::vector<Variant>& variants, int position_bits) {
-  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions\n", base_name.c_str(), mesh.vertex_count(),
-              mesh.triangle_count(), position_bits);
+         const std::vector<Variant>& variants, int position_bits, int order_bins) {
+  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions, %s\n", base_name.c_str(), mesh.vertex_count(),
+              mesh.triangle_count(), position_bits,
+              order_bins ? ("order bins " + std::to_string(order_bins)).c_str() : "exact cost order");
   std::fflush(stdout);
   const ScalarMesh unsnapped = mesh;  // Draco's references quantize the original positions themselves
   const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, position_bits);
@@ -69,6 +72,7 @@ void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_d
   o.keep_isovalues = {0};
   o.lock_mode = LockMode::tiered;
   o.base_vertices = base;
+  o.order_bins = order_bins;
   auto t0 = std::chrono::steady_clock::now();
   const Hierarchy h = build_hierarchy(mesh, o);
   std::printf("  built in %.1f s: n = %zu, m = %zu\n", seconds_since(t0), h.n(), h.m());
@@ -188,13 +192,17 @@ int main(int argc, char** argv) {
   {
     ScalarMesh s = make_icosphere(level);
     s.values = sample_grid(grid, s.positions);
-    run("sphere-l" + std::to_string(level), s, out, rows, 4000, {{"", level}}, 20);
-    run("sphere-l" + std::to_string(level) + "-16bit", std::move(s), out, rows, 4000, {{"", level}, {"-seeded", -1}}, 16);
+    // lodglobe build's defaults (20-bit positions, --order-bins 1); exact cost order; and both as
+    // before this release (16 bits, exact order).
+    run("sphere-l" + std::to_string(level), s, out, rows, 4000, {{"", level}}, 20, 1);
+    run("sphere-l" + std::to_string(level) + "-exact", s, out, rows, 4000, {{"", level}}, 20, 0);
+    run("sphere-l" + std::to_string(level) + "-16bit-exact", std::move(s), out, rows, 4000, {{"", level}}, 16, 0);
   }
   {
     ScalarMesh p = make_planar_random(size_t(planar), 1);
     p.values = sample_window(grid, p.positions, PlanarWindow{});
-    run("planar-" + std::to_string(planar), std::move(p), out, rows, 500, {{"", -1}}, 16);
+    run("planar-" + std::to_string(planar), p, out, rows, 500, {{"", -1}}, 16, 1);
+    run("planar-" + std::to_string(planar) + "-exact", std::move(p), out, rows, 500, {{"", -1}}, 16, 0);
   }
   std::printf("\nbench_size — stream vs single-rate, final values within 0.5 m; Draco with 16-bit positions (d-s0, d-s3) and with the\n"
               "stream's own position bits (d-s3 same: equal precision)\n");

@@ -2,7 +2,9 @@
 // determinism, the paper's cost.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "lodglobe/hierarchy.hpp"
 #include "lodglobe/icosphere.hpp"
@@ -157,4 +159,42 @@ TEST_CASE("the same input gives a bit-identical hierarchy") {
   CHECK(a.coarse == b.coarse);
   CHECK(std::memcmp(a.detail.data(), b.detail.data(), a.detail.size() * sizeof(double)) == 0);
   CHECK(std::memcmp(a.base_values.data(), b.base_values.data(), a.base_values.size() * sizeof(double)) == 0);
+}
+
+TEST_CASE("spatial order among near-equal costs: exact, deterministic, and consecutive removals closer") {
+  const int level = testing::small_test_sizes() ? 3 : 4;
+  const ScalarMesh mesh = test_sphere(level);
+  BuildOptions exact;
+  exact.base_vertices = 150;
+  BuildOptions binned = exact;
+  binned.order_bins = 1;
+  const Hierarchy he = build_hierarchy(mesh, exact), hb = build_hierarchy(mesh, binned);
+  CHECK(hb.m() == 150);
+  CHECK(hb.removed != he.removed);  // the option changes the order
+  // Still the same method: every insertion valid, the way back up exact.
+  const auto back = refine_all_checked(hb, 1);
+  double err = 0;
+  for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+  CHECK(err <= 1e-9 * range_of(mesh.values));
+  // What it is for: consecutive removals lie closer together (mean angle between them).
+  auto mean_step = [&](const Hierarchy& h) {
+    double sum = 0;
+    for (size_t r = 1; r < h.removal_count(); ++r) {
+      const Vec3 &a = mesh.positions[h.removed[r - 1]], &b = mesh.positions[h.removed[r]];
+      sum += std::acos(std::clamp(a[0] * b[0] + a[1] * b[1] + a[2] * b[2], -1.0, 1.0));
+    }
+    return sum / double(h.removal_count() - 1);
+  };
+  INFO("mean step: exact order " << mean_step(he) << " rad, binned " << mean_step(hb) << " rad");
+  CHECK(mean_step(hb) < 0.7 * mean_step(he));
+  // Deterministic.
+  const Hierarchy again = build_hierarchy(mesh, binned);
+  CHECK(again.removed == hb.removed);
+  CHECK(std::memcmp(again.detail.data(), hb.detail.data(), hb.detail.size() * sizeof(double)) == 0);
+  // Out of range: a clear error.
+  BuildOptions bad = exact;
+  bad.order_bins = -1;
+  CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
+  bad.order_bins = 65;
+  CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
 }

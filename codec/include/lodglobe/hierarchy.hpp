@@ -34,6 +34,16 @@ struct BuildOptions {
   std::vector<double> keep_isovalues;  // lock vertices whose closed 1-ring crosses one of these
   LockMode lock_mode = LockMode::strict;
   size_t base_vertices = 0;           // stop at this many vertices (0: as few as allowed)
+  // Removal order among near-equal costs. 0: exact cost order (the paper's). B > 0: costs are
+  // compared in bins of 2^(1/B) (a factor 2 at B = 1, 1.19 at B = 4), and within a bin vertices go
+  // in a fixed spatial order (a Morton curve over the cube map on the sphere, over the bounding
+  // square on the plane), so that consecutive removals, and hence consecutive stream records, lie
+  // close together and the stream names them in fewer bits. ETOPO5 level 8 (20-bit positions),
+  // against exact order: B = 4 stream 11 % smaller, relative L2 error at equal vertex count within
+  // +2.4 % (mean -0.2 %); B = 2: 14 %, +5.7 % (mean +0.4 %); B = 1: 17 %, +13 % (mean +3.9 %). At
+  // equal bytes received, what a streaming viewer sees, every B tried had the lower error (B = 1:
+  // 0.68-0.99 of exact order's). `lodglobe build` uses B = 1 (codec/README.md).
+  int order_bins = 0;
   // Run the synthesis after every analysis and record the worst round-trip error (diagnostic;
   // doubles the cost of a removal).
   bool verify_roundtrip = false;

@@ -1,7 +1,7 @@
 // A binary min-heap over vertex ids with updatable keys: one slot per vertex, so a cost refresh is
 // a sift instead of a new entry (a lazy-deletion queue grows to ~40 stale entries per removal, and
-// its cache misses dominated the builder's queue time). Ties are broken by the id, so the pop order
-// is a pure function of the keys.
+// its cache misses dominated the builder's queue time). Keys compare by tier, cost, then order;
+// remaining ties by the id, so the pop order is a pure function of the keys.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -13,6 +13,7 @@ class IndexedHeap {
   struct Key {
     uint32_t tier;
     double cost;
+    uint64_t order = 0;  // among equal costs (the builder's spatial order, or 0)
   };
 
   explicit IndexedHeap(size_t n) : pos_(n, kAbsent), keys_(n) {}
@@ -60,6 +61,7 @@ class IndexedHeap {
     const Key &ka = keys_[a], &kb = keys_[b];
     if (ka.tier != kb.tier) return ka.tier < kb.tier;
     if (ka.cost != kb.cost) return ka.cost < kb.cost;
+    if (ka.order != kb.order) return ka.order < kb.order;
     return a < b;
   }
   void up(uint32_t i) {
