@@ -24,6 +24,7 @@ nlohmann::json StreamParams::to_json() const {
           {"integer_values", integer_values},
           {"final_step", final_step}};
   if (lattice_level >= 0) j["lattice"] = {{"icosphere", lattice_level}};
+  if (near_seed) j["seed"] = "near";
   return j;
 }
 
@@ -69,6 +70,11 @@ StreamParams StreamParams::from_json(const nlohmann::json& j) {
         return fail("n = " + std::to_string(p.n) + " is not the vertex count of the level-" +
                     std::to_string(p.lattice_level) + " lattice");
     }
+    if (j.contains("seed")) {
+      const std::string seed = j.at("seed").get<std::string>();
+      if (seed != "near") return fail("seed '" + seed + "' is not a known seed code (near)");
+      p.near_seed = true;
+    }
     return p;
   } catch (const nlohmann::json::exception& e) {
     return fail(std::string("missing or mistyped field (") + e.what() + ")");
@@ -104,6 +110,10 @@ struct RecordModels {
   // "The point is within kNearRings rings of the previous record's", then "in this ring". The
   // first bit spares a decoder the walk over all the rings for the points that are far.
   rc::Bit near_any, near_ring[LatticeLocator::kNearRings];
+  // Seed faces near the previous record (StreamParams::near_seed): "found in the search", then
+  // its place in the search.
+  rc::Bit seed_near;
+  rc::UIntModel seed_place;
   rc::Bit corrected[2];  // context: the new vertex, another stencil vertex
   rc::IntModel correction;
 };
@@ -113,6 +123,46 @@ struct RecordModels {
 constexpr double kDriftSteps = 3.0;
 
 int pi_context(size_t visited, int edge_kind) { return int(std::min<size_t>(visited, 7)) * 3 + edge_kind; }
+
+// Seed faces near the previous record: a breadth-first search over the faces from those around the
+// previous record's vertex (ascending slots), crossing edges 0, 1, 2 of each face in turn. Slots
+// and triangles are the same in every decoder (a restored one included), so the order is too.
+// The limit bounds a decoder's search per record: on the planar 25,000 set 4,096 made decoding
+// 1.4-2.3x slower for 0.5 % less stream than 256.
+constexpr size_t kSeedSearchFaces = 256;
+class SeedSearch {
+ public:
+  // Calls take(face, place) for each face in search order until it returns true or the search
+  // has visited `limit` faces. Returns whether take accepted one.
+  template <class Take>
+  bool run(const Refiner& r, uint32_t from_vertex, size_t limit, Take take) {
+    order_.clear();
+    if (stamp_.size() < r.face_slots()) stamp_.resize(r.face_slots(), 0);
+    if (++epoch_ == 0) {
+      std::fill(stamp_.begin(), stamp_.end(), 0);
+      epoch_ = 1;
+    }
+    for (uint32_t f : r.faces_of(from_vertex))
+      if (r.face_alive(f)) order_.push_back(f);
+    std::sort(order_.begin(), order_.end());
+    for (uint32_t f : order_) stamp_[f] = epoch_;
+    for (size_t i = 0; i < order_.size() && i < limit; ++i) {
+      const uint32_t f = order_[i];
+      if (take(f, uint32_t(i))) return true;
+      for (int e = 0; e < 3; ++e) {
+        const int g = r.face_across(f, e);
+        if (g < 0 || !r.face_alive(uint32_t(g)) || stamp_[size_t(g)] == epoch_) continue;
+        stamp_[size_t(g)] = epoch_;
+        order_.push_back(uint32_t(g));
+      }
+    }
+    return false;
+  }
+
+ private:
+  std::vector<uint32_t> order_, stamp_;
+  uint32_t epoch_ = 0;
+};
 
 // The polygon of influence as a set of face slots, in depth-first order from the seed; each PI
 // face's edges are tested in the order (seed: 0, 1, 2; others: the two after the entry edge).
@@ -287,6 +337,7 @@ struct StreamDecoder::ChunkState {
   std::vector<uint32_t> pi, ring, cavity, cavity_tried;
   std::vector<RingTriangle> coarse;
   uint32_t lattice_point = 0;
+  SeedSearch seed_search;
 };
 
 StreamDecoder::StreamDecoder(const StreamParams& params)
@@ -463,8 +514,20 @@ size_t StreamDecoder::step(size_t max_records) {
     } else {
       // Connectivity: the seed face, then the PI's depth-first walk.
       const uint32_t slots = uint32_t(r.face_slots());
-      const uint32_t seed = rc::decode_uniform(c.dec, slots);
-      if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
+      uint32_t seed = 0;
+      if (params_.near_seed && c.dec.bit(c.models.seed_near)) {
+        uint32_t place = 0;
+        if (!c.models.seed_place.decode(c.dec, place, 9) || c.dec.overrun()) fail("the seed face's place is corrupt");
+        const bool found = c.seed_search.run(r, uint32_t(v - 1), kSeedSearchFaces, [&](uint32_t f, uint32_t i) {
+          if (i != place) return false;
+          seed = f;
+          return true;
+        });
+        if (!found) fail("the seed face's place " + std::to_string(place) + " is beyond the faces near the previous record");
+      } else {
+        seed = rc::decode_uniform(c.dec, slots);
+        if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
+      }
       const bool ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
         return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
       });
@@ -551,6 +614,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   p.chunk_records = options.chunk_records;
   p.grid = grid;
   p.lattice_level = options.lattice_level;
+  p.near_seed = options.near_seed && options.lattice_level < 0;
   if (p.lattice_level >= 0 && (h.domain != Domain::sphere || h.n() != icosphere_vertex_count(p.lattice_level) ||
                                !LatticePoints::grid_supported(grid)))
     throw std::logic_error("encode_stream: the hierarchy is not on the requested lattice");
@@ -635,6 +699,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   auto models = std::make_unique<RecordModels>();
   std::vector<uint32_t> ring, pi_target, pi, cavity, cavity_tried;
   std::vector<int> nonempty_rings;
+  SeedSearch seed_search;
   std::vector<RingTriangle> coarse;
   // Lattice streams: the encoder's own locator beside its decoder (the same state a client's
   // decoder builds), and each input vertex's lattice point.
@@ -754,8 +819,21 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       after = enc.bytes_so_far();
       out.stats.connectivity_bits += 8.0 * double(after - before);
     } else {
-      rc::encode_uniform(enc, min_slot, uint32_t(dec.face_slots()));
-      const bool walked = walk_explicit(min_slot);
+      // The seed: the first PI face in the search from the previous record's vertex, else the
+      // PI's lowest slot among all faces.
+      uint32_t seed = min_slot, place = 0;
+      bool near = false;
+      if (p.near_seed) {
+        near = seed_search.run(dec, uint32_t(v - 1), kSeedSearchFaces, [&](uint32_t f, uint32_t i) {
+          if (!in_set(pi_target, f)) return false;
+          seed = f, place = i;
+          return true;
+        });
+        enc.bit(models->seed_near, near);
+      }
+      if (near) models->seed_place.encode(enc, place);
+      else rc::encode_uniform(enc, min_slot, uint32_t(dec.face_slots()));
+      const bool walked = walk_explicit(seed);
       if (!walked || pi.size() != pi_target.size() || !pi_ring(dec, pi, ring, coarse))
         throw std::logic_error("encode_stream: the polygon of influence does not round-trip");
       after = enc.bytes_so_far();

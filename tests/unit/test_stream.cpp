@@ -37,11 +37,12 @@ struct Built {
   std::vector<int32_t> base_ints;
 };
 
-Built build_and_encode(ScalarMesh mesh, const PositionGrid& grid, StreamEncodeOptions so, size_t base = 0) {
+Built build_and_encode(ScalarMesh mesh, const PositionGrid& grid, StreamEncodeOptions so, size_t base = 0, int order_bins = 0) {
   Built b;
   b.input = snapped(std::move(mesh), grid);
   BuildOptions o;
   o.base_vertices = base;
+  o.order_bins = order_bins;
   b.h = build_hierarchy(b.input, o);
   std::vector<int32_t> ints;
   b.s = encode_stream(b.h, grid, so, [&](const ScalarMesh& m, const std::vector<int32_t>& v) {
@@ -114,6 +115,55 @@ TEST_CASE("stream: on a lattice, positions cost a rank and the polygon of influe
   CHECK_THROWS_WITH(StreamParams::from_json(j), Catch::Contains("not the vertex count of the level-5 lattice"));
   j["lattice"]["icosphere"] = 40;
   CHECK_THROWS_WITH(StreamParams::from_json(j), Catch::Contains("outside 0..11"));
+}
+
+TEST_CASE("stream: seed faces near the previous record cost less and decode the same, from any chunk") {
+  StreamEncodeOptions so;
+  so.chunk_records = 50;
+  ScalarMesh g = testing::jittered_grid(30, 3);
+  for (double& v : g.values) v = std::round(v * 1000);
+  const PositionGrid grid = PositionGrid::for_positions(g.positions, 16);
+  // In spatial removal order consecutive records are close, which is what the near code uses.
+  const Built near = build_and_encode(g, grid, so, 0, 1);
+  so.near_seed = false;
+  const Built global = build_and_encode(g, grid, so, 0, 1);
+  REQUIRE(near.s.params.near_seed);
+  REQUIRE_FALSE(global.s.params.near_seed);
+  // (The walk over the polygon is the same; only the seed's part shrinks: 11,880 against 13,864 bits.)
+  CHECK(near.s.stats.connectivity_bits < 0.9 * global.s.stats.connectivity_bits);
+  auto decode = [](const Built& b) {
+    StreamDecoder d = base_decoder(b);
+    d.refine_to(b.h.n(), [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); });
+    return d.mesh();
+  };
+  const ScalarMesh a = decode(near), c = decode(global);
+  for (size_t s = 0; s < a.vertex_count(); ++s) REQUIRE(a.values[s] == near.input.values[near.s.stream_to_original[s]]);
+  CHECK(a.values == c.values);
+  // The same mesh; its face slots may be in another order (the polygon is walked from another seed).
+  auto sorted_faces = [](std::vector<Triangle> t) {
+    for (Triangle& f : t) std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+    std::sort(t.begin(), t.end());
+    return t;
+  };
+  CHECK(sorted_faces(a.triangles) == sorted_faces(c.triangles));
+  // A decoder restored at a chunk boundary searches the same faces in the same order.
+  auto chunk = [&](size_t i) { return std::span<const uint8_t>(near.s.chunks.at(i)); };
+  for (size_t i : {size_t(2), size_t(7)}) {
+    StreamDecoder first = base_decoder(near);
+    first.refine_to(near.h.m() + i * so.chunk_records, chunk);
+    StreamDecoder second(near.s.params);
+    second.restore(first.mesh());
+    second.refine_to(near.h.n(), chunk);
+    REQUIRE(second.mesh().values == a.values);
+    REQUIRE(second.mesh().triangles == a.triangles);
+  }
+  // The parameters say which code the records use; an unknown one is refused.
+  nlohmann::json j = near.s.params.to_json();
+  CHECK(j.at("seed") == "near");
+  CHECK(StreamParams::from_json(j).near_seed);
+  CHECK_FALSE(global.s.params.to_json().contains("seed"));
+  j["seed"] = "far";
+  CHECK_THROWS_WITH(StreamParams::from_json(j), Catch::Contains("not a known seed code"));
 }
 
 TEST_CASE("stream: --max-error bounds the final values, and intermediate meshes track the exact hierarchy") {

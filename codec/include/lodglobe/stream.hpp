@@ -39,6 +39,10 @@ struct StreamParams {
   // >= 0: every vertex is a point of the icosphere of this level on `grid`, and records name
   // positions by lattice rank (FORMAT.md, "Records on a lattice"). -1: seed faces and residuals.
   int lattice_level = -1;
+  // Records without a lattice: true, the seed face is named by its place in a breadth-first
+  // search from the previous record's vertex when it is near (FORMAT.md, "Seed faces near the
+  // previous record"); false (files written before), by its slot among all faces.
+  bool near_seed = false;
 
   nlohmann::json to_json() const;
   // Throws InputError naming the field that is missing or out of range.
@@ -129,6 +133,9 @@ struct StreamEncodeOptions {
   // >= 0: the hierarchy's vertices are the points of the icosphere of this level snapped to the
   // grid (lodglobe build --icosphere), and records name them by lattice rank.
   int lattice_level = -1;
+  // Without a lattice: name seed faces near the previous record by their place in a search
+  // (StreamParams::near_seed). false writes what decoders before it read.
+  bool near_seed = true;
   std::function<void(uint64_t vertices, const Refiner& decoder)> on_checkpoint;
   std::function<void(uint64_t done, uint64_t total)> progress;
   // Called with the decoder after the final corrections (the full-resolution result).
