@@ -32,7 +32,8 @@ struct BuildArgs {
   double max_missing = 0.5;
   bool quiet = false;
   int order_bins = 1;     // BuildOptions::order_bins (the library's default is 0, exact order)
-  int position_bits = -1;  // -1: 20 on an icosphere (lattice records), else 16
+  int position_bits = 16;
+  bool position_bits_given = false;  // otherwise 20 on an icosphere (lattice records), else 16
   double max_error = -1;
   bool lossless = false;
   unsigned chunk_records = 4096;
@@ -112,7 +113,7 @@ int run_build(const BuildArgs& a) {
   // moves points by more than the sphere bulges over an edge, and a third of the holes matched
   // neither cavity (ETOPO5 level 8: 2,043,091 bytes at 16 bits, 1,823,239 at 20, 1,821,947 at 21;
   // the base mesh grows by 5.6 KB).
-  const int position_bits = a.position_bits >= 0 ? a.position_bits : a.icosphere >= 0 ? 20 : 16;
+  const int position_bits = a.position_bits_given ? a.position_bits : a.icosphere >= 0 ? 20 : 16;
   const PositionGrid pgrid = stream_grid(mesh.domain, mesh.positions, position_bits);
   snap_positions(mesh.positions, pgrid);
   if (const std::string problem = validate_mesh(mesh); !problem.empty())
@@ -207,14 +208,17 @@ Run add_build(CLI::App& app) {
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
   c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
   c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");
-  c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 20 with --icosphere, else 16)");
+  CLI::Option* bits = c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 20 with --icosphere, else 16)");
   c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");
   c->add_flag("--lossless", a->lossless, "exact integers (ETOPO5's metres), otherwise within 1e-6 of the range (the default)");
   c->add_option("--value-step", a->value_step, "quantization step of base values and details (default: the error bound)");
   c->add_option("--chunk-records", a->chunk_records, "records per chunk (default 4096)");
   c->add_option("--curve-points", a->curve_points, "points of the error curve in the metadata (default 30, 0 = none)");
   c->add_flag("--quiet", a->quiet, "no progress output");
-  return [a] { return run_build(*a); };
+  return [a, bits] {
+    a->position_bits_given = bits->count() > 0;
+    return run_build(*a);
+  };
 }
 
 }  // namespace lodglobe::cli

@@ -17,7 +17,8 @@ struct ExtractArgs {
   long long vertices = -1;
   double fraction = -1, error = -1;
   bool subsample = false, ascii = false;
-  int draco_speed = -1;  // -1: the format's default
+  int draco_speed = 0;
+  bool draco_speed_given = false;  // otherwise the format's default
 };
 
 int run_extract(const ExtractArgs& a) {
@@ -46,9 +47,9 @@ int run_extract(const ExtractArgs& a) {
   MeshFormatOptions o;
   o.ascii_ply = a.ascii;
   if (a.ascii && format != MeshFormat::ply) throw InputError("--ascii applies to PLY only");
-  if (a.draco_speed >= 0) {
+  if (a.draco_speed_given) {
     if (format != MeshFormat::drc && format != MeshFormat::glb) throw InputError("--draco-speed applies to drc and glb only");
-    if (a.draco_speed > 10) throw InputError("--draco-speed " + std::to_string(a.draco_speed) + " is out of range: use 0 (smallest) .. 10 (fastest)");
+    if (a.draco_speed < 0 || a.draco_speed > 10) throw InputError("--draco-speed " + std::to_string(a.draco_speed) + " is out of range: use 0 (smallest) .. 10 (fastest)");
     o.draco_speed = a.draco_speed;
   }
   const std::vector<uint8_t> bytes = encode_mesh(m, format, o);
@@ -132,9 +133,12 @@ Run add_extract(CLI::App& app) {
   c->add_option("--format", a->format, "ply, drc, glb, glb-raw (glTF without compression) or json (default: from --out)");
   c->add_flag("--subsample", a->subsample, "same mesh, final values at its vertices (plain sub-sampling, for comparison)");
   c->add_flag("--ascii", a->ascii, "ASCII PLY instead of binary");
-  c->add_option("--draco-speed", a->draco_speed,
-                "drc and glb: Draco's encoder speed, 0 (smallest) .. 10 (fastest); default 6, as /mesh serves");
-  return [a] { return run_extract(*a); };
+  CLI::Option* speed = c->add_option("--draco-speed", a->draco_speed,
+                                     "drc and glb: Draco's encoder speed, 0 (smallest) .. 10 (fastest); default 6, as /mesh serves");
+  return [a, speed] {
+    a->draco_speed_given = speed->count() > 0;
+    return run_extract(*a);
+  };
 }
 
 Run add_info(CLI::App& app) {

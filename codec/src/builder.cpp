@@ -120,9 +120,7 @@ std::vector<uint64_t> spatial_order(const ScalarMesh& in) {
   if (in.domain == Domain::sphere) {
     for (size_t v = 0; v < key.size(); ++v) {
       const Vec3& p = in.positions[v];
-      int a = 0;
-      for (int i = 1; i < 3; ++i)
-        if (std::abs(p[i]) > std::abs(p[a])) a = i;
+      const int a = dominant_axis(p);
       const double d = std::abs(p[a]);
       const uint64_t face = uint64_t(2 * a + (p[a] < 0 ? 1 : 0));
       const double u = d > 0 ? p[(a + 1) % 3] / d : 0, w = d > 0 ? p[(a + 2) % 3] / d : 0;

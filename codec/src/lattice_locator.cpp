@@ -24,9 +24,7 @@ LatticeLocator::LatticeLocator(std::shared_ptr<const LatticePoints> points, size
 }
 
 LatticeLocator::CubeCell LatticeLocator::finest_cell(const LatticePoint& x) const {
-  int a = 0;
-  for (int i = 1; i < 3; ++i)
-    if (std::abs(x[i]) > std::abs(x[a])) a = i;
+  const int a = dominant_axis(x);
   const int64_t big = std::abs(int64_t(x[a]));
   const int64_t side = int64_t(1) << (cells_.size() - 1);
   auto coord = [&](int i) {

@@ -1,6 +1,7 @@
 #include "lodglobe/stream.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <string>
 
@@ -105,8 +106,8 @@ struct RecordModels {
   // Drift corrections (FORMAT.md, "Drift control"): a flag per record, then per stencil vertex.
   rc::Bit any_correction;
   // Lattice records: "the PI is the predicted cavity", "the seed is the face the point falls in".
-  rc::Bit predicted_pi[2], seed_located;
-  rc::Bit pi_lattice[kPiContexts * 4];  // the walk's bits, also in context of LatticeLocator::conflicts  // [0]: the hull cavity, [1]: the sphere's Delaunay cavity
+  rc::Bit predicted_pi[2], seed_located;  // predicted_pi[0]: the hull cavity, [1]: the sphere's Delaunay cavity
+  rc::Bit pi_lattice[kPiContexts * 4];    // the walk's bits, also in context of LatticeLocator::conflicts
   // "The point is within kNearRings rings of the previous record's", then "in this ring". The
   // first bit spares a decoder the walk over all the rings for the points that are far.
   rc::Bit near_any, near_ring[LatticeLocator::kNearRings];
@@ -130,12 +131,14 @@ int pi_context(size_t visited, int edge_kind) { return int(std::min<size_t>(visi
 // The limit bounds a decoder's search per record: on the planar 25,000 set 4,096 made decoding
 // 1.4-2.3x slower for 0.5 % less stream than 256.
 constexpr size_t kSeedSearchFaces = 256;
+// The largest Elias-gamma bucket of a place: floor(log2(place + 1)) for place < kSeedSearchFaces.
+constexpr int kSeedPlaceMaxBucket = std::bit_width(kSeedSearchFaces) - 1;
 class SeedSearch {
  public:
   // Calls take(face, place) for each face in search order until it returns true or the search
-  // has visited `limit` faces. Returns whether take accepted one.
+  // has visited kSeedSearchFaces faces. Returns whether take accepted one.
   template <class Take>
-  bool run(const Refiner& r, uint32_t from_vertex, size_t limit, Take take) {
+  bool run(const Refiner& r, uint32_t from_vertex, Take take) {
     order_.clear();
     if (stamp_.size() < r.face_slots()) stamp_.resize(r.face_slots(), 0);
     if (++epoch_ == 0) {
@@ -146,7 +149,7 @@ class SeedSearch {
       if (r.face_alive(f)) order_.push_back(f);
     std::sort(order_.begin(), order_.end());
     for (uint32_t f : order_) stamp_[f] = epoch_;
-    for (size_t i = 0; i < order_.size() && i < limit; ++i) {
+    for (size_t i = 0; i < order_.size() && i < kSeedSearchFaces; ++i) {
       const uint32_t f = order_[i];
       if (take(f, uint32_t(i))) return true;
       for (int e = 0; e < 3; ++e) {
@@ -299,13 +302,6 @@ std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, const Refine
     locator->add_vertex(v, uint32_t(id));
   }
   return locator;
-}
-
-int dominant_axis(const Vec3& p) {
-  int a = 0;
-  for (int i = 1; i < 3; ++i)
-    if (std::abs(p[i]) > std::abs(p[a])) a = i;
-  return a;
 }
 
 // On the sphere the dominant coordinate follows from the other two: |p| = 1.
@@ -517,8 +513,8 @@ size_t StreamDecoder::step(size_t max_records) {
       uint32_t seed = 0;
       if (params_.near_seed && c.dec.bit(c.models.seed_near)) {
         uint32_t place = 0;
-        if (!c.models.seed_place.decode(c.dec, place, 9) || c.dec.overrun()) fail("the seed face's place is corrupt");
-        const bool found = c.seed_search.run(r, uint32_t(v - 1), kSeedSearchFaces, [&](uint32_t f, uint32_t i) {
+        if (!c.models.seed_place.decode(c.dec, place, kSeedPlaceMaxBucket) || c.dec.overrun()) fail("the seed face's place is corrupt");
+        const bool found = c.seed_search.run(r, uint32_t(v - 1), [&](uint32_t f, uint32_t i) {
           if (i != place) return false;
           seed = f;
           return true;
@@ -824,7 +820,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       uint32_t seed = min_slot, place = 0;
       bool near = false;
       if (p.near_seed) {
-        near = seed_search.run(dec, uint32_t(v - 1), kSeedSearchFaces, [&](uint32_t f, uint32_t i) {
+        near = seed_search.run(dec, uint32_t(v - 1), [&](uint32_t f, uint32_t i) {
           if (!in_set(pi_target, f)) return false;
           seed = f, place = i;
           return true;

@@ -1,12 +1,13 @@
 // The network side of `lodglobe serve`, and the only translation unit that includes Beast (each one
-// costs ~20 s to compile here). Shaped like Beast's advanced server, a listener, one strand per
+// costs ~20 s to compile here). Shaped like Beast's advanced server: a listener, one strand per
 // connection (the accepted socket's executor), an http_session that turns into a websocket_session
 // on upgrade, explicit timeouts on every operation, limits on every input; but with one io_context
 // per network thread (as nginx has one event loop per worker) instead of one shared by all: the
 // listener hands each accepted socket to the next context in turn, and a connection lives on that
 // thread for its whole life. Measured with bench_serve (64 WebSocket clients, 2 cores): a shared
 // context run by 2 threads spent a third more CPU per byte than one thread alone (futex wakeups and
-// scheduler-lock handoffs between the threads on every completion); separate contexts do not. Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
+// scheduler-lock handoffs between the threads on every completion); separate contexts do not.
+// Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
 // only moves bytes, enforces limits and time, and keeps the books.
 #include <sys/sendfile.h>
 #include <sys/socket.h>
@@ -139,7 +140,7 @@ class Server {
 // are checked off, without a system call, against the next write_some calls, which Beast makes for
 // exactly those bytes (one frame is written under one write lock, the payload last). If the next
 // call is for anything else, the stream fails rather than put bytes on the wire out of order.
-// Measured with bench_serve (64 clients): syscalls per stream 37 -> 13 sendfile.
+// Measured with strace on a level-8 stream: 37 sendfile calls per stream before, 12 after.
 
 class MappedStream {
  public:
@@ -221,7 +222,8 @@ class MappedStream {
       if (f == 0) return {};
       // Inside the expected payload: send on to its end (write-ahead), else just this buffer.
       const uint8_t* end = p + b.size();
-      if (p >= payload_.data() && end <= payload_.data() + payload_.size()) end = payload_.data() + payload_.size();
+      const uint8_t* payload_end = payload_.data() + payload_.size();
+      if (!payload_.empty() && p >= payload_.data() && end <= payload_end) end = payload_end;
       off_t off = off_t(p - map_.data());
       ssize_t r;
       do r = ::sendfile(sock, fd_, &off, size_t(end - p));

@@ -6,20 +6,25 @@ namespace lodglobe::serve {
 
 using nlohmann::json;
 
-std::array<uint8_t, kFrameHeaderBytes> frame_header(uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count) {
-  std::array<uint8_t, kFrameHeaderBytes> h{};
-  auto put32 = [&](size_t at, uint32_t v) {
-    for (int i = 0; i < 4; ++i) h[at + size_t(i)] = uint8_t(v >> (8 * i));
-  };
+namespace {
+
+void put_le32(uint8_t* at, uint32_t v) {
+  for (int i = 0; i < 4; ++i) at[i] = uint8_t(v >> (8 * i));
+}
+
+// The first kFrameHeaderBytes of every binary message's header; `header_bytes`: the whole header's.
+void write_frame_header(uint8_t* h, uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count,
+                        size_t header_bytes) {
   h[0] = type;
   h[1] = kFrameVersion;
-  h[2] = uint8_t(kFrameHeaderBytes);
-  h[3] = 0;
-  put32(4, chunk);
-  put32(8, first_record);
-  put32(12, record_count);
-  return h;
+  h[2] = uint8_t(header_bytes);
+  h[3] = uint8_t(header_bytes >> 8);
+  put_le32(h + 4, chunk);
+  put_le32(h + 8, first_record);
+  put_le32(h + 12, record_count);
 }
+
+}  // namespace
 
 StreamStart parse_stream_query(const Dataset& d, const std::vector<std::pair<std::string, std::string>>& query) {
   StreamStart s;
@@ -89,9 +94,8 @@ std::optional<StreamCursor::Message> StreamCursor::next() {
   if (base_pending_) {
     base_pending_ = false;
     msg.binary = msg.base = true;
-    const auto h = frame_header(kFrameBase, kNoChunk, 0, 0);
-    std::copy(h.begin(), h.end(), msg.header.begin());
-    msg.header_size = h.size();
+    msg.header_size = kFrameHeaderBytes;
+    write_frame_header(msg.header.data(), kFrameBase, kNoChunk, 0, 0, msg.header_size);
     msg.payload = f.base_bytes();
     return msg;
   }
@@ -112,20 +116,15 @@ std::optional<StreamCursor::Message> StreamCursor::next() {
       ++end;
     }
     msg.binary = true;
-    const auto h = frame_header(kFrameRecords, uint32_t(first), c0.first_record, uint32_t(records));
-    std::copy(h.begin(), h.end(), msg.header.begin());
-    auto put32 = [&](size_t at, uint32_t v) {
-      for (int i = 0; i < 4; ++i) msg.header[at + size_t(i)] = uint8_t(v >> (8 * i));
-    };
     const size_t k = end - first;
-    put32(kFrameHeaderBytes, uint32_t(k));
-    for (size_t i = 0; i < k; ++i) {
-      put32(kFrameHeaderBytes + 4 + 8 * i, f.chunk(first + i).size);
-      put32(kFrameHeaderBytes + 8 + 8 * i, f.chunk(first + i).record_count);
-    }
     msg.header_size = kFrameHeaderBytes + 4 + 8 * k;
-    msg.header[2] = uint8_t(msg.header_size);
-    msg.header[3] = uint8_t(msg.header_size >> 8);
+    uint8_t* h = msg.header.data();
+    write_frame_header(h, kFrameRecords, uint32_t(first), c0.first_record, uint32_t(records), msg.header_size);
+    put_le32(h + kFrameHeaderBytes, uint32_t(k));
+    for (size_t i = 0; i < k; ++i) {
+      put_le32(h + kFrameHeaderBytes + 4 + 8 * i, f.chunk(first + i).size);
+      put_le32(h + kFrameHeaderBytes + 8 + 8 * i, f.chunk(first + i).record_count);
+    }
     msg.payload = {f.chunk_bytes(first).data(), size_t(bytes)};
     msg.records = records;
     msg.chunks = k;

@@ -36,10 +36,8 @@ constexpr size_t kBatchMaxChunks = 64, kBatchFirstBytes = 64 * 1024, kBatchMaxBy
 constexpr size_t kBatchHeaderMax = kFrameHeaderBytes + 4 + 8 * kBatchMaxChunks;
 // The byte limit of the batch with this index since the start or the last `from` (0, 1, ...).
 constexpr size_t batch_byte_limit(size_t index) {
-  return index >= 4 ? kBatchMaxBytes : std::min(kBatchMaxBytes, kBatchFirstBytes << index);
+  return std::min(kBatchMaxBytes, kBatchFirstBytes << std::min<size_t>(index, 4));  // 64 KiB << 4 = 1 MiB
 }
-
-std::array<uint8_t, kFrameHeaderBytes> frame_header(uint8_t type, uint32_t chunk, uint32_t first_record, uint32_t record_count);
 
 struct StreamStart {
   uint64_t target_vertices = 0;  // stop after the chunk holding record target - m - 1
@@ -63,7 +61,6 @@ class StreamCursor {
     std::span<const uint8_t> payload;               // into the data set's mapping
     uint64_t records = 0, chunks = 0;
     bool base = false, done = false;
-    std::span<const uint8_t> header_bytes() const { return {header.data(), header_size}; }
     size_t bytes() const { return binary ? header_size + payload.size() : text.size(); }
   };
   // The next message to send, or nullopt when there is nothing to send (paused, or done until the

@@ -90,6 +90,21 @@ double own_cpu_seconds() {
   return sec(u.ru_utime) + sec(u.ru_stime);
 }
 
+// A row's wall time, its server's CPU and this process's (the clients'), summed over its slices.
+struct Slices {
+  double wall = 0, cpu = 0, client = 0;
+  // Runs body(start time) and adds what it took.
+  template <class ServerCpu, class Body>
+  void run(ServerCpu server_cpu, Body body) {
+    const double c0 = server_cpu(), k0 = own_cpu_seconds();
+    const auto t0 = Clock::now();
+    body(t0);
+    wall += secs(t0, Clock::now());
+    cpu += server_cpu() - c0;
+    client += own_cpu_seconds() - k0;
+  }
+};
+
 // A process's peak resident set (VmHWM) in MiB, and its reset to the current RSS (clear_refs 5).
 double peak_rss_mib(pid_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/status");
@@ -387,22 +402,15 @@ int main(int argc, char** argv) {
     const bool ours = server == "lodglobe";
     const double rps = double(records) / wall, peak = ours ? peak_rss_mib(srv.pid) : 0;
     std::string extra;
-    if (records > 0) extra += "  " + std::to_string(std::llround(rps)) + " rec/s";
-    if (cpu >= 0) {
+    auto add = [&extra](const char* format, auto... args) {
       char b[64];
-      std::snprintf(b, sizeof b, "  cpu %.1f s (%.0f%%)", cpu, 100 * cpu / wall);
+      std::snprintf(b, sizeof b, format, args...);
       extra += b;
-    }
-    if (client_cpu >= 0) {
-      char b[64];
-      std::snprintf(b, sizeof b, "  client cpu %.1f s", client_cpu);
-      extra += b;
-    }
-    if (ours) {
-      char b[64];
-      std::snprintf(b, sizeof b, "  peak RSS %.1f MiB", peak);
-      extra += b;
-    }
+    };
+    if (records > 0) add("  %lld rec/s", std::llround(rps));
+    if (cpu >= 0) add("  cpu %.1f s (%.0f%%)", cpu, 100 * cpu / wall);
+    if (client_cpu >= 0) add("  client cpu %.1f s", client_cpu);
+    if (ours) add("  peak RSS %.1f MiB", peak);
     std::printf("  %-22s %-8s %4d clients %8.0f /s %8.1f MB/s %8.1f MB/cpu-s  p50 %7.2f  p95 %7.2f  p99 %7.2f ms%s%s\n",
                 test.c_str(), server.c_str(), n, double(count) / wall, mbs, mbcpu, p50, p95, p99, extra.c_str(),
                 errors ? "  ERRORS" : "");
@@ -462,24 +470,22 @@ int main(int argc, char** argv) {
               "for %.0f s; /s = streams completed per second, rec/s = records received per second (all clients), p = time from\n"
               "connect to the base mesh; cpu = the server's CPU time in the run (%% of one core), peak RSS = its VmHWM in the run\n",
               seconds);
-  // Rounds alternate (lodglobe, nginx, lodglobe, nginx, ...), each seconds / rounds long, and the
-  // rows add them up: on a shared VM the machine's speed drifts by tens of per cent over a minute,
-  // and back-to-back halves put both servers under the same drift.
+  // Rounds alternate (lodglobe, nginx on fresh connections, nginx keep-alive, lodglobe, ...), each
+  // seconds / rounds long, and the rows add them up: on a shared VM the machine's speed drifts by
+  // tens of per cent over a minute, and interleaved slices put every server under the same drift.
   const int rounds = ngx.pid > 0 ? 3 : 1;
+  auto lodglobe_cpu = [&] { return cpu_seconds(srv.pid); };
+  auto nginx_cpu = [&] { return children_cpu_seconds(ngx.pid); };
   for (int n : clients) {
-    double ws_wall = 0, ws_cpu = 0, ws_client = 0;
+    Slices ws;
     uint64_t bytes = 0, errors = 0, streams = 0, records = 0;
     std::vector<double> to_base;
-    struct NginxRow {
-      double wall = 0, cpu = 0, client = 0;
-      HttpLoad load;
-    } ng[2];
+    Slices ng[2];  // [0] a new connection per request, [1] keep-alive
+    HttpLoad ng_load[2];
     reset_peak_rss(srv.pid);
+    const double slice = seconds / rounds;
     for (int round = 0; round < rounds; ++round) {
-      const double slice = seconds / rounds;
-      {
-        const double c0 = cpu_seconds(srv.pid), k0 = own_cpu_seconds();
-        const auto t0 = Clock::now();
+      ws.run(lodglobe_cpu, [&](Clock::time_point t0) {
         // Each client streams again and again until the slice has passed (at least once).
         auto rs = in_threads(n, [&](int) {
           std::vector<WsResult> mine;
@@ -487,9 +493,6 @@ int main(int argc, char** argv) {
           while (secs(t0, Clock::now()) < slice);
           return mine;
         });
-        ws_wall += secs(t0, Clock::now());
-        ws_cpu += cpu_seconds(srv.pid) - c0;
-        ws_client += own_cpu_seconds() - k0;
         for (auto& mine : rs)
           for (auto& r : mine) {
             bytes += r.bytes;
@@ -498,35 +501,30 @@ int main(int argc, char** argv) {
             streams++;
             to_base.push_back(r.to_base);
           }
-      }
+      });
       // The same bytes from nginx as one static file, to the same number of HTTP clients: each
       // request on a new connection (as each WebSocket stream is: the like-for-like peer), and again
       // and again on one keep-alive connection per client (whose receive buffer the kernel has long
       // grown to the whole file, so each response is one sendfile); p = time to the whole file.
-      for (int k = 0; k < 2 && ngx.pid > 0; ++k) {
-        NginxRow& g = ng[k];
-        const double c0 = children_cpu_seconds(ngx.pid), k0 = own_cpu_seconds();
-        const auto n0 = Clock::now();
-        auto ls = in_threads(n, [&](int) {
-          return http_loop(nport, slice, [](uint64_t) { return std::string("/bench/stream"); }, UINT64_MAX, k == 0);
+      for (int k = 0; k < 2 && ngx.pid > 0; ++k)
+        ng[k].run(nginx_cpu, [&](Clock::time_point) {
+          auto ls = in_threads(n, [&](int) {
+            return http_loop(nport, slice, [](uint64_t) { return std::string("/bench/stream"); }, UINT64_MAX, k == 0);
+          });
+          ng_load[k] = merge({ng_load[k], merge(ls)});
         });
-        g.wall += secs(n0, Clock::now());
-        g.cpu += children_cpu_seconds(ngx.pid) - c0;
-        g.client += own_cpu_seconds() - k0;
-        g.load = merge({g.load, merge(ls)});
-      }
     }
-    row("ws_stream", "lodglobe", n, ws_wall, streams, bytes, ws_cpu, to_base, errors, records, ws_client);
+    row("ws_stream", "lodglobe", n, ws.wall, streams, bytes, ws.cpu, to_base, errors, records, ws.client);
+    auto ms_per_mb = [](double cpu_s, uint64_t b) { return 1e3 * cpu_s / (double(b) / 1e6); };
     for (int k = 0; k < 2 && ngx.pid > 0; ++k) {
-      const NginxRow& g = ng[k];
-      const HttpLoad& all = g.load;
+      const Slices& g = ng[k];
+      const HttpLoad& all = ng_load[k];
       row(k == 0 ? "static_stream" : "static_stream_keepalive", "nginx", n, g.wall, all.requests, all.bytes, g.cpu, all.latency,
           all.errors, 0, g.client);
-      const double ratio = (double(bytes) / ws_wall) / (double(all.bytes) / g.wall);
+      const double ratio = (double(bytes) / ws.wall) / (double(all.bytes) / g.wall);
       std::printf("  %-22s %.2f x nginx's MB/s with %d clients%s; CPU per MB: server %.2f vs %.2f ms, client %.2f vs %.2f ms\n",
                   k == 0 ? "ws_stream / nginx" : "  (keep-alive)", ratio, n, k == 0 ? " (target >= 0.8)" : "",
-                  1e3 * ws_cpu / (double(bytes) / 1e6), 1e3 * g.cpu / (double(all.bytes) / 1e6), 1e3 * ws_client / (double(bytes) / 1e6),
-                  1e3 * g.client / (double(all.bytes) / 1e6));
+                  ms_per_mb(ws.cpu, bytes), ms_per_mb(g.cpu, all.bytes), ms_per_mb(ws.client, bytes), ms_per_mb(g.client, all.bytes));
     }
   }
 
@@ -568,7 +566,7 @@ int main(int argc, char** argv) {
       if (server == "nginx" && ngx.pid <= 0) continue;
       const std::string p = server == "nginx" ? nport : port;
       const std::string prefix = server == "nginx" ? "/bench" : "/api/v1/datasets/" + id;
-      auto server_cpu = [&] { return server == "nginx" ? children_cpu_seconds(ngx.pid) : cpu_seconds(srv.pid); };
+      auto server_cpu = [&] { return server == "nginx" ? nginx_cpu() : lodglobe_cpu(); };
       if (server == "lodglobe") begin_row();
       const double c0 = server_cpu();
       const auto t0 = Clock::now();

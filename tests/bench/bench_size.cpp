@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -59,13 +60,61 @@ struct Variant {
   int lattice_level;
 };
 
-void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_dir, std::vector<Row>& rows, size_t base,
-         const std::vector<Variant>& variants, int position_bits, int order_bins) {
+// The single-rate references for one input mesh, computed once however many hierarchies are built
+// from it: Draco with 16-bit positions at speeds 0 and 3, the raw float32 mesh, zstd -19 of the
+// values as 1 m integers; and Draco at speed 3 with other position bits, on first use.
+class References {
+ public:
+  explicit References(const ScalarMesh& input) : input_(input) {
+    double lo = input.values[0], hi = lo;
+    for (double v : input.values) lo = std::min(lo, v), hi = std::max(hi, v);
+    while ((hi - lo) / double((1u << value_bits_) - 1) > 1.0) ++value_bits_;  // step <= 1: error <= 0.5
+    const auto bytes = encode(16, 0);
+    draco0 = bytes.size();
+    const DracoDecoded back = decode_draco(bytes, "draco");
+    double worst = 0;
+    std::vector<double> sorted_in = input.values, sorted_out = back.mesh.values;
+    std::sort(sorted_in.begin(), sorted_in.end());
+    std::sort(sorted_out.begin(), sorted_out.end());
+    for (size_t i = 0; i < sorted_in.size(); ++i) worst = std::max(worst, std::abs(sorted_in[i] - sorted_out[i]));
+    std::printf("  Draco: value attribute %d bits (step %.3f), sorted-value max difference %.3f\n", value_bits_,
+                (hi - lo) / double((1u << value_bits_) - 1), worst);
+    draco3 = draco3_at(16);
+    raw = input.vertex_count() * 16 + input.triangle_count() * 12;
+    std::vector<int32_t> q(input.values.size());
+    for (size_t i = 0; i < q.size(); ++i) q[i] = int32_t(std::llround(input.values[i]));
+    std::vector<char> buf(ZSTD_compressBound(q.size() * 4));
+    zstd_values = ZSTD_compress(buf.data(), buf.size(), q.data(), q.size() * 4, 19);
+  }
+
+  uint64_t draco3_at(int position_bits) {
+    auto [it, fresh] = at_bits_.try_emplace(position_bits, 0);
+    if (fresh) it->second = encode(position_bits, 3).size();
+    return it->second;
+  }
+
+  uint64_t draco0 = 0, draco3 = 0, raw = 0, zstd_values = 0;
+
+ private:
+  // Draco quantizes the original positions itself.
+  std::vector<uint8_t> encode(int position_bits, int speed) const {
+    DracoEncodeOptions d;
+    d.position_bits = position_bits;
+    d.value_bits = value_bits_;
+    d.speed = speed;
+    return encode_draco(input_, d);
+  }
+  const ScalarMesh& input_;
+  int value_bits_ = 1;
+  std::map<int, uint64_t> at_bits_;
+};
+
+void run(const std::string& base_name, ScalarMesh mesh, References& ref, const std::string& out_dir, std::vector<Row>& rows,
+         size_t base, const std::vector<Variant>& variants, int position_bits, int order_bins) {
   std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions, %s\n", base_name.c_str(), mesh.vertex_count(),
               mesh.triangle_count(), position_bits,
               order_bins ? ("order bins " + std::to_string(order_bins)).c_str() : "exact cost order");
   std::fflush(stdout);
-  const ScalarMesh unsnapped = mesh;  // Draco's references quantize the original positions themselves
   const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, position_bits);
   snap_positions(mesh.positions, grid);
   BuildOptions o;
@@ -109,36 +158,11 @@ void run(const std::string& base_name, ScalarMesh mesh, const std::string& out_d
     r.corr_bits = w.stream.stats.correction_bits / R;
     r.max_error = w.stream.max_final_error;
 
-    // Draco single-rate at the same precision.
-    double lo = mesh.values[0], hi = lo;
-    for (double v : mesh.values) lo = std::min(lo, v), hi = std::max(hi, v);
-    int value_bits = 1;
-    while ((hi - lo) / double((1u << value_bits) - 1) > 1.0) ++value_bits;  // step <= 1: error <= 0.5
-    for (int speed : {0, 3, -3}) {
-      DracoEncodeOptions d;
-      d.position_bits = speed < 0 ? position_bits : 16;
-      d.value_bits = value_bits;
-      d.speed = std::abs(speed);
-      const auto bytes = encode_draco(unsnapped, d);
-      (speed == 0 ? r.draco0 : speed == 3 ? r.draco3 : r.draco3_same) = bytes.size();
-      if (speed == 0) {
-        const DracoDecoded back = decode_draco(bytes, "draco");
-        double worst = 0;
-        std::vector<double> sorted_in = mesh.values, sorted_out = back.mesh.values;
-        std::sort(sorted_in.begin(), sorted_in.end());
-        std::sort(sorted_out.begin(), sorted_out.end());
-        for (size_t i = 0; i < sorted_in.size(); ++i) worst = std::max(worst, std::abs(sorted_in[i] - sorted_out[i]));
-        std::printf("  Draco: value attribute %d bits (step %.3f), sorted-value max difference %.3f\n", value_bits,
-                    (hi - lo) / double((1u << value_bits) - 1), worst);
-      }
-    }
-    r.raw = mesh.vertex_count() * 16 + mesh.triangle_count() * 12;
-    {
-      std::vector<int32_t> q(mesh.values.size());
-      for (size_t i = 0; i < q.size(); ++i) q[i] = int32_t(std::llround(mesh.values[i]));
-      std::vector<char> buf(ZSTD_compressBound(q.size() * 4));
-      r.zstd_values = ZSTD_compress(buf.data(), buf.size(), q.data(), q.size() * 4, 19);
-    }
+    r.draco0 = ref.draco0;
+    r.draco3 = ref.draco3;
+    r.draco3_same = ref.draco3_at(position_bits);
+    r.raw = ref.raw;
+    r.zstd_values = ref.zstd_values;
 
     // Native decoding speed over the whole stream.
     const LodDataset ds = LodDataset::open(path);
@@ -192,17 +216,23 @@ int main(int argc, char** argv) {
   {
     ScalarMesh s = make_icosphere(level);
     s.values = sample_grid(grid, s.positions);
+    std::printf("\n== sphere level %d: the single-rate references\n", level);
+    References ref(s);
     // lodglobe build's defaults (20-bit positions, --order-bins 1); exact cost order; and both as
     // before this release (16 bits, exact order).
-    run("sphere-l" + std::to_string(level), s, out, rows, 4000, {{"", level}}, 20, 1);
-    run("sphere-l" + std::to_string(level) + "-exact", s, out, rows, 4000, {{"", level}}, 20, 0);
-    run("sphere-l" + std::to_string(level) + "-16bit-exact", std::move(s), out, rows, 4000, {{"", level}}, 16, 0);
+    const std::string name = "sphere-l" + std::to_string(level);
+    run(name, s, ref, out, rows, 4000, {{"", level}}, 20, 1);
+    run(name + "-exact", s, ref, out, rows, 4000, {{"", level}}, 20, 0);
+    run(name + "-16bit-exact", s, ref, out, rows, 4000, {{"", level}}, 16, 0);
   }
   {
     ScalarMesh p = make_planar_random(size_t(planar), 1);
     p.values = sample_window(grid, p.positions, PlanarWindow{});
-    run("planar-" + std::to_string(planar), p, out, rows, 500, {{"", -1}}, 16, 1);
-    run("planar-" + std::to_string(planar) + "-exact", std::move(p), out, rows, 500, {{"", -1}}, 16, 0);
+    std::printf("\n== planar %ld: the single-rate references\n", planar);
+    References ref(p);
+    const std::string name = "planar-" + std::to_string(planar);
+    run(name, p, ref, out, rows, 500, {{"", -1}}, 16, 1);
+    run(name + "-exact", p, ref, out, rows, 500, {{"", -1}}, 16, 0);
   }
   std::printf("\nbench_size — stream vs single-rate, final values within 0.5 m; Draco with 16-bit positions (d-s0, d-s3) and with the\n"
               "stream's own position bits (d-s3 same: equal precision)\n");

@@ -2,7 +2,9 @@
 // Inputs produce it, the builder consumes it, the refiner yields it, the writers write it.
 #pragma once
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -17,6 +19,16 @@ using Triangle = std::array<uint32_t, 3>;
 enum class Domain : uint8_t { plane = 0, sphere = 1 };
 
 inline const char* to_string(Domain d) { return d == Domain::sphere ? "sphere" : "plane"; }
+
+// The axis of a point's largest |coordinate| (ties: the lower axis): the cube-map face a direction
+// falls on, with its sign. For Vec3 and for integer lattice points.
+template <class Point>
+int dominant_axis(const Point& p) {
+  int a = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(p[i]) > std::abs(p[a])) a = i;
+  return a;
+}
 
 struct ScalarMesh {
   Domain domain = Domain::sphere;
