@@ -1,6 +1,11 @@
 // `lodglobe serve`: the command line and its environment variables → ServerConfig → run_server.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <thread>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "commands.hpp"
 #include "http/server.hpp"
@@ -24,7 +29,27 @@ std::chrono::milliseconds ms(double seconds, const char* flag) {
   return std::chrono::milliseconds(std::llround(seconds * 1000));
 }
 
+namespace {
+// A cold /mesh request allocates and frees tens of megabytes (the decoder's mesh, the result, the
+// encoder's tables). glibc hands blocks that large back to the kernel on free and takes them again
+// with fresh pages on the next request; on a virtual machine those page faults were as much as a
+// third of the request (measured: 2.6x faster decoder set-up, 0.8 against 10 ms to copy out a
+// 100k-vertex mesh). So blocks up to 32 MiB come from the heap, and the heap keeps up to 256 MiB
+// of freed memory: the process's RSS stays near its peak instead of shrinking between requests.
+// One arena per core rather than glibc's eight: a request's memory is then more often memory an
+// earlier request already touched (the first cold request after a warm one took 0.26 s with the
+// default, 0.12-0.18 s with this).
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_ARENA_MAX, int(std::max(2u, std::thread::hardware_concurrency())));
+#endif
+}
+}  // namespace
+
 int run_serve(const ServeArgs& a) {
+  keep_freed_memory();
   serve::ServerConfig c;
   if (a.data.empty()) throw InputError("--data DIR (or LODGLOBE_DATA) is required: the directory of .lod files to serve");
   if (!std::filesystem::is_directory(a.data)) throw InputError("--data " + a.data + " is not a directory");

@@ -220,21 +220,78 @@ std::vector<uint32_t> match_decoded_points(const detail::DracoPayload& p, const 
   return order;
 }
 
+// Whether a Draco decoder returns exactly the input's points and faces, so that counts and bounds
+// can be known without decoding: every vertex is used (edgebreaker drops the others), and the faces
+// around each vertex form one fan with each directed edge once (Draco's corner table splits a
+// vertex whose faces form several fans, and an edge with more than two faces). O(faces); a
+// vertex's fan is walked over its own short list of faces.
+bool decodes_one_to_one(size_t n, std::span<const Triangle> triangles) {
+  std::vector<uint32_t> start(n + 1, 0);
+  for (const Triangle& t : triangles)
+    for (uint32_t v : t) ++start[v + 1];
+  for (size_t v = 0; v < n; ++v) {
+    if (start[v + 1] == 0) return false;  // unused
+    start[v + 1] += start[v];
+  }
+  // Around each vertex v, each face (v, b, c) in CCW order as its (b, c).
+  std::vector<std::array<uint32_t, 2>> around(start[n]);
+  {
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (const Triangle& t : triangles)
+      for (int c = 0; c < 3; ++c) around[fill[t[c]]++] = {t[(c + 1) % 3], t[(c + 2) % 3]};
+  }
+  for (size_t v = 0; v < n; ++v) {
+    const std::span<const std::array<uint32_t, 2>> f(around.data() + start[v], start[v + 1] - start[v]);
+    const size_t k = f.size();
+    for (size_t i = 0; i < k; ++i)
+      for (size_t j = i + 1; j < k; ++j)
+        if (f[i][0] == f[j][0] || f[i][1] == f[j][1]) return false;  // a directed edge twice
+    // (v, b, c) and (v, b', c') share the edge v-b when c' == b. Walk that way from face 0, and the
+    // other way when the fan is open; one fan visits every face.
+    auto find = [&](int side, uint32_t w) -> size_t {
+      for (size_t j = 0; j < k; ++j)
+        if (f[j][side] == w) return j;
+      return k;
+    };
+    size_t seen = 1, cur = 0;
+    bool closed = false;
+    while (seen <= k) {
+      const size_t next = find(1, f[cur][0]);
+      if (next == k) break;
+      if (next == 0) {
+        closed = true;
+        break;
+      }
+      cur = next;
+      ++seen;
+    }
+    if (!closed)
+      for (cur = 0; seen <= k;) {
+        const size_t prev = find(0, f[cur][1]);
+        if (prev == k) break;
+        cur = prev;
+        ++seen;
+      }
+    if (seen != k) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 namespace detail {
 
-DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOptions& o, bool want_order) {
+DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOptions& o, bool want_order, bool want_bounds) {
   validate_payload(p, o);
   const size_t n = p.positions.size();
 
   draco::Mesh dm;
   dm.set_num_points(static_cast<uint32_t>(n));
-  add_attribute(dm, draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, p.positions.data(), 12);
+  const int pos_id = add_attribute(dm, draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, p.positions.data(), 12);
   const bool ints = !p.int_values.empty();
   const int val_id = ints ? add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_INT32, false, p.int_values.data(), 4)
                           : add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_FLOAT32, false, p.values.data(), 4);
-  if (!p.colors.empty()) add_attribute(dm, draco::GeometryAttribute::COLOR, 4, draco::DT_UINT16, true, p.colors.data(), 8);
+  const int col_id = p.colors.empty() ? -1 : add_attribute(dm, draco::GeometryAttribute::COLOR, 4, draco::DT_UINT16, true, p.colors.data(), 8);
   dm.SetNumFaces(p.triangles.size());
   for (size_t t = 0; t < p.triangles.size(); ++t) {
     const Triangle& tr = p.triangles[t];
@@ -277,6 +334,34 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
 
   DracoEncoded out;
   out.bytes.assign(reinterpret_cast<const uint8_t*>(buf.data()), reinterpret_cast<const uint8_t*>(buf.data()) + buf.size());
+
+  // Without decoding, when what a decoder returns is known: the same points and faces (checked),
+  // and positions on the explicit grid (or unquantized), whose decoded floats the same Grid
+  // arithmetic gives. Decoding the result back took about a third of a glb's encoding time.
+  const bool grid_known = o.position_bits == 0 || o.position_range > 0;
+  if (!want_order && (!want_bounds || grid_known) && decodes_one_to_one(n, p.triangles)) {
+    out.position_id = static_cast<int>(dm.attribute(pos_id)->unique_id());
+    out.value_id = static_cast<int>(dm.attribute(val_id)->unique_id());
+    out.color_id = col_id < 0 ? -1 : static_cast<int>(dm.attribute(col_id)->unique_id());
+    out.decoded_points = static_cast<uint32_t>(n);
+    out.decoded_faces = static_cast<uint32_t>(p.triangles.size());
+    out.position_min.fill(std::numeric_limits<float>::infinity());
+    out.position_max.fill(-std::numeric_limits<float>::infinity());
+    if (want_bounds) {
+      const Grid g(o.position_bits > 0 ? o.position_bits : 1, o.position_origin.data(), o.position_range > 0 ? o.position_range : 1.f);
+      for (const auto& q : p.positions)
+        for (int c = 0; c < 3; ++c) {
+          float x = q[c];
+          int32_t qi;
+          if (o.position_bits > 0) {
+            if (!g.quantize(x, c, qi)) throw std::logic_error("encode_draco: the explicit grid does not hold an input position");
+            x = g.dequantize(qi, c);
+          }
+          out.position_min[c] = std::min(out.position_min[c], x), out.position_max[c] = std::max(out.position_max[c], x);
+        }
+    }
+    return out;
+  }
 
   // Decode once with the quantizations left undone: the integers are exact keys for matching, and
   // the reported parameters give the decoded floats through the same Grid arithmetic.
@@ -348,7 +433,7 @@ std::vector<uint8_t> encode_draco(const ScalarMesh& mesh, const DracoEncodeOptio
   if (int_values) p.int_values = *int_values;
   p.domain = mesh.domain;
   p.radius = mesh.domain == Domain::sphere ? mesh.radius : 1.0;
-  detail::DracoEncoded e = detail::encode_draco_payload(p, options, decoded_order != nullptr);
+  detail::DracoEncoded e = detail::encode_draco_payload(p, options, decoded_order != nullptr, false);
   if (decoded_order) *decoded_order = std::move(e.decoded_order);
   return std::move(e.bytes);
 }

@@ -33,9 +33,11 @@ struct DracoEncoded {
   std::vector<uint32_t> decoded_order;                 // filled when asked for
 };
 
-// Validates, encodes with edgebreaker, decodes the result once to learn what a decoder will see
-// (counts, position bounds) and, when `want_order`, matches every decoded point to its input vertex.
-// Throws as encode_draco documents.
-DracoEncoded encode_draco_payload(const DracoPayload& payload, const DracoEncodeOptions& options, bool want_order);
+// Validates, encodes with edgebreaker, and learns what a decoder will see: the counts, the position
+// bounds (when `want_bounds`) and, when `want_order`, every decoded point's input vertex. Without
+// decoding when it can be known (each vertex used, one fan around each, and positions unquantized
+// or on the explicit grid); by decoding the result once otherwise. Throws as encode_draco documents.
+DracoEncoded encode_draco_payload(const DracoPayload& payload, const DracoEncodeOptions& options, bool want_order,
+                                  bool want_bounds);
 
 }  // namespace lodglobe::detail

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <future>
 #include <limits>
+#include <span>
 #include <stdexcept>
 #include <string>
 
@@ -67,6 +69,92 @@ void pad4(std::vector<uint8_t>& v, uint8_t fill) {
   while (v.size() % 4) v.push_back(fill);
 }
 
+// One primitive of a split glb: its triangles, renumbered into its own vertices (ascending ids of
+// the whole mesh).
+struct GlbPart {
+  std::vector<uint32_t> vertices;
+  std::vector<Triangle> triangles;
+};
+
+// A glb is split into 2 or 4 parts of at least 50,000 triangles each (a 100k-vertex sphere mesh:
+// 2; level 8's 1.3 M triangles: 4, the most). Fixed by the mesh alone, so the bytes do not depend
+// on the machine.
+constexpr size_t kGlbPartTriangles = 50000;
+constexpr int kGlbMaxParts = 4;
+
+// Median cuts: the triangles' centroids split at the median along the longest side of their box,
+// then each half again, so each part is one compact patch (Draco codes a patch as well as the
+// whole). Ties are broken by triangle index, so the split is deterministic.
+void split_triangles(const std::vector<std::array<float, 3>>& pos, std::span<const Triangle> tris, std::vector<uint32_t>& ids,
+                     size_t first, size_t last, int parts, std::vector<std::pair<size_t, size_t>>& out) {
+  if (parts <= 1) {
+    out.push_back({first, last});
+    return;
+  }
+  auto centroid = [&](uint32_t t, int c) { return pos[tris[t][0]][c] + pos[tris[t][1]][c] + pos[tris[t][2]][c]; };
+  std::array<float, 3> lo, hi;
+  lo.fill(std::numeric_limits<float>::infinity());
+  hi.fill(-std::numeric_limits<float>::infinity());
+  for (size_t i = first; i < last; ++i)
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], centroid(ids[i], c)), hi[c] = std::max(hi[c], centroid(ids[i], c));
+  int axis = 0;
+  for (int c = 1; c < 3; ++c)
+    if (hi[c] - lo[c] > hi[axis] - lo[axis]) axis = c;
+  const size_t mid = first + (last - first) / 2;
+  std::nth_element(ids.begin() + ptrdiff_t(first), ids.begin() + ptrdiff_t(mid), ids.begin() + ptrdiff_t(last), [&](uint32_t a, uint32_t b) {
+    const float ca = centroid(a, axis), cb = centroid(b, axis);
+    return ca < cb || (ca == cb && a < b);
+  });
+  split_triangles(pos, tris, ids, first, mid, parts / 2, out);
+  split_triangles(pos, tris, ids, mid, last, parts / 2, out);
+}
+
+// The split of a mesh's triangles into parts: part i is the triangles ids[ranges[i]]. A part is
+// made (sorted, renumbered) by whoever encodes it, in its own thread.
+struct GlbSplit {
+  std::vector<uint32_t> ids;
+  std::vector<std::pair<size_t, size_t>> ranges;
+  size_t parts() const { return ranges.size(); }
+
+  GlbPart part(size_t p, size_t vertices, std::span<const Triangle> tris) const {
+    GlbPart out;
+    if (ranges.size() == 1) {  // the whole mesh as it is
+      out.vertices.resize(vertices);
+      for (uint32_t v = 0; v < vertices; ++v) out.vertices[v] = v;
+      out.triangles.assign(tris.begin(), tris.end());
+      return out;
+    }
+    // Triangles in their original order, vertices ascending: the part reads like the whole mesh.
+    std::vector<uint32_t> mine(ids.begin() + ptrdiff_t(ranges[p].first), ids.begin() + ptrdiff_t(ranges[p].second));
+    std::sort(mine.begin(), mine.end());
+    std::vector<uint32_t> local(vertices, UINT32_MAX);
+    for (uint32_t t : mine)
+      for (uint32_t v : tris[t]) local[v] = 0;
+    for (uint32_t v = 0; v < vertices; ++v)
+      if (local[v] == 0) {
+        local[v] = uint32_t(out.vertices.size());
+        out.vertices.push_back(v);
+      }
+    out.triangles.reserve(mine.size());
+    for (uint32_t t : mine) out.triangles.push_back({local[tris[t][0]], local[tris[t][1]], local[tris[t][2]]});
+    return out;
+  }
+};
+
+GlbSplit split_for_glb(const std::vector<std::array<float, 3>>& pos, std::span<const Triangle> tris) {
+  int parts = 1;
+  while (parts < kGlbMaxParts && tris.size() / size_t(2 * parts) >= kGlbPartTriangles) parts *= 2;
+  GlbSplit s;
+  if (parts == 1) {
+    s.ranges.push_back({0, tris.size()});
+    return s;
+  }
+  s.ids.resize(tris.size());
+  for (uint32_t t = 0; t < s.ids.size(); ++t) s.ids[t] = t;
+  split_triangles(pos, tris, s.ids, 0, s.ids.size(), parts, s.ranges);
+  return s;
+}
+
 }  // namespace
 
 std::array<uint16_t, 4> topo_color(double value, double vmin, double vmax) {
@@ -101,8 +189,6 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   }
   const auto [lo, hi] = std::minmax_element(m.values.begin(), m.values.end());
   const double vmin = *lo, vmax = *hi;
-  std::vector<std::array<uint16_t, 4>> col(n);
-  for (size_t i = 0; i < n; ++i) col[i] = topo_color(m.values[i], vmin, vmax);
 
   // Buffer views and accessors, written into the JSON below.
   struct View {
@@ -121,9 +207,14 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   std::vector<View> views;
   std::vector<Accessor> acc;  // POSITION, COLOR_0, _VALUE, indices, in this order
   std::vector<uint8_t> bin;
-  int position_id = 0, color_id = 0, value_id = 0;
+  struct DracoIds {
+    int position, color, value;  // Draco's unique attribute ids, per primitive
+  };
+  std::vector<DracoIds> draco_ids;
 
   if (!draco) {
+    std::vector<std::array<uint16_t, 4>> col(n);
+    for (size_t i = 0; i < n; ++i) col[i] = topo_color(m.values[i], vmin, vmax);
     std::array<float, 3> pmin, pmax;
     pmin.fill(std::numeric_limits<float>::infinity());
     pmax.fill(-std::numeric_limits<float>::infinity());
@@ -158,27 +249,61 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     acc.push_back({view(at, kElementArrayBuffer), small ? kUnsignedShort : kUnsignedInt, false, 3 * m.triangles.size(), "SCALAR", false, {}, {}});
     pad4(bin, 0);
   } else {
-    DracoPayload p;
-    p.positions = pos;
-    p.triangles = m.triangles;
-    p.values = val;
-    p.colors = col;
-    p.lodglobe_metadata = false;  // glTF carries it in extras
+    // Large meshes are split into parts encoded at the same time, one primitive each (Draco's
+    // encoder is single-threaded, and it is most of a /mesh request's time). All parts share one
+    // explicit quantization grid, the whole mesh's box as Draco would choose it, so a vertex on a
+    // seam decodes to the same float in both parts and the surface stays closed.
+    std::array<float, 3> lo3, hi3;
+    lo3.fill(std::numeric_limits<float>::infinity());
+    hi3.fill(-std::numeric_limits<float>::infinity());
+    for (const auto& q : pos)
+      for (int c = 0; c < 3; ++c) lo3[c] = std::min(lo3[c], q[c]), hi3[c] = std::max(hi3[c], q[c]);
+    float range = 0;
+    for (int c = 0; c < 3; ++c) range = std::max(range, hi3[c] - lo3[c]);
     DracoEncodeOptions d;
     d.position_bits = o.position_bits;
+    if (o.position_bits > 0) d.position_origin = lo3, d.position_range = range > 0 ? range : 1.f;
     d.value_bits = o.value_bits;
     d.speed = o.draco_speed;
-    const DracoEncoded e = encode_draco_payload(p, d, false);
-    bin = e.bytes;
-    pad4(bin, 0);  // Draco's data needs no alignment, but the chunk does
-    views.push_back({0, e.bytes.size(), 0});
-    // The accessors describe what the decoder returns (edgebreaker may add vertices), without views.
-    const size_t count = e.decoded_points;
-    acc.push_back({-1, kFloat, false, count, "VEC3", true, e.position_min, e.position_max});
-    acc.push_back({-1, kUnsignedShort, true, count, "VEC4", false, {}, {}});
-    acc.push_back({-1, kFloat, false, count, "SCALAR", false, {}, {}});
-    acc.push_back({-1, count <= 65535 ? kUnsignedShort : kUnsignedInt, false, 3 * size_t{e.decoded_faces}, "SCALAR", false, {}, {}});
-    position_id = e.position_id, color_id = e.color_id, value_id = e.value_id;
+
+    const GlbSplit split = split_for_glb(pos, m.triangles);
+    std::vector<DracoEncoded> enc(split.parts());
+    auto encode_part = [&](size_t i) {
+      // Everything per vertex happens here, in the part's own thread (the colour map's pow() for a
+      // 100k-vertex mesh alone took 15 ms).
+      const GlbPart part = split.part(i, n, m.triangles);
+      std::vector<std::array<float, 3>> ppos;
+      std::vector<float> pval;
+      std::vector<std::array<uint16_t, 4>> pcol;
+      ppos.reserve(part.vertices.size()), pval.reserve(part.vertices.size()), pcol.reserve(part.vertices.size());
+      for (uint32_t v : part.vertices) ppos.push_back(pos[v]), pval.push_back(val[v]), pcol.push_back(topo_color(m.values[v], vmin, vmax));
+      DracoPayload p;
+      p.positions = ppos;
+      p.triangles = part.triangles;
+      p.values = pval;
+      p.colors = pcol;
+      p.lodglobe_metadata = false;  // glTF carries it in extras
+      enc[i] = encode_draco_payload(p, d, false, true);
+    };
+    {
+      std::vector<std::future<void>> others;
+      for (size_t i = 1; i < split.parts(); ++i) others.push_back(std::async(std::launch::async, encode_part, i));
+      encode_part(0);
+      for (auto& f : others) f.get();  // rethrows a part's exception
+    }
+    for (const DracoEncoded& e : enc) {
+      const size_t at = bin.size();
+      bin.insert(bin.end(), e.bytes.begin(), e.bytes.end());
+      views.push_back({at, e.bytes.size(), 0});
+      pad4(bin, 0);  // Draco's data needs no alignment, but the next view and the chunk do
+      // The accessors describe what the decoder returns, without views.
+      const size_t count = e.decoded_points;
+      acc.push_back({-1, kFloat, false, count, "VEC3", true, e.position_min, e.position_max});
+      acc.push_back({-1, kUnsignedShort, true, count, "VEC4", false, {}, {}});
+      acc.push_back({-1, kFloat, false, count, "SCALAR", false, {}, {}});
+      acc.push_back({-1, count <= 65535 ? kUnsignedShort : kUnsignedInt, false, 3 * size_t{e.decoded_faces}, "SCALAR", false, {}, {}});
+      draco_ids.push_back({e.position_id, e.color_id, e.value_id});
+    }
   }
 
   constexpr const char* kDraco = "KHR_draco_mesh_compression";
@@ -198,15 +323,21 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   w.field("metallicFactor", 0).field("roughnessFactor", 1).end_object().end_object().end_array();
 
   w.key("meshes").begin_array().begin_object().field("name", o.value_name);
-  w.key("primitives").begin_array().begin_object();
-  w.key("attributes").begin_object().field("POSITION", 0).field("COLOR_0", 1).field("_VALUE", 2).end_object();
-  w.field("indices", 3).field("mode", kTriangles).field("material", 0);
-  if (draco) {
-    w.key("extensions").begin_object().key(kDraco).begin_object().field("bufferView", 0);
-    w.key("attributes").begin_object().field("POSITION", position_id).field("COLOR_0", color_id).field("_VALUE", value_id).end_object();
-    w.end_object().end_object();
+  w.key("primitives").begin_array();
+  for (size_t i = 0; i < acc.size() / 4; ++i) {  // four accessors per primitive
+    const int a = static_cast<int>(4 * i);
+    w.begin_object();
+    w.key("attributes").begin_object().field("POSITION", a).field("COLOR_0", a + 1).field("_VALUE", a + 2).end_object();
+    w.field("indices", a + 3).field("mode", kTriangles).field("material", 0);
+    if (draco) {
+      const DracoIds& e = draco_ids[i];
+      w.key("extensions").begin_object().key(kDraco).begin_object().field("bufferView", static_cast<int>(i));
+      w.key("attributes").begin_object().field("POSITION", e.position).field("COLOR_0", e.color).field("_VALUE", e.value).end_object();
+      w.end_object().end_object();
+    }
+    w.end_object();
   }
-  w.end_object().end_array();
+  w.end_array();
   w.key("extras").begin_object();
   w.field("domain", to_string(m.domain)).field("radius", m.domain == Domain::sphere ? m.radius : 1.0);
   w.field("value_name", o.value_name).field("units", o.units).field("value_min", vmin).field("value_max", vmax);

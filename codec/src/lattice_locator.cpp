@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 
 namespace lodglobe {
@@ -21,6 +22,25 @@ LatticeLocator::LatticeLocator(std::shared_ptr<const LatticePoints> points, size
   while (levels < 12 && 6.0 * double(uint64_t(1) << (2 * levels)) * 2 <= double(points_->size())) ++levels;
   cells_.resize(size_t(levels));
   for (int j = 0; j < levels; ++j) cells_[size_t(j)].assign(6 * (size_t(1) << (2 * j)), kEmpty);
+}
+
+void LatticeLocator::add_all(std::span<const uint32_t> ids) {
+  if (presence_.absent_count() != presence_.size()) throw std::logic_error("lattice: add_all on a locator that holds vertices");
+  if (ids.size() > lattice_of_.size()) throw InputError("lattice: more vertices than the stream has");
+  if (!presence_.set_present_all(ids)) {
+    for (size_t v = 0; v < ids.size(); ++v)
+      if (ids[v] >= presence_.size()) throw InputError("lattice: vertex " + std::to_string(v) + " names point " + std::to_string(ids[v]) + ", beyond the lattice");
+    throw InputError("lattice: two vertices name the same lattice point");
+  }
+  for (uint32_t v = 0; v < ids.size(); ++v) {
+    lattice_of_[v] = ids[v];
+    const CubeCell fine = finest_cell(points_->point(ids[v]));
+    for (int j = int(cells_.size()) - 1; j >= 0; --j) {
+      uint32_t& c = cells_[size_t(j)][cell_at(fine, j)];
+      if (c != kEmpty) break;
+      c = v;
+    }
+  }
 }
 
 LatticeLocator::CubeCell LatticeLocator::finest_cell(const LatticePoint& x) const {

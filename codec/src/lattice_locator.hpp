@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "lodglobe/refiner.hpp"
@@ -27,6 +28,10 @@ class LatticeLocator {
   // Stream vertex v (present in the refiner) is lattice point `id`. Vertices are added in
   // increasing v. Throws InputError when id is out of range or already present.
   void add_vertex(uint32_t v, uint32_t id);
+  // Stream vertices 0..ids.size()-1 are lattice points ids[v]; the locator must be empty. The same
+  // state as add_vertex one by one, in time linear in the lattice (a decoder restored from a
+  // snapshot). Throws InputError naming a vertex when an id is out of range or repeated.
+  void add_all(std::span<const uint32_t> ids);
   uint32_t lattice_of(uint32_t v) const { return lattice_of_[v]; }
 
   // The face slot of r holding lattice point x (closed triangle, the tie rule above), or -1 when

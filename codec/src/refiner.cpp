@@ -23,6 +23,13 @@ void Refiner::ensure_storage(uint32_t v) {
 
 void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
                        std::span<const double> values, std::span<const Triangle> triangles) {
+  // Storage for the highest id at once: a decoder restored from a snapshot gets every vertex here,
+  // and growing by halves on the way cost a tenth of a cold /mesh request.
+  uint32_t top = 0;
+  for (uint32_t v : ids) top = std::max(top, v);
+  if (!ids.empty() && top < capacity_) ensure_storage(top);
+  faces_.reserve(faces_.size() + triangles.size());
+  face_alive_.reserve(faces_.size() + triangles.size());
   for (size_t i = 0; i < ids.size(); ++i) {
     const uint32_t v = ids[i];
     if (v >= capacity_) throw RefineError("base vertex id " + std::to_string(v) + " out of range");
@@ -148,6 +155,10 @@ ScalarMesh Refiner::mesh(std::vector<uint32_t>* ids) const {
   out.domain = domain_;
   std::vector<uint32_t> index(alive_.size(), UINT32_MAX);
   std::vector<uint32_t> local_ids;
+  out.positions.reserve(alive_count_);
+  out.values.reserve(alive_count_);
+  out.triangles.reserve(triangle_count());
+  local_ids.reserve(alive_count_);
   for (uint32_t v = 0; v < alive_.size(); ++v)
     if (alive_[v]) {
       index[v] = uint32_t(out.positions.size());

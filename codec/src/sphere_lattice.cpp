@@ -102,6 +102,24 @@ void LatticePresence::set_present(uint32_t id) {
   for (uint32_t i = id + 1; i <= size_; i += i & (~i + 1)) --tree_[i];
 }
 
+bool LatticePresence::set_present_all(std::span<const uint32_t> ids) {
+  for (size_t i = 0; i < ids.size(); ++i) {
+    if (ids[i] >= size_ || present_[ids[i]]) {
+      for (size_t j = 0; j < i; ++j) present_[ids[j]] = 0;  // undo
+      return false;
+    }
+    present_[ids[i]] = 1;
+  }
+  absent_ -= uint32_t(ids.size());
+  // Node i covers (i - lowbit(i), i]: each node passes its sum on to its parent i + lowbit(i).
+  for (uint32_t i = 1; i <= size_; ++i) tree_[i] = present_[i - 1] ? 0 : 1;
+  for (uint32_t i = 1; i <= size_; ++i) {
+    const uint32_t parent = i + (i & (~i + 1));
+    if (parent <= size_) tree_[parent] += tree_[i];
+  }
+  return true;
+}
+
 uint32_t LatticePresence::absent_rank(uint32_t id) const {
   uint32_t s = 0;
   for (uint32_t i = id; i > 0; i -= i & (~i + 1)) s += tree_[i];

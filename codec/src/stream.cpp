@@ -290,16 +290,28 @@ bool same_set(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
   return true;
 }
 
-// The lattice beside a decoder's refiner, which holds stream vertices 0..N-1.
-std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, const Refiner& r) {
+// The lattice beside a decoder's refiner, which holds stream vertices 0..N-1: each vertex's point
+// found from its position, or, from a snapshot that carries them, checked against it.
+std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, const Refiner& r, std::span<const uint32_t> known = {}) {
   auto points = LatticePoints::get(p.lattice_level, p.grid);
   auto locator = std::make_unique<LatticeLocator>(points, size_t(p.n));
-  for (uint32_t v = 0; v < r.vertex_count(); ++v) {
-    const int64_t id = r.alive(v) ? points->find(r.position(v)) : -1;
-    if (id < 0 || locator->presence().present(uint32_t(id)))
-      throw StreamError("vertex " + std::to_string(v) + " is not a point of the level-" +
-                        std::to_string(p.lattice_level) + " lattice (or repeats one)");
-    locator->add_vertex(v, uint32_t(id));
+  const uint32_t count = uint32_t(r.vertex_count());
+  std::vector<uint32_t> ids(count);
+  for (uint32_t v = 0; v < count; ++v) {
+    int64_t id = -1;
+    if (r.alive(v)) {
+      if (known.empty()) id = points->find(r.position(v));
+      else if (known[v] < points->size() && points->position(known[v]) == r.position(v)) id = known[v];
+    }
+    if (id < 0)
+      throw StreamError("vertex " + std::to_string(v) + " is not a point of the level-" + std::to_string(p.lattice_level) +
+                        " lattice" + (known.empty() ? "" : " (or not the point the snapshot names)"));
+    ids[v] = uint32_t(id);
+  }
+  try {
+    locator->add_all(ids);
+  } catch (const InputError& e) {
+    throw StreamError(std::string(e.what()) + " (the mesh repeats a lattice point)");
   }
   return locator;
 }
@@ -376,7 +388,7 @@ void StreamDecoder::set_base(std::span<const Vec3> positions, std::span<const in
   }
 }
 
-void StreamDecoder::restore(const ScalarMesh& mesh) {
+void StreamDecoder::restore(const ScalarMesh& mesh, std::span<const uint32_t> lattice_ids) {
   if (refiner_->vertex_count() != 0) throw StreamError("restore: the decoder already holds a mesh");
   const size_t N = mesh.vertex_count();
   if (N < params_.m || N > params_.n || (N - params_.m) % params_.chunk_records != 0 || mesh.values.size() != N)
@@ -388,6 +400,24 @@ void StreamDecoder::restore(const ScalarMesh& mesh) {
   } catch (const RefineError& e) {
     throw StreamError(std::string("restore: ") + e.what());
   }
+  if (!lattice_ids.empty()) {
+    if (params_.lattice_level < 0 || lattice_ids.size() != N)
+      throw StreamError("restore: " + std::to_string(lattice_ids.size()) + " lattice ids for a mesh of " + std::to_string(N) +
+                        " vertices" + (params_.lattice_level < 0 ? " of a stream without a lattice" : ""));
+    try {
+      lattice_ = make_locator(params_, *refiner_, lattice_ids);
+    } catch (const StreamError& e) {
+      throw StreamError(std::string("restore: ") + e.what());
+    }
+  }
+}
+
+std::vector<uint32_t> StreamDecoder::lattice_ids() const {
+  std::vector<uint32_t> out;
+  if (!lattice_) return out;
+  out.resize(size_t(vertex_count()));
+  for (uint32_t v = 0; v < out.size(); ++v) out[v] = lattice_->lattice_of(v);
+  return out;
 }
 
 void StreamDecoder::ensure_lattice() {

@@ -3,9 +3,10 @@
 
 namespace lodglobe::serve {
 
-size_t KeyframeCache::mesh_bytes(const ScalarMesh& m) {
-  return sizeof(ScalarMesh) + m.positions.capacity() * sizeof(Vec3) + m.values.capacity() * sizeof(double) +
-         m.triangles.capacity() * sizeof(Triangle) + m.keep.capacity();
+size_t KeyframeCache::keyframe_bytes(const Keyframe& k) {
+  const ScalarMesh& m = k.mesh;
+  return sizeof(Keyframe) + m.positions.capacity() * sizeof(Vec3) + m.values.capacity() * sizeof(double) +
+         m.triangles.capacity() * sizeof(Triangle) + m.keep.capacity() + k.lattice_ids.capacity() * sizeof(uint32_t);
 }
 
 void KeyframeCache::set_budget(size_t bytes) {
@@ -17,17 +18,17 @@ void KeyframeCache::set_budget(size_t bytes) {
 void KeyframeCache::trim_locked() {
   while (bytes_ > budget_ && !lru_.empty()) {
     Entry& e = lru_.back();
-    bytes_ -= mesh_bytes(*e.mesh);
+    bytes_ -= keyframe_bytes(*e.keyframe);
     index_.erase({e.id, e.vertices});
     lru_.pop_back();
     evictions_++;
   }
 }
 
-void KeyframeCache::keep_locked(const std::string& id, uint64_t vertices, std::shared_ptr<const ScalarMesh> mesh) {
-  const size_t b = mesh_bytes(*mesh);
+void KeyframeCache::keep_locked(const std::string& id, uint64_t vertices, std::shared_ptr<const Keyframe> keyframe) {
+  const size_t b = keyframe_bytes(*keyframe);
   if (b > budget_ || index_.count({id, vertices})) return;  // too big to keep, or kept meanwhile by another request
-  lru_.push_front(Entry{id, vertices, std::move(mesh)});
+  lru_.push_front(Entry{id, vertices, std::move(keyframe)});
   index_[{id, vertices}] = lru_.begin();
   bytes_ += b;
   kept_++;
@@ -42,7 +43,7 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
   // not at n (the final corrections follow the last records).
   const uint64_t boundary = m + (vertices - m) / cr * cr;
 
-  std::shared_ptr<const ScalarMesh> from;
+  std::shared_ptr<const Keyframe> from;
   bool keeping = false;
   {
     std::lock_guard g(mu_);
@@ -50,19 +51,19 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
     auto it = index_.upper_bound({id, vertices});
     if (it != index_.begin() && (--it)->first.first == id) {
       lru_.splice(lru_.begin(), lru_, it->second);  // most recently used
-      from = it->second->mesh;
+      from = it->second->keyframe;
       hits_++;
     } else {
       misses_++;
     }
   }
   StreamDecoder dec = from ? StreamDecoder(lod.params()) : lod.decoder();
-  if (from) dec.restore(*from);
+  if (from) dec.restore(from->mesh, from->lattice_ids);
   const uint64_t start = dec.vertex_count();
   auto chunk = [&](size_t i) { return lod.file().chunk_bytes(i); };
   if (keeping && boundary > start && boundary < n) {
     dec.refine_to(boundary, chunk);
-    auto snapshot = std::make_shared<const ScalarMesh>(dec.mesh());
+    auto snapshot = std::make_shared<const Keyframe>(Keyframe{dec.mesh(), dec.lattice_ids()});
     std::lock_guard g(mu_);
     keep_locked(id, boundary, std::move(snapshot));
   }

@@ -7,6 +7,9 @@
 // another target, other formats) start at B. Least recently used keyframes are dropped to stay
 // within a byte budget shared by all data sets (--keyframe-mb).
 //
+// A keyframe is the mesh and, for lattice streams, each vertex's lattice point (restoring from the
+// points is a few milliseconds; finding them again from the positions took a tenth of a request).
+//
 // Exactness: StreamDecoder::restore(mesh at a chunk boundary) continues exactly as the decoder that
 // made the mesh would have (codec's test "starting at chunk i from the mesh at its start equals
 // sequential decoding"), so the result is byte for byte LodDataset::mesh_at (test_serve checks it).
@@ -17,6 +20,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "lodglobe/lod_dataset.hpp"
 
@@ -41,16 +45,20 @@ class KeyframeCache {
   Stats stats() const;
   void render_prometheus(std::string& out) const;
 
-  static size_t mesh_bytes(const ScalarMesh& m);
+  struct Keyframe {
+    ScalarMesh mesh;
+    std::vector<uint32_t> lattice_ids;  // StreamDecoder::lattice_ids(); empty without a lattice
+  };
+  static size_t keyframe_bytes(const Keyframe& k);
 
  private:
   struct Entry {
     std::string id;
     uint64_t vertices;
-    std::shared_ptr<const ScalarMesh> mesh;
+    std::shared_ptr<const Keyframe> keyframe;
   };
   using Lru = std::list<Entry>;  // front: most recently used
-  void keep_locked(const std::string& id, uint64_t vertices, std::shared_ptr<const ScalarMesh> mesh);
+  void keep_locked(const std::string& id, uint64_t vertices, std::shared_ptr<const Keyframe> keyframe);
   void trim_locked();
 
   mutable std::mutex mu_;

@@ -535,8 +535,10 @@ int main(int argc, char** argv) {
   const uint64_t m = file.m(), nn = file.n();
   const uint64_t mesh_v = std::clamp<uint64_t>(100000, m, nn);
   const std::string warm_target = "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string(mesh_v);
+  // 32 cold requests (8 before): with 8, p95 was the slowest single request.
+  constexpr int kColdCounts = 32;
   std::printf("\n/mesh?vertices=%llu (glb) on keep-alive connections: warm for %.0f s, cold for %d distinct vertex counts\n",
-              (unsigned long long)mesh_v, seconds, 8);
+              (unsigned long long)mesh_v, seconds, kColdCounts);
   (void)http_loop(port, 120, [&](uint64_t) { return warm_target; }, 1);  // computed once, before the clock
   for (int n : {1, 4}) {
     const double c0 = begin_row();
@@ -549,12 +551,12 @@ int main(int argc, char** argv) {
   {
     const double c0 = begin_row();
     const auto t0 = Clock::now();
-    const uint64_t below = std::min<uint64_t>(mesh_v - m, 64);
+    const uint64_t below = std::min<uint64_t>(mesh_v - m, 2 * kColdCounts);
     const HttpLoad all = http_loop(port, 1e9, [&](uint64_t i) {
-      // mesh_v - 1, mesh_v - 9, ... (never the warm one); above it when the data set is smaller.
-      const uint64_t v = below > 8 ? mesh_v - 1 - 8 * i % below : std::min(nn, mesh_v + 1 + i);
+      // mesh_v - 1, mesh_v - 3, ... (never the warm one); above it when the data set is smaller.
+      const uint64_t v = below >= 2 * kColdCounts ? mesh_v - 1 - 2 * i % below : std::min(nn, mesh_v + 1 + i);
       return "/api/v1/datasets/" + id + "/mesh?vertices=" + std::to_string(v);
-    }, 8);
+    }, kColdCounts);
     const double wall = secs(t0, Clock::now()), cpu = cpu_seconds(srv.pid) - c0;
     row("mesh_100k_cold", "lodglobe", 1, wall, all.requests, all.bytes, cpu, all.latency, all.errors);
   }

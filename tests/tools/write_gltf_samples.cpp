@@ -1,6 +1,7 @@
 // Writes the glb files that tests/tools/validate_gltf.sh hands to the Khronos glTF validator: a
 // sphere (Earth radius, a field of both signs) and a plane, each compressed and uncompressed, and an
-// icosphere of more than 65,535 vertices for 32-bit indices.
+// icosphere of more than 65,535 vertices for 32-bit indices, uncompressed and compressed (in four
+// parts, one primitive each).
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -46,7 +47,9 @@ int main(int argc, char** argv) {
     write(dir, "sphere-raw.glb", sphere, MeshFormat::gltf_uncompressed);
     write(dir, "plane.glb", plane, MeshFormat::glb);
     write(dir, "plane-raw.glb", plane, MeshFormat::gltf_uncompressed);
-    write(dir, "sphere-l7-raw.glb", globe(7), MeshFormat::gltf_uncompressed);
+    const ScalarMesh big = globe(7);
+    write(dir, "sphere-l7-raw.glb", big, MeshFormat::gltf_uncompressed);
+    write(dir, "sphere-l7.glb", big, MeshFormat::glb);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "write_gltf_samples: %s\n", e.what());
     return 1;

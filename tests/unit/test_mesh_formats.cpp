@@ -273,6 +273,49 @@ TEST_CASE("mesh formats: glb's Draco data decodes to what its accessors declare"
   }
 }
 
+TEST_CASE("mesh formats: a large glb is split into parts that decode to one closed surface", "[formats]") {
+  // Level 7: 327,680 triangles, 4 parts (at least 50,000 triangles each, at most 4).
+  const ScalarMesh m = globe(7);
+  const std::vector<uint8_t> bytes = encode_mesh(m, MeshFormat::glb);
+  CHECK(bytes == encode_mesh(m, MeshFormat::glb));  // deterministic, whatever the threads did
+  const Glb g = parse_glb(bytes);
+  const json& prims = g.doc["meshes"][0]["primitives"];
+  REQUIRE(prims.size() == 4);
+  size_t triangles = 0, points = 0;
+  std::vector<std::array<double, 3>> all;
+  for (size_t i = 0; i < prims.size(); ++i) {
+    INFO("part " << i);
+    const json& prim = prims[i];
+    const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+    CHECK(ext["bufferView"] == i);
+    const json& view = g.doc["bufferViews"][ext["bufferView"].get<int>()];
+    const size_t off = view["byteOffset"], len = view["byteLength"];
+    REQUIRE(off + len <= g.bin.size());
+    const DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb part");
+    for (const char* a : {"POSITION", "COLOR_0", "_VALUE"})
+      CHECK(g.doc["accessors"][prim["attributes"][a].get<int>()]["count"] == dec.mesh.vertex_count());
+    CHECK(g.doc["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
+    const json& pacc = g.doc["accessors"][prim["attributes"]["POSITION"].get<int>()];
+    for (int c = 0; c < 3; ++c) {
+      double lo = 1e300, hi = -1e300;
+      for (const Vec3& p : dec.mesh.positions) lo = std::min(lo, p[size_t(c)]), hi = std::max(hi, p[size_t(c)]);
+      CHECK(pacc["min"][c].get<double>() == lo);
+      CHECK(pacc["max"][c].get<double>() == hi);
+    }
+    CHECK(dec.mesh.triangle_count() >= 50000);
+    triangles += dec.mesh.triangle_count();
+    points += dec.mesh.vertex_count();
+    for (const Vec3& p : dec.mesh.positions) all.push_back({p[0], p[1], p[2]});
+  }
+  CHECK(triangles == m.triangle_count());
+  CHECK(points > m.vertex_count());  // seam vertices are in two parts (or more)...
+  CHECK(points < m.vertex_count() + m.vertex_count() / 20);  // ...and the seams are short
+  // ...and decode to the same coordinates there: the parts share one quantization grid, so there
+  // are exactly as many distinct positions as the mesh has vertices (no crack along a seam).
+  std::sort(all.begin(), all.end());
+  CHECK(size_t(std::unique(all.begin(), all.end()) - all.begin()) == m.vertex_count());
+}
+
 TEST_CASE("mesh formats: what cannot be written is refused", "[formats]") {
   ScalarMesh empty;
   for (MeshFormat f : {MeshFormat::glb, MeshFormat::gltf_uncompressed, MeshFormat::drc})

@@ -182,7 +182,7 @@ TEST_CASE("keyframes: the byte budget bounds what is kept; 0 keeps nothing", "[s
   CHECK(none.stats().entries == 0);
   CHECK(none.stats().hits == 0);
   // Room for about one keyframe of ~m + 3cr vertices: keeping a second one evicts the first.
-  const size_t one = KeyframeCache::mesh_bytes(lod.mesh_at(m + 3 * cr));
+  const size_t one = KeyframeCache::keyframe_bytes({lod.mesh_at(m + 3 * cr), {}});
   KeyframeCache small(one + one / 2);
   for (uint64_t v : {m + 3 * cr + 10, m + 2 * cr + 10, m + 3 * cr + 20}) REQUIRE(same_mesh(small.mesh_at("small", lod, v), lod.mesh_at(v)));
   const KeyframeCache::Stats st = small.stats();

@@ -1,6 +1,7 @@
 // The icosphere lattice: its points are the builder's snapped icosphere, ranks among the absent
 // points agree with counting, and its integer orientation tests agree with CGAL's exact
 // predicates on the same coordinates (an independent computation).
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <random>
 
@@ -54,6 +55,33 @@ TEST_CASE("lattice: rank and select among the absent points agree with counting"
       }
       REQUIRE(rank == p.absent_count());
     }
+  }
+}
+
+TEST_CASE("lattice: many points made present at once answer as one by one") {
+  std::mt19937 rng(12);
+  for (uint32_t size : {1u, 5u, 64u, 1000u, 4099u}) {
+    std::vector<uint32_t> ids;
+    for (uint32_t id = 0; id < size; ++id)
+      if (rng() % 3 == 0) ids.push_back(id);
+    std::shuffle(ids.begin(), ids.end(), rng);
+    LatticePresence one(size), all(size);
+    for (uint32_t id : ids) one.set_present(id);
+    REQUIRE(all.set_present_all(ids));
+    REQUIRE(all.absent_count() == one.absent_count());
+    for (uint32_t id = 0; id < size; ++id) {
+      REQUIRE(all.present(id) == one.present(id));
+      REQUIRE(all.absent_rank(id) == one.absent_rank(id));
+    }
+    for (uint32_t r = 0; r < one.absent_count(); ++r) REQUIRE(all.absent_select(r) == one.absent_select(r));
+    // A repeat, a present point or one beyond the lattice: refused, nothing changed.
+    LatticePresence bad(size);
+    std::vector<uint32_t> twice = {0, 0};
+    CHECK_FALSE(bad.set_present_all(twice));
+    std::vector<uint32_t> beyond = {0, size};
+    CHECK_FALSE(bad.set_present_all(beyond));
+    CHECK(bad.absent_count() == size);
+    CHECK_FALSE(bad.present(0));
   }
 }
 

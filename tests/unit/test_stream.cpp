@@ -218,13 +218,29 @@ TEST_CASE("stream: starting at chunk i from the mesh at its start equals sequent
   for (size_t i : {size_t(1), size_t(5), size_t(9)}) {
     StreamDecoder first = base_decoder(b);
     first.refine_to(b.h.m() + i * so.chunk_records, chunk);
-    StreamDecoder second(b.s.params);
-    second.restore(first.mesh());
-    second.refine_to(b.h.n(), chunk);
-    const ScalarMesh got = second.mesh();
-    REQUIRE(got.positions == full.positions);
-    REQUIRE(got.triangles == full.triangles);
-    REQUIRE(got.values == full.values);
+    // From the mesh alone, and (lattice streams) with the lattice points the first decoder holds.
+    const std::vector<uint32_t> ids = first.lattice_ids();
+    CHECK(ids.size() == (so.lattice_level >= 0 ? first.vertex_count() : 0));
+    for (bool with_ids : {false, true}) {
+      StreamDecoder second(b.s.params);
+      second.restore(first.mesh(), with_ids ? std::span<const uint32_t>(ids) : std::span<const uint32_t>());
+      second.refine_to(b.h.n(), chunk);
+      const ScalarMesh got = second.mesh();
+      REQUIRE(got.positions == full.positions);
+      REQUIRE(got.triangles == full.triangles);
+      REQUIRE(got.values == full.values);
+    }
+    if (so.lattice_level >= 0) {
+      // Ids that do not match the positions, or too few, are refused.
+      std::vector<uint32_t> bad = ids;
+      std::swap(bad[3], bad[4]);
+      StreamDecoder wrong(b.s.params);
+      CHECK_THROWS_WITH(wrong.restore(first.mesh(), bad), Catch::Contains("not the point the snapshot names"));
+      bad = ids;
+      bad.pop_back();
+      StreamDecoder short_ids(b.s.params);
+      CHECK_THROWS_WITH(short_ids.restore(first.mesh(), bad), Catch::Contains("lattice ids for a mesh of"));
+    }
   }
   // Stopping inside a chunk and going on later is the same as decoding straight through.
   StreamDecoder stop = base_decoder(b);

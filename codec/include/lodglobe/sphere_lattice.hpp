@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "lodglobe/mesh.hpp"
@@ -72,6 +73,9 @@ class LatticePresence {
   bool present(uint32_t id) const { return present_[id] != 0; }
   uint32_t absent_count() const { return absent_; }
   void set_present(uint32_t id);         // id must be absent
+  // Many at once, in O(size): the tree is rebuilt. Returns false (and changes nothing) when an id
+  // is out of range, present already, or repeated.
+  bool set_present_all(std::span<const uint32_t> ids);
   uint32_t absent_rank(uint32_t id) const;  // absent ids below id
   uint32_t absent_select(uint32_t rank) const;  // the absent id with that rank (rank < absent_count)
 

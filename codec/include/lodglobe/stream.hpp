@@ -71,8 +71,12 @@ class StreamDecoder {
 
   // Instead of set_base: continue from a decoder's mesh() taken between chunks (its vertices are
   // stream vertices 0..N-1 and its faces are in the decoder's slot order), e.g. to decode from
-  // chunk i on without the chunks before it.
-  void restore(const ScalarMesh& mesh);
+  // chunk i on without the chunks before it. `lattice_ids`: that decoder's lattice_ids(), which
+  // spares finding every vertex's lattice point again (each is checked against its position).
+  void restore(const ScalarMesh& mesh, std::span<const uint32_t> lattice_ids = {});
+  // Lattice streams: the lattice point of each stream vertex present (empty before the first
+  // record, and for streams without a lattice).
+  std::vector<uint32_t> lattice_ids() const;
 
   // Starts on chunk `index` (its bytes); chunk index must be the one that holds the next record,
   // or the final chunk once every record is applied.
