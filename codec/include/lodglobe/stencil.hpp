@@ -13,6 +13,7 @@
 // memory latency: asking for a whole ring at once overlaps the misses).
 #pragma once
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -61,13 +62,60 @@ struct AnalysisFrame {
   }
 };
 
+// Vertex id -> local index for the few dozen vertices of one stencil: an open-addressing table
+// that stays in L1, cleared after each stencil through the list of slots it used. (An array
+// indexed by vertex id, as before, cost a cache miss per lookup on a large mesh, and the gathering
+// makes some 500 lookups.) Grows when a stencil is larger than expected (large K).
+class LocalIndex {
+ public:
+  static constexpr int kAbsent = -1;
+  LocalIndex() { rehash(128); }
+  int get(uint32_t v) const {
+    for (uint32_t s = slot0(v);; s = (s + 1) & mask_) {
+      if (keys_[s] == v) return vals_[s];
+      if (keys_[s] == kNoKey) return kAbsent;
+    }
+  }
+  void set(uint32_t v, int value) {
+    if (2 * (used_.size() + 1) > keys_.size()) rehash(2 * keys_.size());
+    uint32_t s = slot0(v);
+    while (keys_[s] != kNoKey && keys_[s] != v) s = (s + 1) & mask_;
+    if (keys_[s] == kNoKey) {
+      keys_[s] = v;
+      used_.push_back(s);
+    }
+    vals_[s] = value;
+  }
+  void clear() {
+    for (uint32_t s : used_) keys_[s] = kNoKey;
+    used_.clear();
+  }
+
+ private:
+  static constexpr uint32_t kNoKey = UINT32_MAX;
+  uint32_t slot0(uint32_t v) const { return (v * 0x9E3779B1u) >> shift_; }
+  void rehash(size_t size) {
+    std::vector<std::pair<uint32_t, int>> old;
+    for (uint32_t s : used_) old.push_back({keys_[s], vals_[s]});
+    keys_.assign(size, kNoKey);
+    vals_.assign(size, kAbsent);
+    used_.clear();
+    mask_ = uint32_t(size - 1);
+    shift_ = 32 - std::countr_zero(uint32_t(size));
+    for (const auto& [k, v] : old) set(k, v);
+  }
+  std::vector<uint32_t> keys_;
+  std::vector<int> vals_;
+  std::vector<uint32_t> used_;
+  uint32_t mask_ = 0;
+  int shift_ = 32;
+};
+
 // Reusable scratch space (no allocation per removal once warmed up).
 class StencilGatherer {
  public:
-  explicit StencilGatherer(size_t vertex_capacity = 0) { reserve(vertex_capacity); }
-  void reserve(size_t n) {
-    if (local_of_.size() < n) local_of_.resize(n, -1);
-  }
+  // (The vertex capacity once sized an id-indexed array; the local index needs none.)
+  explicit StencilGatherer(size_t /*vertex_capacity*/ = 0) {}
 
   // Fills `st` and `ids` (ids[i] = mesh vertex of local index i; extra vertices follow the local
   // ones) for the removal of `m` whose CCW ring is `ring`, re-triangulated by `coarse` (triples of
@@ -77,20 +125,18 @@ class StencilGatherer {
   bool gather(const Mesh& mesh, Domain domain, uint32_t m, std::span<const uint32_t> ring,
               std::span<const std::array<uint8_t, 3>> coarse, int K, LocalStencil& st,
               std::vector<uint32_t>& ids) {
-    reserve_for(m, ring);
+    // Marks: >= 0 a local index; kProvisional a vertex of the ring being gathered; kExtra a corner
+    // of an outer triangle only.
+    constexpr int kProvisional = -2, kExtra = -3;
+    LocalIndex& local = local_;
+    local.clear();
     ids.clear();
-    touched_.clear();
-    auto mark = [&](uint32_t v, int idx) {
-      reserve(size_t(v) + 1);
-      local_of_[v] = idx;
-      touched_.push_back(v);
-    };
     if constexpr (requires { mesh.prefetch(m); })
       for (uint32_t v : ring) mesh.prefetch(v);
-    mark(m, 0);
+    local.set(m, 0);
     ids.push_back(m);
     for (uint32_t v : ring) {
-      mark(v, int(ids.size()));
+      local.set(v, int(ids.size()));
       ids.push_back(v);
     }
     // Rings 2..K in breadth-first order, each ring sorted by vertex id (a canonical numbering that
@@ -100,18 +146,16 @@ class StencilGatherer {
       next_.clear();
       for (size_t i = ring_begin; i < ring_end; ++i) {
         mesh.for_each_neighbour(ids[i], [&](uint32_t u) {
-          reserve(size_t(u) + 1);
-          if (local_of_[u] == -1) {
+          if (local.get(u) == LocalIndex::kAbsent) {
             if constexpr (requires { mesh.prefetch(u); }) mesh.prefetch(u);
-            local_of_[u] = -2;  // provisional, de-duplicates
-            touched_.push_back(u);
+            local.set(u, kProvisional);  // de-duplicates
             next_.push_back(u);
           }
         });
       }
       std::sort(next_.begin(), next_.end());
       for (uint32_t u : next_) {
-        local_of_[u] = int(ids.size());
+        local.set(u, int(ids.size()));
         ids.push_back(u);
       }
       ring_begin = ring_end;
@@ -122,36 +166,39 @@ class StencilGatherer {
 
     // Outer triangles: every face around a local vertex (other than M) not incident to M, taken once
     // (from its lowest local corner), rotated to start at its smallest vertex id and sorted, so the
-    // summation order is canonical too.
+    // summation order is canonical too. A face's key is its first two ids after that rotation:
+    // in an oriented manifold mesh a directed edge belongs to one face, so the key orders the faces
+    // as the triangles themselves would be ordered.
     faces_.clear();
     extra_.clear();
     for (int i = 1; i <= k; ++i) {
       mesh.for_each_face(ids[i], [&](const Triangle& t) {
         int lowest = k + 1;
-        for (uint32_t v : t) {
-          if (v == m) return;
-          if (v >= local_of_.size()) reserve(size_t(v) + 1);
-          const int li = local_of_[v];
-          if (li >= 0 && li < lowest) lowest = li;
+        int li[3];
+        for (int c = 0; c < 3; ++c) {
+          if (t[c] == m) return;
+          li[c] = local.get(t[c]);
+          if (li[c] >= 0 && li[c] < lowest) lowest = li[c];
         }
         if (lowest != i) return;
         int r = 0;
         if (t[1] < t[r]) r = 1;
         if (t[2] < t[r]) r = 2;
-        faces_.push_back(Triangle{t[r], t[(r + 1) % 3], t[(r + 2) % 3]});
+        faces_.push_back(OuterFace{uint64_t(t[r]) << 32 | t[(r + 1) % 3], t[(r + 2) % 3], {li[r], li[(r + 1) % 3], li[(r + 2) % 3]}});
       });
     }
-    std::sort(faces_.begin(), faces_.end());
-    for (const Triangle& t : faces_)
-      for (uint32_t v : t)
-        if (local_of_[v] == -1) {
-          local_of_[v] = -3;
-          touched_.push_back(v);
-          extra_.push_back(v);
+    std::sort(faces_.begin(), faces_.end(), [](const OuterFace& a, const OuterFace& b) { return a.key < b.key || (a.key == b.key && a.third < b.third); });
+    for (OuterFace& f : faces_) {
+      const uint32_t v3[3] = {uint32_t(f.key >> 32), uint32_t(f.key), f.third};
+      for (int c = 0; c < 3; ++c)
+        if (f.local[c] < 0 && local.get(v3[c]) == LocalIndex::kAbsent) {
+          local.set(v3[c], kExtra);
+          extra_.push_back(v3[c]);
         }
+    }
     std::sort(extra_.begin(), extra_.end());
     for (uint32_t v : extra_) {
-      local_of_[v] = int(ids.size());
+      local.set(v, int(ids.size()));
       ids.push_back(v);
     }
 
@@ -166,25 +213,26 @@ class StencilGatherer {
       st.xy[i] = frame.project(p);
     }
     st.outer.resize(faces_.size());
-    for (size_t f = 0; f < faces_.size(); ++f)
-      for (int c = 0; c < 3; ++c) st.outer[f][c] = local_of_[faces_[f][c]];
+    for (size_t f = 0; f < faces_.size(); ++f) {
+      const OuterFace& o = faces_[f];
+      const uint32_t v3[3] = {uint32_t(o.key >> 32), uint32_t(o.key), o.third};
+      for (int c = 0; c < 3; ++c) st.outer[f][c] = o.local[c] >= 0 ? o.local[c] : local.get(v3[c]);
+    }
     st.coarse.resize(coarse.size());
     for (size_t f = 0; f < coarse.size(); ++f)
       for (int c = 0; c < 3; ++c) st.coarse[f][c] = int(coarse[f][c]) + 1;
-
-    for (uint32_t v : touched_) local_of_[v] = -1;
     return ok;
   }
 
  private:
-  void reserve_for(uint32_t m, std::span<const uint32_t> ring) {
-    uint32_t hi = m;
-    for (uint32_t v : ring) hi = std::max(hi, v);
-    reserve(size_t(hi) + 1);
-  }
-  std::vector<int> local_of_;
-  std::vector<uint32_t> touched_, next_, extra_;
-  std::vector<Triangle> faces_;
+  struct OuterFace {
+    uint64_t key;      // first two vertex ids (rotated to start at the smallest)
+    uint32_t third;
+    int local[3];      // local indices of the three corners (< 0: an extra vertex, numbered later)
+  };
+  LocalIndex local_;
+  std::vector<uint32_t> next_, extra_;
+  std::vector<OuterFace> faces_;
 };
 
 }  // namespace lodglobe
