@@ -220,17 +220,19 @@ std::vector<uint32_t> match_decoded_points(const detail::DracoPayload& p, const 
   return order;
 }
 
-// Whether a Draco decoder returns exactly the input's points and faces, so that counts and bounds
-// can be known without decoding: every vertex is used (edgebreaker drops the others), and the faces
-// around each vertex form one fan with each directed edge once (Draco's corner table splits a
-// vertex whose faces form several fans, and an edge with more than two faces). O(faces); a
-// vertex's fan is walked over its own short list of faces.
-bool decodes_one_to_one(size_t n, std::span<const Triangle> triangles) {
+// How many points a Draco decoder returns for these triangles, without decoding, or -1 when that
+// is not certain. Edgebreaker keeps every face and every used vertex, and its corner table splits a
+// vertex whose faces form several fans (touch at the vertex only) into one point per fan: so the
+// count is the number of fans over all vertices. Certain when every vertex is used and, around each
+// vertex, each directed edge appears once (otherwise edges are non-manifold or inconsistently
+// oriented, and Draco breaks them in ways not modelled here). O(faces): each vertex's fans are
+// walked over its own short list of faces. (A glb split into parts can pinch a part at a seam.)
+int64_t decoded_point_count(size_t n, std::span<const Triangle> triangles) {
   std::vector<uint32_t> start(n + 1, 0);
   for (const Triangle& t : triangles)
     for (uint32_t v : t) ++start[v + 1];
   for (size_t v = 0; v < n; ++v) {
-    if (start[v + 1] == 0) return false;  // unused
+    if (start[v + 1] == 0) return -1;  // unused: dropped
     start[v + 1] += start[v];
   }
   // Around each vertex v, each face (v, b, c) in CCW order as its (b, c).
@@ -240,41 +242,49 @@ bool decodes_one_to_one(size_t n, std::span<const Triangle> triangles) {
     for (const Triangle& t : triangles)
       for (int c = 0; c < 3; ++c) around[fill[t[c]]++] = {t[(c + 1) % 3], t[(c + 2) % 3]};
   }
+  int64_t points = 0;
+  std::vector<uint8_t> seen;
   for (size_t v = 0; v < n; ++v) {
     const std::span<const std::array<uint32_t, 2>> f(around.data() + start[v], start[v + 1] - start[v]);
     const size_t k = f.size();
     for (size_t i = 0; i < k; ++i)
       for (size_t j = i + 1; j < k; ++j)
-        if (f[i][0] == f[j][0] || f[i][1] == f[j][1]) return false;  // a directed edge twice
-    // (v, b, c) and (v, b', c') share the edge v-b when c' == b. Walk that way from face 0, and the
-    // other way when the fan is open; one fan visits every face.
+        if (f[i][0] == f[j][0] || f[i][1] == f[j][1]) return -1;  // a directed edge twice
+    // (v, b, c) and (v, b', c') share the edge v-b when c' == b. Each fan is walked one way from
+    // any of its faces and, when it is open, the other way.
     auto find = [&](int side, uint32_t w) -> size_t {
       for (size_t j = 0; j < k; ++j)
         if (f[j][side] == w) return j;
       return k;
     };
-    size_t seen = 1, cur = 0;
-    bool closed = false;
-    while (seen <= k) {
-      const size_t next = find(1, f[cur][0]);
-      if (next == k) break;
-      if (next == 0) {
-        closed = true;
-        break;
+    seen.assign(k, 0);
+    for (size_t first = 0; first < k; ++first) {
+      if (seen[first]) continue;
+      ++points;
+      seen[first] = 1;
+      bool closed = false;
+      for (size_t cur = first;;) {
+        const size_t next = find(1, f[cur][0]);
+        if (next == k) break;
+        if (next == first) {
+          closed = true;
+          break;
+        }
+        if (seen[next]) return -1;  // cannot happen with unique directed edges; be safe
+        seen[next] = 1;
+        cur = next;
       }
-      cur = next;
-      ++seen;
+      if (!closed)
+        for (size_t cur = first;;) {
+          const size_t prev = find(0, f[cur][1]);
+          if (prev == k) break;
+          if (seen[prev]) return -1;
+          seen[prev] = 1;
+          cur = prev;
+        }
     }
-    if (!closed)
-      for (cur = 0; seen <= k;) {
-        const size_t prev = find(0, f[cur][1]);
-        if (prev == k) break;
-        cur = prev;
-        ++seen;
-      }
-    if (seen != k) return false;
   }
-  return true;
+  return points;
 }
 
 }  // namespace
@@ -335,15 +345,16 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   DracoEncoded out;
   out.bytes.assign(reinterpret_cast<const uint8_t*>(buf.data()), reinterpret_cast<const uint8_t*>(buf.data()) + buf.size());
 
-  // Without decoding, when what a decoder returns is known: the same points and faces (checked),
+  // Without decoding, when what a decoder returns is known: the faces, the point count (above),
   // and positions on the explicit grid (or unquantized), whose decoded floats the same Grid
   // arithmetic gives. Decoding the result back took about a third of a glb's encoding time.
   const bool grid_known = o.position_bits == 0 || o.position_range > 0;
-  if (!want_order && (!want_bounds || grid_known) && decodes_one_to_one(n, p.triangles)) {
+  const int64_t points = want_order || (want_bounds && !grid_known) ? -1 : decoded_point_count(n, p.triangles);
+  if (points > 0) {
     out.position_id = static_cast<int>(dm.attribute(pos_id)->unique_id());
     out.value_id = static_cast<int>(dm.attribute(val_id)->unique_id());
     out.color_id = col_id < 0 ? -1 : static_cast<int>(dm.attribute(col_id)->unique_id());
-    out.decoded_points = static_cast<uint32_t>(n);
+    out.decoded_points = static_cast<uint32_t>(points);  // a split vertex keeps its position: same bounds
     out.decoded_faces = static_cast<uint32_t>(p.triangles.size());
     out.position_min.fill(std::numeric_limits<float>::infinity());
     out.position_max.fill(-std::numeric_limits<float>::infinity());

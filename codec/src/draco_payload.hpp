@@ -35,8 +35,8 @@ struct DracoEncoded {
 
 // Validates, encodes with edgebreaker, and learns what a decoder will see: the counts, the position
 // bounds (when `want_bounds`) and, when `want_order`, every decoded point's input vertex. Without
-// decoding when it can be known (each vertex used, one fan around each, and positions unquantized
-// or on the explicit grid); by decoding the result once otherwise. Throws as encode_draco documents.
+// decoding when it can be known (each vertex used, each directed edge once around each vertex, and
+// positions unquantized or on the explicit grid); by decoding the result once otherwise. Throws as encode_draco documents.
 DracoEncoded encode_draco_payload(const DracoPayload& payload, const DracoEncodeOptions& options, bool want_order,
                                   bool want_bounds);
 

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -314,6 +315,49 @@ TEST_CASE("mesh formats: a large glb is split into parts that decode to one clos
   // are exactly as many distinct positions as the mesh has vertices (no crack along a seam).
   std::sort(all.begin(), all.end());
   CHECK(size_t(std::unique(all.begin(), all.end()) - all.begin()) == m.vertex_count());
+}
+
+namespace {
+// Each primitive's Draco data decoded: its accessors must declare what the decoder returns.
+// Returns, over all primitives, how many decoded points share a position with another point of
+// the same primitive (a vertex Draco split because its faces form several fans there).
+size_t check_glb_primitives(const Glb& g) {
+  size_t split = 0;
+  for (const json& prim : g.doc["meshes"][0]["primitives"]) {
+    const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+    const json& view = g.doc["bufferViews"][ext["bufferView"].get<int>()];
+    const size_t off = view["byteOffset"], len = view["byteLength"];
+    REQUIRE(off + len <= g.bin.size());
+    const DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb part");
+    for (const char* a : {"POSITION", "COLOR_0", "_VALUE"})
+      CHECK(g.doc["accessors"][prim["attributes"][a].get<int>()]["count"] == dec.mesh.vertex_count());
+    CHECK(g.doc["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
+    std::vector<Vec3> p = dec.mesh.positions;
+    std::sort(p.begin(), p.end());
+    split += size_t(p.end() - std::unique(p.begin(), p.end()));
+  }
+  return split;
+}
+}  // namespace
+
+TEST_CASE("mesh formats: glb declares the points Draco returns where it splits a pinched vertex", "[formats]") {
+  // A bowtie: two triangles meeting at vertex 1 only; Draco returns it twice.
+  ScalarMesh bow;
+  bow.domain = Domain::plane;
+  bow.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {2, -1, 0}, {2, 0, 0}};
+  bow.values = {1, 2, 3, 4, 5};
+  bow.triangles = {{0, 1, 2}, {1, 3, 4}};
+  CHECK(check_glb_primitives(parse_glb(encode_mesh(bow, MeshFormat::glb))) == 1);
+  // The same inside a glb of four parts: level 7 with a bowtie of its own beside the sphere.
+  ScalarMesh m = globe(7);
+  const uint32_t b = uint32_t(m.vertex_count());
+  // Beyond the sphere along every axis, so that every median cut leaves it whole in one part.
+  for (const Vec3& p : bow.positions) m.positions.push_back({1.5 + 0.01 * p[0], 1.5 + 0.01 * p[1], 1.5});
+  for (double v : bow.values) m.values.push_back(v);
+  for (const Triangle& t : bow.triangles) m.triangles.push_back({b + t[0], b + t[1], b + t[2]});
+  const Glb g = parse_glb(encode_mesh(m, MeshFormat::glb));
+  REQUIRE(g.doc["meshes"][0]["primitives"].size() == 4);
+  CHECK(check_glb_primitives(g) == 1);
 }
 
 TEST_CASE("mesh formats: what cannot be written is refused", "[formats]") {
