@@ -14,6 +14,9 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
   get_target_property(_core_sources lodglobe_core SOURCES)
   list(TRANSFORM _core_sources PREPEND ${PROJECT_SOURCE_DIR}/codec/)
   set(_wasm_sources ${_core_sources} ${CMAKE_CURRENT_SOURCE_DIR}/wasm/refiner_api.cpp)
+  # One em++ command compiles every source, so it has no per-file depfile: it depends on every
+  # header it can include as well (a header-only change, e.g. stencil.hpp, left a stale wasm).
+  file(GLOB _wasm_headers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/codec/include/lodglobe/*.hpp ${PROJECT_SOURCE_DIR}/codec/src/*.hpp)
   set(_exports "['_lg_open','_lg_init','_lg_set_base','_lg_begin_chunk','_lg_step','_lg_in_chunk','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_complete','_lg_refine_to','_lg_snapshot','_lg_values','_lg_positions','_lg_triangle_count','_lg_triangles','_lg_sync','_lg_mirror_vertices','_lg_mirror_values','_lg_mirror_positions','_lg_mirror_faces','_lg_value_runs','_lg_value_run_count','_lg_face_runs','_lg_face_run_count','_lg_raycast','_lg_raycast_result','_malloc','_free']")
   add_custom_command(
     OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
@@ -24,7 +27,7 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
             -sMODULARIZE=1 -sEXPORT_ES6=1 -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1
             -sEXPORTED_FUNCTIONS=${_exports} -sEXPORTED_RUNTIME_METHODS=['UTF8ToString','stringToUTF8','lengthBytesUTF8','HEAPU8','HEAPF64','HEAPF32','HEAP32','HEAPU32']
             -o ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs
-    DEPENDS ${_wasm_sources}
+    DEPENDS ${_wasm_sources} ${_wasm_headers}
     COMMENT "em++: lodglobe_core -> refiner.wasm"
     VERBATIM)
   add_custom_target(refiner_wasm ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs)

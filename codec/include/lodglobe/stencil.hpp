@@ -172,15 +172,20 @@ class StencilGatherer {
     faces_.clear();
     extra_.clear();
     for (int i = 1; i <= k; ++i) {
-      mesh.for_each_face(ids[i], [&](const Triangle& t) {
-        int lowest = k + 1;
+      const uint32_t vi = ids[i];
+      mesh.for_each_face(vi, [&](const Triangle& t) {
+        // Taken from vertex i when no other corner has a lower local index (nor is M): stop at the
+        // first that has; i's own corner needs no look-up.
         int li[3];
         for (int c = 0; c < 3; ++c) {
+          if (t[c] == vi) {
+            li[c] = i;
+            continue;
+          }
           if (t[c] == m) return;
           li[c] = local.get(t[c]);
-          if (li[c] >= 0 && li[c] < lowest) lowest = li[c];
+          if (li[c] >= 0 && li[c] < i) return;
         }
-        if (lowest != i) return;
         int r = 0;
         if (t[1] < t[r]) r = 1;
         if (t[2] < t[r]) r = 2;
