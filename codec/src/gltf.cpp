@@ -100,11 +100,13 @@ void split_triangles(const std::vector<std::array<float, 3>>& pos, std::span<con
   int axis = 0;
   for (int c = 1; c < 3; ++c)
     if (hi[c] - lo[c] > hi[axis] - lo[axis]) axis = c;
-  const size_t mid = first + (last - first) / 2;
-  std::nth_element(ids.begin() + ptrdiff_t(first), ids.begin() + ptrdiff_t(mid), ids.begin() + ptrdiff_t(last), [&](uint32_t a, uint32_t b) {
-    const float ca = centroid(a, axis), cb = centroid(b, axis);
-    return ca < cb || (ca == cb && a < b);
-  });
+  // The median by (centroid, index) pairs, computed once each rather than in every comparison.
+  std::vector<std::pair<float, uint32_t>> keyed(last - first);
+  for (size_t i = first; i < last; ++i) keyed[i - first] = {centroid(ids[i], axis), ids[i]};
+  const size_t half = keyed.size() / 2;
+  std::nth_element(keyed.begin(), keyed.begin() + ptrdiff_t(half), keyed.end());
+  for (size_t i = first; i < last; ++i) ids[i] = keyed[i - first].second;
+  const size_t mid = first + half;
   split_triangles(pos, tris, ids, first, mid, parts / 2, out);
   split_triangles(pos, tris, ids, mid, last, parts / 2, out);
 }

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#if !defined(__EMSCRIPTEN__)
+#include <future>
+#endif
 #include <string>
+#include <string_view>
 
 #include "lattice_locator.hpp"
 #include "lodglobe/icosphere.hpp"
@@ -290,19 +294,19 @@ bool same_set(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
   return true;
 }
 
-// The lattice beside a decoder's refiner, which holds stream vertices 0..N-1: each vertex's point
-// found from its position, or, from a snapshot that carries them, checked against it.
-std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, const Refiner& r, std::span<const uint32_t> known = {}) {
+// The lattice beside a decoder's mesh of stream vertices 0..count-1 (position(v) gives each): each
+// vertex's point found from its position, or, from a snapshot that carries them, checked against it.
+template <class Position>
+std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, uint32_t count, Position position,
+                                             std::span<const uint32_t> known = {}) {
   auto points = LatticePoints::get(p.lattice_level, p.grid);
   auto locator = std::make_unique<LatticeLocator>(points, size_t(p.n));
-  const uint32_t count = uint32_t(r.vertex_count());
   std::vector<uint32_t> ids(count);
   for (uint32_t v = 0; v < count; ++v) {
+    const Vec3& x = position(v);
     int64_t id = -1;
-    if (r.alive(v)) {
-      if (known.empty()) id = points->find(r.position(v));
-      else if (known[v] < points->size() && points->position(known[v]) == r.position(v)) id = known[v];
-    }
+    if (known.empty()) id = points->find(x);
+    else if (known[v] < points->size() && points->position(known[v]) == x) id = known[v];
     if (id < 0)
       throw StreamError("vertex " + std::to_string(v) + " is not a point of the level-" + std::to_string(p.lattice_level) +
                         " lattice" + (known.empty() ? "" : " (or not the point the snapshot names)"));
@@ -393,22 +397,39 @@ void StreamDecoder::restore(const ScalarMesh& mesh, std::span<const uint32_t> la
   const size_t N = mesh.vertex_count();
   if (N < params_.m || N > params_.n || (N - params_.m) % params_.chunk_records != 0 || mesh.values.size() != N)
     throw StreamError("restore: a mesh of " + std::to_string(N) + " vertices is not at a chunk boundary of this stream");
+  if (!lattice_ids.empty() && (params_.lattice_level < 0 || lattice_ids.size() != N))
+    throw StreamError("restore: " + std::to_string(lattice_ids.size()) + " lattice ids for a mesh of " + std::to_string(N) +
+                      " vertices" + (params_.lattice_level < 0 ? " of a stream without a lattice" : ""));
   std::vector<uint32_t> ids(N);
   for (size_t i = 0; i < N; ++i) ids[i] = uint32_t(i);
-  try {
-    refiner_->add_base(ids, mesh.positions, mesh.values, mesh.triangles);
-  } catch (const RefineError& e) {
-    throw StreamError(std::string("restore: ") + e.what());
-  }
-  if (!lattice_ids.empty()) {
-    if (params_.lattice_level < 0 || lattice_ids.size() != N)
-      throw StreamError("restore: " + std::to_string(lattice_ids.size()) + " lattice ids for a mesh of " + std::to_string(N) +
-                        " vertices" + (params_.lattice_level < 0 ? " of a stream without a lattice" : ""));
+  auto make_lattice = [&] {
+    return make_locator(params_, uint32_t(N), [&](uint32_t v) -> const Vec3& { return mesh.positions[v]; }, lattice_ids);
+  };
+  auto add_mesh = [&] {
     try {
-      lattice_ = make_locator(params_, *refiner_, lattice_ids);
-    } catch (const StreamError& e) {
+      refiner_->add_base(ids, mesh.positions, mesh.values, mesh.triangles);
+    } catch (const RefineError& e) {
       throw StreamError(std::string("restore: ") + e.what());
     }
+  };
+  try {
+    if (lattice_ids.empty()) {
+      add_mesh();
+    } else {
+#if defined(__EMSCRIPTEN__)  // built without threads
+      add_mesh();
+      lattice_ = make_lattice();
+#else
+      // The lattice and the refiner's mesh depend only on the snapshot: made at the same time
+      // (each was about half of a restore, a tenth of a cold /mesh request).
+      auto lattice = std::async(std::launch::async, make_lattice);
+      add_mesh();  // on an error, the future's destructor waits for the other thread
+      lattice_ = lattice.get();
+#endif
+    }
+  } catch (const StreamError& e) {
+    if (std::string_view(e.what()).starts_with("restore: ")) throw;
+    throw StreamError(std::string("restore: ") + e.what());
   }
 }
 
@@ -421,7 +442,12 @@ std::vector<uint32_t> StreamDecoder::lattice_ids() const {
 }
 
 void StreamDecoder::ensure_lattice() {
-  if (params_.lattice_level >= 0 && !lattice_) lattice_ = make_locator(params_, *refiner_);
+  if (params_.lattice_level >= 0 && !lattice_) {
+    const Refiner& r = *refiner_;
+    for (uint32_t v = 0; v < r.vertex_count(); ++v)
+      if (!r.alive(v)) throw StreamError("vertex " + std::to_string(v) + " is not present");  // stream ids are 0..N-1
+    lattice_ = make_locator(params_, uint32_t(r.vertex_count()), [&](uint32_t v) -> const Vec3& { return r.position(v); });
+  }
 }
 
 bool StreamDecoder::in_chunk() const { return chunk_ && (chunk_->remaining > 0 || chunk_->final_chunk); }
@@ -732,7 +758,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
   std::unique_ptr<LatticeLocator> locator;
   std::vector<uint32_t> lattice_of_original;
   if (p.lattice_level >= 0) {
-    locator = make_locator(p, dec);
+    locator = make_locator(p, uint32_t(dec.vertex_count()), [&](uint32_t v) -> const Vec3& { return dec.position(v); });
     const auto& points = locator->points();
     lattice_of_original.resize(n);
     for (size_t i = 0; i < n; ++i) {
