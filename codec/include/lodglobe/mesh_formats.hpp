@@ -44,7 +44,7 @@ struct MeshFormatOptions {
 // 50,000 triangles, one primitive each, encoded at the same time on as many threads (Draco's
 // encoder is single-threaded). The parts share one quantization grid, so the surface decodes
 // closed; the part count follows from the mesh alone, so the bytes do not depend on the machine.
-// A seam costs ~5 % more bytes at 100k vertices; the encoding took 0.6 of the time. POSITION is float32 in glTF's frame (+Y up): a
+// A seam costs ~5 % more bytes at 100k vertices; the encoding took 0.7 of the time. POSITION is float32 in glTF's frame (+Y up): a
 // lodglobe point (x, y, z) is written (x, z, -y), a rotation, so the sphere's pole axis is up and a
 // plane lies flat facing up; sphere positions are in metres (unit vector times radius) so the globe
 // has its real size. The scalar is the application-specific float attribute _VALUE, COLOR_0 is a

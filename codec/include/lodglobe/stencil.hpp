@@ -63,9 +63,10 @@ struct AnalysisFrame {
 };
 
 // Vertex id -> local index for the few dozen vertices of one stencil: an open-addressing table
-// that stays in L1, cleared after each stencil through the list of slots it used. (An array
-// indexed by vertex id, as before, cost a cache miss per lookup on a large mesh, and the gathering
-// makes some 500 lookups.) Grows when a stencil is larger than expected (large K).
+// that stays in L1, cleared after each stencil through the list of slots it used, instead of an
+// array of 4 bytes per mesh vertex (2.6 MB per gatherer at level 8, in the browser's memory too).
+// Decoding speed measured the same either way (level 8, alternating runs: 13.3-17.4 s for both on
+// this VM). Grows when a stencil is larger than expected (large K).
 class LocalIndex {
  public:
   static constexpr int kAbsent = -1;
