@@ -23,11 +23,12 @@ void Refiner::ensure_storage(uint32_t v) {
 
 void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
                        std::span<const double> values, std::span<const Triangle> triangles) {
-  // Storage for the highest id at once: a decoder restored from a snapshot gets every vertex here,
-  // and growing by halves on the way cost a tenth of a cold /mesh request.
+  // Storage for the highest id at once, with the headroom the next growth would add: a decoder
+  // restored from a snapshot gets every vertex here, and growing by halves on the way cost a tenth
+  // of a cold /mesh request (and growing at its first record, after an exact fit, up to 10 ms more).
   uint32_t top = 0;
   for (uint32_t v : ids) top = std::max(top, v);
-  if (!ids.empty() && top < capacity_) ensure_storage(top);
+  if (!ids.empty() && top < capacity_) ensure_storage(uint32_t(std::min<size_t>(capacity_ - 1, size_t(top) + top / 2 + 1024)));
   faces_.reserve(faces_.size() + triangles.size());
   face_alive_.reserve(faces_.size() + triangles.size());
   for (size_t i = 0; i < ids.size(); ++i) {
