@@ -122,7 +122,7 @@ TEST_CASE("static files: traversal refused, MIME types", "[serve]") {
 namespace {
 // A small .lod (etopo20 on the level-4 icosphere, 2,562 vertices) in chunks of 128 records, so
 // that a request can fall between, on and right after chunk boundaries.
-lodglobe::LodDataset small_lod(const lodglobe::testing::TempDir& dir) {
+lodglobe::LodDataset small_lod(const lodglobe::testing::TempDir& dir, bool lattice = false) {
   using namespace lodglobe;
   const LatLonGrid grid = read_netcdf_grid(parse_grid_spec("/usr/share/ferret-vis/data/etopo20.cdf:ROSE"));
   ScalarMesh input = make_icosphere(4);
@@ -134,6 +134,7 @@ lodglobe::LodDataset small_lod(const lodglobe::testing::TempDir& dir) {
   const Hierarchy h = build_hierarchy(input, o);
   LodWriteOptions wo;
   wo.stream.chunk_records = 128;
+  if (lattice) wo.stream.lattice_level = 4;  // records name level-4 lattice points
   const std::string path = dir.file("small.lod");
   write_lod(path, h, input, pg, {{"name", "small"}, {"radius", 6371000.0}}, wo);
   return LodDataset::open(path);
@@ -147,7 +148,11 @@ bool same_mesh(const lodglobe::ScalarMesh& a, const lodglobe::ScalarMesh& b) {
 
 TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, in any order", "[serve]") {
   const lodglobe::testing::TempDir dir("keyframes");
-  const lodglobe::LodDataset lod = small_lod(dir);
+  // Without a lattice, and with one (keyframes then carry each vertex's lattice point).
+  const bool lattice = GENERATE(false, true);
+  INFO("lattice " << lattice);
+  const lodglobe::LodDataset lod = small_lod(dir, lattice);
+  REQUIRE((lod.params().lattice_level >= 0) == lattice);
   const uint64_t m = lod.m(), n = lod.n(), cr = 128;
   REQUIRE(n - m > 6 * cr);
   KeyframeCache kc(64u << 20);
