@@ -74,6 +74,20 @@ std::vector<T> accessor_data(const Glb& g, int a, size_t components) {
   return out;
 }
 
+// A Draco primitive's data decoded, after checking that its accessors declare what the decoder
+// returns (the points and the indices).
+DracoDecoded decode_primitive(const Glb& g, const json& prim) {
+  const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+  const json& view = g.doc["bufferViews"][ext["bufferView"].get<int>()];
+  const size_t off = view["byteOffset"], len = view["byteLength"];
+  REQUIRE(off + len <= g.bin.size());
+  DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb part");
+  for (const char* a : {"POSITION", "COLOR_0", "_VALUE"})
+    CHECK(g.doc["accessors"][prim["attributes"][a].get<int>()]["count"] == dec.mesh.vertex_count());
+  CHECK(g.doc["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
+  return dec;
+}
+
 }  // namespace
 
 TEST_CASE("mesh formats: names, content types and extensions", "[formats]") {
@@ -287,15 +301,8 @@ TEST_CASE("mesh formats: a large glb is split into parts that decode to one clos
   for (size_t i = 0; i < prims.size(); ++i) {
     INFO("part " << i);
     const json& prim = prims[i];
-    const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
-    CHECK(ext["bufferView"] == i);
-    const json& view = g.doc["bufferViews"][ext["bufferView"].get<int>()];
-    const size_t off = view["byteOffset"], len = view["byteLength"];
-    REQUIRE(off + len <= g.bin.size());
-    const DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb part");
-    for (const char* a : {"POSITION", "COLOR_0", "_VALUE"})
-      CHECK(g.doc["accessors"][prim["attributes"][a].get<int>()]["count"] == dec.mesh.vertex_count());
-    CHECK(g.doc["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
+    CHECK(prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"] == i);
+    const DracoDecoded dec = decode_primitive(g, prim);
     const json& pacc = g.doc["accessors"][prim["attributes"]["POSITION"].get<int>()];
     for (int c = 0; c < 3; ++c) {
       double lo = 1e300, hi = -1e300;
@@ -318,21 +325,13 @@ TEST_CASE("mesh formats: a large glb is split into parts that decode to one clos
 }
 
 namespace {
-// Each primitive's Draco data decoded: its accessors must declare what the decoder returns.
-// Returns, over all primitives, how many decoded points share a position with another point of
-// the same primitive (a vertex Draco split because its faces form several fans there).
+// Every primitive's Draco data decoded and checked against its accessors. Returns, over all
+// primitives, how many decoded points share a position with another point of the same primitive
+// (a vertex Draco split because its faces form several fans there).
 size_t check_glb_primitives(const Glb& g) {
   size_t split = 0;
   for (const json& prim : g.doc["meshes"][0]["primitives"]) {
-    const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
-    const json& view = g.doc["bufferViews"][ext["bufferView"].get<int>()];
-    const size_t off = view["byteOffset"], len = view["byteLength"];
-    REQUIRE(off + len <= g.bin.size());
-    const DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb part");
-    for (const char* a : {"POSITION", "COLOR_0", "_VALUE"})
-      CHECK(g.doc["accessors"][prim["attributes"][a].get<int>()]["count"] == dec.mesh.vertex_count());
-    CHECK(g.doc["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
-    std::vector<Vec3> p = dec.mesh.positions;
+    std::vector<Vec3> p = decode_primitive(g, prim).mesh.positions;
     std::sort(p.begin(), p.end());
     split += size_t(p.end() - std::unique(p.begin(), p.end()));
   }
