@@ -9,6 +9,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 
 #include "draco_payload.hpp"
 #include "json_writer.hpp"
@@ -289,7 +290,13 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     };
     {
       std::vector<std::future<void>> others;
-      for (size_t i = 1; i < split.parts(); ++i) others.push_back(std::async(std::launch::async, encode_part, i));
+      for (size_t i = 1; i < split.parts(); ++i) {
+        try {
+          others.push_back(std::async(std::launch::async, encode_part, i));
+        } catch (const std::system_error&) {  // no thread to be had (a process limit): here, in turn
+          others.push_back(std::async(std::launch::deferred, encode_part, i));
+        }
+      }
       encode_part(0);
       for (auto& f : others) f.get();  // rethrows a part's exception
     }

@@ -5,6 +5,7 @@
 #include <cmath>
 #if !defined(__EMSCRIPTEN__)
 #include <future>
+#include <system_error>
 #endif
 #include <string>
 #include <string_view>
@@ -422,7 +423,12 @@ void StreamDecoder::restore(const ScalarMesh& mesh, std::span<const uint32_t> la
 #else
       // The lattice and the refiner's mesh depend only on the snapshot: made at the same time
       // (each was about half of a restore, a tenth of a cold /mesh request).
-      auto lattice = std::async(std::launch::async, make_lattice);
+      std::future<std::unique_ptr<LatticeLocator>> lattice;
+      try {
+        lattice = std::async(std::launch::async, make_lattice);
+      } catch (const std::system_error&) {  // no thread to be had: after the mesh, in turn
+        lattice = std::async(std::launch::deferred, make_lattice);
+      }
       add_mesh();  // on an error, the future's destructor waits for the other thread
       lattice_ = lattice.get();
 #endif
