@@ -227,6 +227,7 @@ std::vector<uint32_t> match_decoded_points(const detail::DracoPayload& p, const 
 // vertex, each directed edge appears once (otherwise edges are non-manifold or inconsistently
 // oriented, and Draco breaks them in ways not modelled here). O(faces): each vertex's fans are
 // walked over its own short list of faces. (A glb split into parts can pinch a part at a seam.)
+constexpr size_t kMaxFanWalk = 64;  // faces around one vertex; beyond (rare), decode instead
 int64_t decoded_point_count(size_t n, std::span<const Triangle> triangles) {
   std::vector<uint32_t> start(n + 1, 0);
   for (const Triangle& t : triangles)
@@ -247,6 +248,7 @@ int64_t decoded_point_count(size_t n, std::span<const Triangle> triangles) {
   for (size_t v = 0; v < n; ++v) {
     const std::span<const std::array<uint32_t, 2>> f(around.data() + start[v], start[v + 1] - start[v]);
     const size_t k = f.size();
+    if (k > kMaxFanWalk) return -1;  // the walks below are quadratic in a vertex's faces
     for (size_t i = 0; i < k; ++i)
       for (size_t j = i + 1; j < k; ++j)
         if (f[i][0] == f[j][0] || f[i][1] == f[j][1]) return -1;  // a directed edge twice
