@@ -2,6 +2,7 @@
 #   bench_rd     the paper's Figure 7: relative L2 error against vertex count, L2 method vs sub-sampling
 #   bench_build  hierarchy build time, removals/s and peak RSS, with OpenMesh's quadric decimater beside
 #   bench_size   stream size per record part against Draco single-rate; decoder records/s
+#   bench_mesh_steps  a cold /mesh request's steps (restore, records, mesh copy, glb/drc/ply), timed
 add_executable(bench_rd bench_rd.cpp)
 target_link_libraries(bench_rd PRIVATE lodglobe_codec lodglobe_warnings)
 
@@ -12,6 +13,9 @@ target_link_libraries(bench_build PRIVATE lodglobe_codec OpenMeshTools lodglobe_
 find_package(zstd REQUIRED)
 add_executable(bench_size bench_size.cpp)
 target_link_libraries(bench_size PRIVATE lodglobe_codec zstd::libzstd_shared lodglobe_warnings)
+
+add_executable(bench_mesh_steps bench_mesh_steps.cpp)
+target_link_libraries(bench_mesh_steps PRIVATE lodglobe_codec lodglobe_warnings)
 
 # bench_serve: `lodglobe serve` under concurrent WebSocket and HTTP load, nginx beside it.
 find_package(Boost 1.74 REQUIRED)
