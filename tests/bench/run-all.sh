@@ -12,7 +12,7 @@ BIN="$BUILD_DIR/tests/bench"
 OUT="$BUILD_DIR/bench"
 GRID=${ETOPO:-/usr/share/ferret-vis/data/etopo5.cdf}:ROSE
 
-for exe in bench_rd bench_build bench_size bench_serve; do
+for exe in bench_rd bench_build bench_size bench_mesh_steps bench_serve; do
   if [[ ! -x "$BIN/$exe" ]]; then
     echo "run-all.sh: $BIN/$exe not found; build first (make build, or cmake --build $BUILD_DIR)" >&2
     exit 2
@@ -41,6 +41,16 @@ echo
 echo "== bench_size (tables also in $OUT/bench_size.txt)"
 if [[ -n "${BENCH_QUICK:-}" ]]; then SIZE_FLAGS=(--level 6 --planar-n 5000); else SIZE_FLAGS=(); fi
 "$BIN/bench_size" "$OUT" --grid "$GRID" "${SIZE_FLAGS[@]}" | tee "$OUT/bench_size.txt"
+echo
+echo "== bench_mesh_steps (also in $OUT/bench_mesh_steps.txt)"
+# The level-8 sphere bench_size just wrote (level 6 with BENCH_QUICK): a cold /mesh at 100,000
+# vertices (at most the file's n - 1), step by step.
+STEPS_LOD=$(ls "$OUT"/bench_size_sphere-l*.lod 2>/dev/null | grep -v -e exact -e 16bit -e seeded | head -1)
+if [[ -n "$STEPS_LOD" ]]; then
+  "$BIN/bench_mesh_steps" "$OUT" --lod "$STEPS_LOD" --vertices 100000 --repeat 5 | tee "$OUT/bench_mesh_steps.txt"
+else
+  echo "run-all.sh: no bench_size sphere .lod in $OUT; bench_mesh_steps skipped"
+fi
 echo
 echo "== bench_wasm (also in $OUT/bench_wasm.txt)"
 bash "$(dirname "$0")/bench_wasm.sh" "$BUILD_DIR" 2>/dev/null | tee "$OUT/bench_wasm.txt"
