@@ -140,7 +140,7 @@ std::vector<uint64_t> spatial_order(const ScalarMesh& in) {
 class Builder {
  public:
   Builder(const ScalarMesh& in, const BuildOptions& opt)
-      : in_(in), opt_(opt), heap_(in.vertex_count()), gather_(in.vertex_count()) {
+      : in_(in), opt_(opt), heap_(in.vertex_count()) {
     if (opt.k < 1 || opt.k > 8) throw InputError("--k must be between 1 and 8 (got " + std::to_string(opt.k) + ")");
     const size_t n = in.vertex_count();
     if (in.values.size() != n) throw InputError("mesh has " + std::to_string(n) + " vertices but " + std::to_string(in.values.size()) + " values");

@@ -4,14 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <future>
 #include <limits>
 #include <span>
 #include <stdexcept>
 #include <string>
-#include <system_error>
 
 #include "draco_payload.hpp"
+#include "start_task.hpp"
 #include "json_writer.hpp"
 
 namespace lodglobe::detail {
@@ -112,21 +111,17 @@ void split_triangles(const std::vector<std::array<float, 3>>& pos, std::span<con
   split_triangles(pos, tris, ids, mid, last, parts / 2, out);
 }
 
-// The split of a mesh's triangles into parts: part i is the triangles ids[ranges[i]]. A part is
-// made (sorted, renumbered) by whoever encodes it, in its own thread.
+// The split of a mesh's triangles into parts: part i is the triangles ids[ranges[i]] (ids is empty
+// for one part, the whole mesh). A part is made (sorted, renumbered) by whoever encodes it, in its
+// own thread.
 struct GlbSplit {
   std::vector<uint32_t> ids;
   std::vector<std::pair<size_t, size_t>> ranges;
   size_t parts() const { return ranges.size(); }
 
+  // Part p of several (a single part is the mesh itself).
   GlbPart part(size_t p, size_t vertices, std::span<const Triangle> tris) const {
     GlbPart out;
-    if (ranges.size() == 1) {  // the whole mesh as it is
-      out.vertices.resize(vertices);
-      for (uint32_t v = 0; v < vertices; ++v) out.vertices[v] = v;
-      out.triangles.assign(tris.begin(), tris.end());
-      return out;
-    }
     // Triangles in their original order, vertices ascending: the part reads like the whole mesh.
     std::vector<uint32_t> mine(ids.begin() + ptrdiff_t(ranges[p].first), ids.begin() + ptrdiff_t(ranges[p].second));
     std::sort(mine.begin(), mine.end());
@@ -192,6 +187,12 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   }
   const auto [lo, hi] = std::minmax_element(m.values.begin(), m.values.end());
   const double vmin = *lo, vmax = *hi;
+  // The positions' box: the raw POSITION accessor's bounds, and the Draco grid.
+  std::array<float, 3> pmin, pmax;
+  pmin.fill(std::numeric_limits<float>::infinity());
+  pmax.fill(-std::numeric_limits<float>::infinity());
+  for (const auto& p : pos)
+    for (int c = 0; c < 3; ++c) pmin[c] = std::min(pmin[c], p[c]), pmax[c] = std::max(pmax[c], p[c]);
 
   // Buffer views and accessors, written into the JSON below.
   struct View {
@@ -218,11 +219,6 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   if (!draco) {
     std::vector<std::array<uint16_t, 4>> col(n);
     for (size_t i = 0; i < n; ++i) col[i] = topo_color(m.values[i], vmin, vmax);
-    std::array<float, 3> pmin, pmax;
-    pmin.fill(std::numeric_limits<float>::infinity());
-    pmax.fill(-std::numeric_limits<float>::infinity());
-    for (const auto& p : pos)
-      for (int c = 0; c < 3; ++c) pmin[c] = std::min(pmin[c], p[c]), pmax[c] = std::max(pmax[c], p[c]);
     auto view = [&](size_t offset, int target) {
       views.push_back({offset, bin.size() - offset, target});
       return static_cast<int>(views.size() - 1);
@@ -256,16 +252,11 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     // encoder is single-threaded, and it is most of a /mesh request's time). All parts share one
     // explicit quantization grid, the whole mesh's box as Draco would choose it, so a vertex on a
     // seam decodes to the same float in both parts and the surface stays closed.
-    std::array<float, 3> lo3, hi3;
-    lo3.fill(std::numeric_limits<float>::infinity());
-    hi3.fill(-std::numeric_limits<float>::infinity());
-    for (const auto& q : pos)
-      for (int c = 0; c < 3; ++c) lo3[c] = std::min(lo3[c], q[c]), hi3[c] = std::max(hi3[c], q[c]);
     float range = 0;
-    for (int c = 0; c < 3; ++c) range = std::max(range, hi3[c] - lo3[c]);
+    for (int c = 0; c < 3; ++c) range = std::max(range, pmax[c] - pmin[c]);
     DracoEncodeOptions d;
     d.position_bits = o.position_bits;
-    if (o.position_bits > 0) d.position_origin = lo3, d.position_range = range > 0 ? range : 1.f;
+    if (o.position_bits > 0) d.position_origin = pmin, d.position_range = range > 0 ? range : 1.f;
     d.value_bits = o.value_bits;
     d.speed = o.draco_speed;
 
@@ -274,29 +265,32 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     auto encode_part = [&](size_t i) {
       // Everything per vertex happens here, in the part's own thread (the colour map's pow() for a
       // 100k-vertex mesh alone took 15 ms).
-      const GlbPart part = split.part(i, n, m.triangles);
+      // One part is the whole mesh as it is; a part of several gets its own vertices.
+      const bool whole = split.parts() == 1;
+      const GlbPart part = whole ? GlbPart{} : split.part(i, n, m.triangles);
       std::vector<std::array<float, 3>> ppos;
       std::vector<float> pval;
-      std::vector<std::array<uint16_t, 4>> pcol;
-      ppos.reserve(part.vertices.size()), pval.reserve(part.vertices.size()), pcol.reserve(part.vertices.size());
-      for (uint32_t v : part.vertices) ppos.push_back(pos[v]), pval.push_back(val[v]), pcol.push_back(topo_color(m.values[v], vmin, vmax));
+      std::vector<std::array<uint16_t, 4>> pcol(whole ? n : part.vertices.size());
+      if (whole) {
+        for (size_t v = 0; v < n; ++v) pcol[v] = topo_color(m.values[v], vmin, vmax);
+      } else {
+        ppos.reserve(part.vertices.size()), pval.reserve(part.vertices.size());
+        for (size_t j = 0; j < part.vertices.size(); ++j) {
+          const uint32_t v = part.vertices[j];
+          ppos.push_back(pos[v]), pval.push_back(val[v]), pcol[j] = topo_color(m.values[v], vmin, vmax);
+        }
+      }
       DracoPayload p;
-      p.positions = ppos;
-      p.triangles = part.triangles;
-      p.values = pval;
+      p.positions = whole ? std::span<const std::array<float, 3>>(pos) : std::span<const std::array<float, 3>>(ppos);
+      p.triangles = whole ? m.triangles : std::span<const Triangle>(part.triangles);
+      p.values = whole ? std::span<const float>(val) : std::span<const float>(pval);
       p.colors = pcol;
       p.lodglobe_metadata = false;  // glTF carries it in extras
       enc[i] = encode_draco_payload(p, d, false, true);
     };
     {
       std::vector<std::future<void>> others;
-      for (size_t i = 1; i < split.parts(); ++i) {
-        try {
-          others.push_back(std::async(std::launch::async, encode_part, i));
-        } catch (const std::system_error&) {  // no thread to be had (a process limit): here, in turn
-          others.push_back(std::async(std::launch::deferred, encode_part, i));
-        }
-      }
+      for (size_t i = 1; i < split.parts(); ++i) others.push_back(start_task([&encode_part, i] { encode_part(i); }));
       encode_part(0);
       for (auto& f : others) f.get();  // rethrows a part's exception
     }

@@ -34,12 +34,18 @@ void LatticeLocator::add_all(std::span<const uint32_t> ids) {
   }
   for (uint32_t v = 0; v < ids.size(); ++v) {
     lattice_of_[v] = ids[v];
-    const CubeCell fine = finest_cell(points_->point(ids[v]));
-    for (int j = int(cells_.size()) - 1; j >= 0; --j) {
-      uint32_t& c = cells_[size_t(j)][cell_at(fine, j)];
-      if (c != kEmpty) break;
-      c = v;
-    }
+    mark_cells(v);
+  }
+}
+
+void LatticeLocator::mark_cells(uint32_t v) {
+  // Vertices come in increasing id, so the first one in a cell is its lowest: the same cells
+  // whether the vertices came one record at a time or all at once from a snapshot.
+  const CubeCell fine = finest_cell(at(v));
+  for (int j = int(cells_.size()) - 1; j >= 0; --j) {
+    uint32_t& c = cells_[size_t(j)][cell_at(fine, j)];
+    if (c != kEmpty) break;  // set here, so set at every coarser level too
+    c = v;
   }
 }
 
@@ -67,14 +73,7 @@ void LatticeLocator::add_vertex(uint32_t v, uint32_t id) {
     throw InputError("lattice: point " + std::to_string(id) + " is not an absent point of the lattice");
   presence_.set_present(id);
   lattice_of_[v] = id;
-  // Vertices come in increasing id, so the first one in a cell is its lowest: the same cells
-  // whether the vertices came one record at a time or all at once from a snapshot.
-  const CubeCell fine = finest_cell(points_->point(id));
-  for (int j = int(cells_.size()) - 1; j >= 0; --j) {
-    uint32_t& c = cells_[size_t(j)][cell_at(fine, j)];
-    if (c != kEmpty) break;  // set here, so set at every coarser level too
-    c = v;
-  }
+  mark_cells(v);
 }
 
 uint32_t LatticeLocator::nearby_vertex(const LatticePoint& x) const {

@@ -96,6 +96,8 @@ class LatticeLocator {
     size_t face, u, w;
   };
   CubeCell finest_cell(const LatticePoint& x) const;
+  // v (just given its lattice point) in every cube-map cell around it that has no vertex yet.
+  void mark_cells(uint32_t v);
   size_t cell_at(const CubeCell& c, int level) const;
 
   std::shared_ptr<const LatticePoints> points_;

@@ -3,16 +3,14 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#if !defined(__EMSCRIPTEN__)
-#include <future>
-#include <system_error>
-#endif
 #include <string>
-#include <string_view>
 
 #include "lattice_locator.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "range_coder.hpp"
+#if !defined(__EMSCRIPTEN__)
+#include "start_task.hpp"
+#endif
 
 namespace lodglobe {
 
@@ -404,7 +402,11 @@ void StreamDecoder::restore(const ScalarMesh& mesh, std::span<const uint32_t> la
   std::vector<uint32_t> ids(N);
   for (size_t i = 0; i < N; ++i) ids[i] = uint32_t(i);
   auto make_lattice = [&] {
-    return make_locator(params_, uint32_t(N), [&](uint32_t v) -> const Vec3& { return mesh.positions[v]; }, lattice_ids);
+    try {
+      return make_locator(params_, uint32_t(N), [&](uint32_t v) -> const Vec3& { return mesh.positions[v]; }, lattice_ids);
+    } catch (const StreamError& e) {
+      throw StreamError(std::string("restore: ") + e.what());
+    }
   };
   auto add_mesh = [&] {
     try {
@@ -413,30 +415,20 @@ void StreamDecoder::restore(const ScalarMesh& mesh, std::span<const uint32_t> la
       throw StreamError(std::string("restore: ") + e.what());
     }
   };
-  try {
-    if (lattice_ids.empty()) {
-      add_mesh();
-    } else {
-#if defined(__EMSCRIPTEN__)  // built without threads
-      add_mesh();
-      lattice_ = make_lattice();
-#else
-      // The lattice and the refiner's mesh depend only on the snapshot: made at the same time
-      // (each was about half of a restore, a tenth of a cold /mesh request).
-      std::future<std::unique_ptr<LatticeLocator>> lattice;
-      try {
-        lattice = std::async(std::launch::async, make_lattice);
-      } catch (const std::system_error&) {  // no thread to be had: after the mesh, in turn
-        lattice = std::async(std::launch::deferred, make_lattice);
-      }
-      add_mesh();  // on an error, the future's destructor waits for the other thread
-      lattice_ = lattice.get();
-#endif
-    }
-  } catch (const StreamError& e) {
-    if (std::string_view(e.what()).starts_with("restore: ")) throw;
-    throw StreamError(std::string("restore: ") + e.what());
+  if (lattice_ids.empty()) {
+    add_mesh();
+    return;
   }
+#if defined(__EMSCRIPTEN__)  // built without threads
+  add_mesh();
+  lattice_ = make_lattice();
+#else
+  // The lattice and the refiner's mesh depend only on the snapshot: made at the same time (each
+  // was about half of a restore, a tenth of a cold /mesh request).
+  auto lattice = detail::start_task(make_lattice);
+  add_mesh();  // on an error, the future's destructor waits for the other thread
+  lattice_ = lattice.get();
+#endif
 }
 
 std::vector<uint32_t> StreamDecoder::lattice_ids() const {

@@ -115,9 +115,6 @@ class LocalIndex {
 // Reusable scratch space (no allocation per removal once warmed up).
 class StencilGatherer {
  public:
-  // (The vertex capacity once sized an id-indexed array; the local index needs none.)
-  explicit StencilGatherer(size_t /*vertex_capacity*/ = 0) {}
-
   // Fills `st` and `ids` (ids[i] = mesh vertex of local index i; extra vertices follow the local
   // ones) for the removal of `m` whose CCW ring is `ring`, re-triangulated by `coarse` (triples of
   // 0-based ring positions). The mesh must currently be T_f (m present with its fan).
@@ -167,9 +164,7 @@ class StencilGatherer {
 
     // Outer triangles: every face around a local vertex (other than M) not incident to M, taken once
     // (from its lowest local corner), rotated to start at its smallest vertex id and sorted, so the
-    // summation order is canonical too. A face's key is its first two ids after that rotation:
-    // in an oriented manifold mesh a directed edge belongs to one face, so the key orders the faces
-    // as the triangles themselves would be ordered.
+    // summation order is canonical too.
     faces_.clear();
     extra_.clear();
     for (int i = 1; i <= k; ++i) {
@@ -190,18 +185,16 @@ class StencilGatherer {
         int r = 0;
         if (t[1] < t[r]) r = 1;
         if (t[2] < t[r]) r = 2;
-        faces_.push_back(OuterFace{uint64_t(t[r]) << 32 | t[(r + 1) % 3], t[(r + 2) % 3], {li[r], li[(r + 1) % 3], li[(r + 2) % 3]}});
+        faces_.push_back(OuterFace{{t[r], t[(r + 1) % 3], t[(r + 2) % 3]}, {li[r], li[(r + 1) % 3], li[(r + 2) % 3]}});
       });
     }
-    std::sort(faces_.begin(), faces_.end(), [](const OuterFace& a, const OuterFace& b) { return a.key < b.key || (a.key == b.key && a.third < b.third); });
-    for (OuterFace& f : faces_) {
-      const uint32_t v3[3] = {uint32_t(f.key >> 32), uint32_t(f.key), f.third};
+    std::sort(faces_.begin(), faces_.end(), [](const OuterFace& a, const OuterFace& b) { return a.t < b.t; });
+    for (const OuterFace& f : faces_)
       for (int c = 0; c < 3; ++c)
-        if (f.local[c] < 0 && local.get(v3[c]) == LocalIndex::kAbsent) {
-          local.set(v3[c], kExtra);
-          extra_.push_back(v3[c]);
+        if (f.local[c] < 0 && local.get(f.t[c]) == LocalIndex::kAbsent) {
+          local.set(f.t[c], kExtra);
+          extra_.push_back(f.t[c]);
         }
-    }
     std::sort(extra_.begin(), extra_.end());
     for (uint32_t v : extra_) {
       local.set(v, int(ids.size()));
@@ -221,8 +214,7 @@ class StencilGatherer {
     st.outer.resize(faces_.size());
     for (size_t f = 0; f < faces_.size(); ++f) {
       const OuterFace& o = faces_[f];
-      const uint32_t v3[3] = {uint32_t(o.key >> 32), uint32_t(o.key), o.third};
-      for (int c = 0; c < 3; ++c) st.outer[f][c] = o.local[c] >= 0 ? o.local[c] : local.get(v3[c]);
+      for (int c = 0; c < 3; ++c) st.outer[f][c] = o.local[c] >= 0 ? o.local[c] : local.get(o.t[c]);
     }
     st.coarse.resize(coarse.size());
     for (size_t f = 0; f < coarse.size(); ++f)
@@ -232,9 +224,8 @@ class StencilGatherer {
 
  private:
   struct OuterFace {
-    uint64_t key;      // first two vertex ids (rotated to start at the smallest)
-    uint32_t third;
-    int local[3];      // local indices of the three corners (< 0: an extra vertex, numbered later)
+    Triangle t;    // rotated to start at its smallest vertex id
+    int local[3];  // local indices of its corners (< 0: an extra vertex, numbered later)
   };
   LocalIndex local_;
   std::vector<uint32_t> next_, extra_;
