@@ -39,19 +39,21 @@ else()
   message(WARNING "em++ or node not found: the WebAssembly refiner and its test are skipped (run deploy/install-deps.sh)")
 endif()
 
-# The browser client: web/src plus the pieces it loads from npm packages (three's ES module,
-# draco3d's decoder) and the wasm refiner, copied into build/web/dist, which `lodglobe serve --web`
-# serves as is (no bundler: an import map resolves `three`). The npm packages are installed by
-# deploy/install-npm.sh (make deps); without them the client and its tests are skipped.
+# The browser client: web/src plus the pieces it loads from npm packages (draco3d's decoder) and
+# the wasm refiner, copied into build/web/dist, which `lodglobe serve --web` serves as is; the view
+# (view/globe_view.js and what it imports, three.js included) is one module bundled and minified
+# by esbuild (web/README.md says why). The npm packages are installed by deploy/install-npm.sh
+# (make deps); without them the client and its tests are skipped.
 set(LODGLOBE_WEB_DIST ${CMAKE_CURRENT_BINARY_DIR}/dist)
 set(_npm ${CMAKE_CURRENT_SOURCE_DIR}/node_modules)
-if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/draco3d/package.json)
+if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/draco3d/package.json
+   AND EXISTS ${_npm}/esbuild/package.json)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_npm}/.package-lock.json)
   file(GLOB_RECURSE _client_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*)
   add_custom_command(
     OUTPUT ${LODGLOBE_WEB_DIST}/.built
     COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/src -DNPM=${_npm} -DWASM_DIR=${CMAKE_CURRENT_BINARY_DIR}
-            -DDIST=${LODGLOBE_WEB_DIST} -P ${CMAKE_CURRENT_SOURCE_DIR}/build_client.cmake
+            -DDIST=${LODGLOBE_WEB_DIST} -DNODE=${LODGLOBE_NODE} -P ${CMAKE_CURRENT_SOURCE_DIR}/build_client.cmake
     DEPENDS ${_client_sources} ${CMAKE_CURRENT_SOURCE_DIR}/build_client.cmake ${_npm}/.package-lock.json
             ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
     COMMENT "web client -> ${LODGLOBE_WEB_DIST}"

@@ -5,7 +5,7 @@
 // (requestAnimationFrame intervals on the main thread). Prints the figures, writes CSV and two
 // screenshots (the refined globe, compare mode).
 //   node tests/bench/bench_web.mjs --lodglobe build/server/lodglobe --web build/web/dist \
-//        --chromium /usr/bin/chromium --out build/bench [--level 8] [--lod FILE]
+//        --chromium /usr/bin/chromium --out build/bench [--level 8] [--lod FILE] [--loads 7]
 import fs from 'node:fs';
 import path from 'node:path';
 import { parseArgs, buildLod, startServer, launchBrowser, waitFor } from '../e2e/harness.mjs';
@@ -86,6 +86,26 @@ console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).to
 console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
 console.log(`    longest frames [end, ms]: ${JSON.stringify(longFrames)}; GPU buffer growths [at, vertices, slots]: ${JSON.stringify(done.growths ?? [])}; complete at ${Math.round(fig.complete_ms)}`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);
+// The first render again on fresh page loads (the stream stops at the base: ?target=v:m), because
+// one load's figure moves by a few hundred ms with this machine's load: the median of --loads.
+// The refined page is closed first: its 655k-vertex globe would share the CPU with every load.
+await page.close();
+const loads = [];
+for (let i = 0; i < Number(args.loads ?? 7); ++i) {
+  const p = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  await p.goto(`${server.url}/?dataset=${id}&target=v:${info.m}`);
+  const s = await waitFor('the base mesh', async () => { const x = await p.evaluate(() => window.lodglobe.state()); return x.timings.baseShownMs && x; }, 60000, 20);
+  loads.push(s.timings.baseShownMs);
+  await p.close();
+}
+const byTime = [...loads].sort((a, b) => a - b);
+fig.base_shown_loads = loads.length;
+fig.base_shown_median_ms = byTime[byTime.length >> 1] ?? 0;
+fig.base_shown_min_ms = byTime[0] ?? 0;
+fig.base_shown_max_ms = byTime[byTime.length - 1] ?? 0;
+if (loads.length) {
+  console.log(`  navigation → base mesh drawn, ${loads.length} more page loads: median ${fig.base_shown_median_ms.toFixed(0)} ms, min ${fig.base_shown_min_ms.toFixed(0)}, max ${fig.base_shown_max_ms.toFixed(0)} (${loads.map((x) => x.toFixed(0)).join(' ')})`);
+}
 const csv = path.join(out, 'bench_web.csv');
 fs.writeFileSync(csv, `${Object.keys(fig).join(',')}\n${Object.values(fig).map((v) => (typeof v === 'number' ? +v.toFixed(3) : v)).join(',')}\n`);
 console.log(`  CSV: ${csv}`);

@@ -189,9 +189,14 @@ await checks.step('flat view (planar data set)', async () => {
 });
 
 await checks.step('unknown data set', async () => {
+  const before = pageErrors.length;
   await page.goto(`${base}/?dataset=no-such-set`);
   const msg = await waitFor('the message', async () => (await state()).messages.find((x) => x.key === 'dataset'), 10000);
   checks.ok(/not on this server/.test(msg.text) && /tiny/.test(msg.text), 'unknown data set is reported with the available ones', msg.text);
+  // The page asks for the URL's data set at once (beside the list), and the server's 404 for it is
+  // the right answer: Chromium logs it as a console error, which is no fault of the page.
+  const mine = pageErrors.splice(before);
+  pageErrors.push(...mine.filter((e) => !/status of 404/.test(e)));
 });
 
 await checks.step('unreachable server', async () => {

@@ -7,9 +7,12 @@ import { ProgressPanel } from './ui/progress_panel.js';
 import { drawLegend } from './ui/legend.js';
 import { Messages } from './ui/messages.js';
 
-// three.js is 2 MB of script: it loads and compiles while the data set list and metadata arrive
-// and the worker fetches its WebAssembly, instead of before any of that starts.
+// The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
+// index.html preloads it.
 const viewModule = import('./view/globe_view.js');
+// The view (its WebGL context and shader) is set up as soon as it has loaded, data set or not.
+const viewCreated = viewModule.then(({ GlobeView }) => new GlobeView(document.getElementById('view'), () => saveUrl()));
+viewCreated.catch(() => {});  // reported where it is awaited
 
 const $ = (id) => document.getElementById(id);
 const messages = new Messages($('messages'));
@@ -193,8 +196,7 @@ async function start() {
   if (app.target?.error != null) { $('target-kind').value = 'e'; $('target-value').value = app.target.error; }
 
   // The worker starts now: its WebAssembly decoder and Draco load while the page asks for the data
-  // sets and sets up the view (it opens the stream when told which data set). Events wait in order until the view and the panel exist: the stream is opened before three.js
-  // has finished loading, so the base can be on its way meanwhile.
+  // sets and sets up the view. Its events wait, in order, until the view and the panel exist.
   const queued = [];
   const deliver = (handlers) => Object.fromEntries(Object.entries(handlers).map(([type, fn]) =>
     [type, (d) => (app.viewReady || type === 'fatal' || type === 'warning' ? fn(d) : queued.push(() => fn(d)))]));
@@ -220,7 +222,19 @@ async function start() {
     },
     warning: (d) => messages.show('compare', 'warning', d.message),
     fatal: (d) => { app.fatal = d.message; messages.show('fatal', 'error', d.message); },
-  }));
+  }), window.lodglobeBoot?.worker);
+  // The stream opens as soon as the data set is known: from the URL at once, else from the list.
+  // Neither the list nor the metadata is needed to start it (the hello carries the metadata; no
+  // target means all of it), so the base travels while they arrive and three.js compiles.
+  const openStream = (id) => {
+    if (app.streamOpened) return;
+    app.streamOpened = id;
+    app.marks.streamOpenedMs = performance.now();
+    app.client.open(apiBase(), wsBase(), id, app.target);
+  };
+  if (url.dataset) openStream(url.dataset);
+  // Likewise its metadata (what the view is set up from) is asked for beside the list.
+  const early = url.dataset ? getDataset(url.dataset).then((d) => ({ d }), (e) => ({ e })) : null;
   let list;
   try {
     list = await loadDatasets();
@@ -241,12 +255,16 @@ async function start() {
     select.value = '';
     select.selectedIndex = -1;
     app.missingDataset = wanted;
+    app.client.close();  // its stream, opened from the URL, can only fail
     return;
   }
   select.value = wanted;
   app.dataset = wanted;
+  openStream(wanted);
   try {
-    app.detail = await getDataset(wanted);
+    const got = early ? await early : { d: await getDataset(wanted) };
+    if (got.e) throw got.e;
+    app.detail = got.d;
     app.marks.detailMs = performance.now();
   } catch (e) {
     messages.show('dataset', 'error', e.kind === 'not-found' ? `Data set "${wanted}" was not found (${e.message}).` : e.message);
@@ -257,9 +275,7 @@ async function start() {
   app.sphere = stream.domain === 'sphere';
   const bounds = app.sphere ? null : planeBounds(stream);
   app.liftPerUnit = liftPerUnit(meta, app.sphere, bounds);
-  app.client.open(apiBase(), wsBase(), wanted, app.target ?? { vertices: app.detail.n });
-  const { GlobeView } = await viewModule;
-  app.view = new GlobeView($('view'), saveUrl);
+  app.view = await viewCreated;
   app.view.allocate({ n: app.detail.n, sphere: app.sphere, bounds, valueRange: [meta.values?.min, meta.values?.max] });
   app.marks.viewAllocatedMs = performance.now();
   if (url.cam) app.view.controls.state = url.cam.split(',').map(Number);

@@ -1,8 +1,9 @@
 // The main thread's handle on the stream worker (worker/stream_worker.js): commands out, events in,
 // and request/reply for the queries that answer (hover, state).
 export class StreamClient {
-  constructor(handlers) {
-    this.worker = new Worker(new URL('./worker/stream_worker.js', import.meta.url), { type: 'module' });
+  // worker: one started early by boot.js (which may already be streaming the URL's data set).
+  constructor(handlers, worker = null) {
+    this.worker = worker ?? new Worker(new URL('./worker/stream_worker.js', import.meta.url), { type: 'module' });
     this.handlers = handlers;
     this.pending = new Map();
     this.nextId = 1;
@@ -19,7 +20,9 @@ export class StreamClient {
 
   send(msg) { this.worker.postMessage(msg); }
 
+  // After close() nothing answers: requests get an empty reply at once instead of never.
   request(msg) {
+    if (this.closed) return Promise.resolve({});
     const id = this.nextId++;
     return new Promise((resolve) => {
       this.pending.set(id, resolve);
@@ -33,6 +36,12 @@ export class StreamClient {
   resume() { this.send({ type: 'resume' }); }
   loadFinalValues(n) { this.send({ type: 'compare', n }); }
   hover(origin, dir, lift) { return this.request({ type: 'hover', origin, dir, lift }); }
-  state(values) { return this.request({ type: 'state', values }).then((d) => d.state); }
-  close() { this.send({ type: 'close' }); this.worker.terminate(); }
+  state(values) { return this.request({ type: 'state', values }).then((d) => d.state ?? null); }
+  close() {
+    this.send({ type: 'close' });
+    this.worker.terminate();
+    this.closed = true;
+    for (const reply of this.pending.values()) reply({});
+    this.pending.clear();
+  }
 }

@@ -46,7 +46,7 @@ export class GlobeView {
       // a draw of a million triangles takes the CPU the decoder needs, and a refinement that is
       // drawn ten times a second looks the same as one drawn sixty times.
       const dataDue = this.dataDirty && t - this.lastDataRender >= Math.max(100, 4 * this.renderCost);
-      if (this.dirty || dataDue) {
+      if (!this.compiling && (this.dirty || dataDue)) {
         this.render();
         renderedAt = t;
         if (dataDue || this.dataDirty) this.lastDataRender = t;
@@ -55,6 +55,23 @@ export class GlobeView {
       requestAnimationFrame(loop);
     };
     requestAnimationFrame(loop);
+    this.compileSurface();
+  }
+
+  // The surface's shader program is compiled at once, before any data set is known: the domain
+  // and the wireframe are uniforms, so one program serves them all. On a software rasterizer the
+  // compile takes 100-250 ms, and the first draw used to wait for it after the data had arrived;
+  // now it runs while the metadata and the base mesh are on their way (three's compileAsync; no
+  // frame is drawn until it is done). Measured by bench_web's "first draws".
+  compileSurface() {
+    this.material = createSurfaceMaterial({ sphere: true });
+    this.wireMaterial = createSurfaceMaterial({ sphere: true, wireframe: true });
+    const probe = new THREE.Scene();
+    probe.add(new THREE.Mesh(new THREE.BufferGeometry(), this.material));
+    this.compiling = this.renderer.compileAsync(probe, this.camera).catch(() => {}).then(() => {
+      this.compiling = null;
+      this.dirty = true;
+    });
   }
 
   get gl() { return this.renderer.getContext(); }
@@ -78,8 +95,7 @@ export class GlobeView {
       sphere ? 0 : (bounds.minY + bounds.maxY) / 2, 0), r);
     const first = Math.min(n, FIRST_CAPACITY);
     const g = this.reserve(first, 2 * first + SLOT_SLACK);
-    this.material = createSurfaceMaterial({ sphere });
-    this.wireMaterial = createSurfaceMaterial({ sphere, wireframe: true });
+    for (const m of [this.material, this.wireMaterial]) m.uniforms.sphere.value = sphere;
     this.mesh = new THREE.Mesh(g, this.material);
     this.wire = new THREE.Mesh(g, this.wireMaterial);
     this.mesh.frustumCulled = this.wire.frustumCulled = false;

@@ -7,6 +7,7 @@ import { decodeBaseMesh, loadDraco } from './draco_base.js';
 import { StreamConnection } from './stream_connection.js';
 import { sliceRuns } from './update_runs.js';
 import { verticesForError } from '../error_curve.js';
+import { parseTarget } from '../url_state.js';
 
 const SLICE_MS = 30;       // decode time per slice, then yield to messages and post an update
 const STEP_RECORDS = 256;  // records per lg_step call inside a slice (the clock is read between)
@@ -199,7 +200,9 @@ const refinerLoading = WasmRefiner.load().then((r) => { mark('wasmLoaded'); retu
 refinerLoading.catch(() => {});  // reported by open()
 loadDraco().then(() => mark('dracoLoaded'), () => {});  // a failure shows when the base is decoded
 
+// Once: boot.js's worker opens from its URL, and main.js then sends 'open' for the same data set.
 async function open({ apiBase, wsBase, dataset, target }) {
+  if (s.dataset) return;
   mark('open');
   s.apiBase = apiBase;
   s.dataset = dataset;
@@ -256,6 +259,18 @@ function postUpdateFrom(u) {
   post({ type: 'update', slots: u.slots, firstNewVertex: u.firstNewVertex, positions,
     valueRanges: values.ranges, faceRanges: faces.ranges, status: status() },
   [positions.buffer, ...values.transfer, ...faces.transfer]);
+}
+
+// Started by boot.js with the page's ?dataset= (and &target=): open at once. The API is at
+// ../api/v1 from this file, as it is at api/v1 from the page.
+{
+  const q = new URL(self.location.href).searchParams;
+  if (q.has('dataset')) {
+    const api = new URL('../api/v1', self.location.href);
+    const ws = new URL(api);
+    ws.protocol = api.protocol === 'https:' ? 'wss:' : 'ws:';
+    open({ apiBase: api.href, wsBase: ws.href, dataset: q.get('dataset'), target: parseTarget(q.get('target')) });
+  }
 }
 
 self.onmessage = ({ data: msg }) => {
