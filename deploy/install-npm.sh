@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the npm packages pinned by the project's lock files:
-#   web/          three, draco3d, playwright-core (the browser client, its e2e test and bench_web)
+#   web/          three, draco3d, esbuild, playwright-core (the browser client and its bundler, its
+#                 e2e test and bench_web)
 #   tests/tools/  the Khronos glTF validator
 #   deploy/       kubernetes-models and yaml (offline checks of the Kubernetes and compose files)
 # Idempotent: `npm ci` runs in a folder only when its node_modules is missing or was installed from
