@@ -8,12 +8,13 @@ export class ApiError extends Error {
   }
 }
 
-export function apiBase() {
-  return new URL('api/v1', document.baseURI).href.replace(/\/$/, '');
+// from: the page's base URL (the page's directory); the worker passes its own equivalent.
+export function apiBase(from = document.baseURI) {
+  return new URL('api/v1', from).href.replace(/\/$/, '');
 }
 
-export function wsBase() {
-  const u = new URL(apiBase());
+export function wsBase(from = document.baseURI) {
+  const u = new URL(apiBase(from));
   u.protocol = u.protocol === 'https:' ? 'wss:' : 'ws:';
   return u.href.replace(/\/$/, '');
 }

@@ -223,18 +223,9 @@ async function start() {
     warning: (d) => messages.show('compare', 'warning', d.message),
     fatal: (d) => { app.fatal = d.message; messages.show('fatal', 'error', d.message); },
   }), window.lodglobeBoot?.worker);
-  // The stream opens as soon as the data set is known: from the URL at once, else from the list.
-  // Neither the list nor the metadata is needed to start it (the hello carries the metadata; no
-  // target means all of it), so the base travels while they arrive and three.js compiles.
-  const openStream = (id) => {
-    if (app.streamOpened) return;
-    app.streamOpened = id;
-    app.marks.streamOpenedMs = performance.now();
-    app.client.open(apiBase(), wsBase(), id, app.target);
-  };
-  if (url.dataset) openStream(url.dataset);
-  // Likewise its metadata (what the view is set up from) is asked for beside the list.
-  const early = url.dataset ? getDataset(url.dataset).then((d) => ({ d }), (e) => ({ e })) : null;
+  // The URL's data set's metadata (what the view is set up from) is asked for beside the list.
+  const early = url.dataset ? getDataset(url.dataset) : null;
+  early?.catch(() => {});  // awaited below, unless the list says the data set is missing
   let list;
   try {
     list = await loadDatasets();
@@ -260,11 +251,11 @@ async function start() {
   }
   select.value = wanted;
   app.dataset = wanted;
-  openStream(wanted);
+  // The stream opens before the metadata is in (the hello carries it; no target means all of it).
+  // When the URL named the data set, boot.js's worker has opened it already and ignores this.
+  app.client.open(apiBase(), wsBase(), wanted, app.target);
   try {
-    const got = early ? await early : { d: await getDataset(wanted) };
-    if (got.e) throw got.e;
-    app.detail = got.d;
+    app.detail = await (early ?? getDataset(wanted));
     app.marks.detailMs = performance.now();
   } catch (e) {
     messages.show('dataset', 'error', e.kind === 'not-found' ? `Data set "${wanted}" was not found (${e.message}).` : e.message);

@@ -8,6 +8,7 @@ import { StreamConnection } from './stream_connection.js';
 import { sliceRuns } from './update_runs.js';
 import { verticesForError } from '../error_curve.js';
 import { parseTarget } from '../url_state.js';
+import { apiBase, wsBase } from '../api.js';
 
 const SLICE_MS = 30;       // decode time per slice, then yield to messages and post an update
 const STEP_RECORDS = 256;  // records per lg_step call inside a slice (the clock is read between)
@@ -261,16 +262,12 @@ function postUpdateFrom(u) {
   [positions.buffer, ...values.transfer, ...faces.transfer]);
 }
 
-// Started by boot.js with the page's ?dataset= (and &target=): open at once. The API is at
-// ../api/v1 from this file, as it is at api/v1 from the page.
+// Started by boot.js with the page's ?dataset= (and &target=): open at once. The page's
+// directory is this file's parent.
 {
   const q = new URL(self.location.href).searchParams;
-  if (q.has('dataset')) {
-    const api = new URL('../api/v1', self.location.href);
-    const ws = new URL(api);
-    ws.protocol = api.protocol === 'https:' ? 'wss:' : 'ws:';
-    open({ apiBase: api.href, wsBase: ws.href, dataset: q.get('dataset'), target: parseTarget(q.get('target')) });
-  }
+  const page = new URL('../', self.location.href).href;
+  if (q.has('dataset')) open({ apiBase: apiBase(page), wsBase: wsBase(page), dataset: q.get('dataset'), target: parseTarget(q.get('target')) });
 }
 
 self.onmessage = ({ data: msg }) => {
