@@ -21,7 +21,7 @@ namespace lodglobe::cli {
 namespace {
 
 struct BuildArgs {
-  std::string grid, mesh, property = "value", keep_property, domain, window, out, name, cost = "paper",
+  std::string grid, mesh, property = "value", keep_property, domain, window, out, name, cost = "paper", cost_refresh = "eager",
                          locks = "strict";
   int icosphere = -1;
   long long planar = -1;
@@ -123,6 +123,7 @@ int run_build(const BuildArgs& a) {
   BuildOptions opt;
   opt.k = a.k;
   opt.cost = parse_cost(a.cost);
+  opt.refresh = parse_cost_refresh(a.cost_refresh);
   opt.order_bins = a.order_bins;
   opt.lock_mode = parse_lock_mode(a.locks);
   opt.keep_isovalues = a.isovalues;
@@ -136,8 +137,9 @@ int run_build(const BuildArgs& a) {
       const double eta = rate > 0 && planned > done ? double(planned - done) / rate : 0;
       std::fprintf(stderr, "\r  removed %zu / %zu  %.0f removals/s  ETA %.0f s   ", done, planned, rate, eta);
     };
-  std::fprintf(stderr, "lodglobe build: %zu vertices, %zu triangles (%s), K = %d, cost %s\n", mesh.vertex_count(),
-               mesh.triangle_count(), to_string(mesh.domain), a.k, a.cost.c_str());
+  std::fprintf(stderr, "lodglobe build: %zu vertices, %zu triangles (%s), K = %d, cost %s%s\n", mesh.vertex_count(),
+               mesh.triangle_count(), to_string(mesh.domain), a.k, a.cost.c_str(),
+               opt.refresh == CostRefresh::lazy && opt.cost != CostKind::paper ? " (lazy refresh)" : "");
   BuildStats stats;
   const Hierarchy h = build_hierarchy(mesh, opt, &stats);
   if (tty) std::fprintf(stderr, "\n");
@@ -150,6 +152,7 @@ int run_build(const BuildArgs& a) {
   meta["radius"] = h.radius;
   meta["k"] = h.k;
   meta["cost"] = to_string(h.cost);
+  meta["cost_refresh"] = to_string(h.refresh);
   meta["order_bins"] = a.order_bins;
   meta["locks"] = {{"mode", to_string(h.lock_mode)}, {"isovalues", h.keep_isovalues},
                    {"mask", !mesh.keep.empty()}, {"locked", stats.locked}};
@@ -200,6 +203,9 @@ Run add_build(CLI::App& app) {
   c->add_option("--name", a->name, "data set name (default: the output file's stem)");
   c->add_option("--k", a->k, "localization: the K-ring of each local problem (1..8, default 2)");
   c->add_option("--cost", a->cost, "removal order: paper (formula 1), detail (|b|) or l2 (exact L2 error)");
+  c->add_option("--cost-refresh", a->cost_refresh,
+                "detail and l2: eager (every changed cost at once: the exact greedy order) or lazy (stale costs "
+                "recomputed when they reach the top: about 3x faster, the same errors measured)");
   c->add_option("--order-bins", a->order_bins,
                 "costs within 2^(1/B) of each other are removed in a spatial order, so consecutive records lie close "
                 "together and cost fewer bits (default 1; 0: exact cost order, the paper's)");

@@ -92,6 +92,7 @@ int print_info(const InfoArgs& a, const LodFile& f) {
   std::printf("  vertices    n = %llu (full), m = %llu (base), %llu records in %zu chunks (+ final corrections)\n",
               (unsigned long long)f.n(), (unsigned long long)f.m(), (unsigned long long)f.record_count(), f.chunk_count() - 1);
   std::printf("  method      K = %s, cost %s", md.contains("k") ? md["k"].dump().c_str() : "-", str("cost").c_str());
+  if (md.value("cost_refresh", std::string()) == "lazy") std::printf(" (lazy refresh)");
   if (md.contains("locks") && md["locks"].is_object()) {
     std::printf(", locks %s", md["locks"].value("mode", std::string("-")).c_str());
     if (md["locks"].contains("isovalues"))

@@ -169,6 +169,7 @@ class Builder {
       if (mesh_.valence(VH(int(v))) == 0) locked_[v] = 2;  // isolated vertex: nothing to remove
     }
     blocked_.assign(n, 0);
+    stale_.assign(n, 0);
     visit_.assign(n, 0);
     if (opt.order_bins < 0 || opt.order_bins > 64)
       throw InputError("--order-bins must be between 0 (exact cost order) and 64 (got " + std::to_string(opt.order_bins) + ")");
@@ -183,6 +184,7 @@ class Builder {
     h.radius = in_.radius;
     h.k = opt_.k;
     h.cost = opt_.cost;
+    h.refresh = opt_.refresh;
     h.lock_mode = opt_.lock_mode;
     h.keep_isovalues = opt_.keep_isovalues;
     h.positions = in_.positions;
@@ -199,10 +201,18 @@ class Builder {
     const size_t floor_count = std::max<size_t>(opt_.base_vertices, in_.domain == Domain::sphere ? 4 : 3);
     const size_t planned = n > floor_count ? n - floor_count : 0;
     auto last_report = t0;
-    size_t rejected = 0;
+    size_t rejected = 0, stale_pops = 0;
     while (alive > floor_count && !heap_.empty()) {
       struct { uint32_t vertex; } e{heap_.pop()};
-      if (!attempt(e.vertex)) {
+      if (stale_[e.vertex]) {
+        // CostRefresh::lazy: its cost is out of date. Recompute it; if it is still the cheapest,
+        // go on with it (the analysis just run is the one to commit), else it waits its turn.
+        ++stale_pops;
+        refresh(e.vertex);
+        if (heap_.empty() || heap_.top() != e.vertex) continue;
+        heap_.pop();
+      }
+      if (!prepare(e.vertex)) {
         // Every refusal is geometric (hole, reach, degeneracy, stability), so the vertex waits until
         // the connectivity next to it changes, not merely its neighbours' values.
         ++rejected;
@@ -250,6 +260,7 @@ class Builder {
       stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       stats->removals = h.removed.size();
       stats->rejected_attempts = rejected;
+      stats->stale_pops = stale_pops;
       stats->rejected_fill = why_.rejected_fill;
       stats->rejected_reach = why_.rejected_reach;
       stats->rejected_degenerate = why_.rejected_degenerate;
@@ -285,8 +296,11 @@ class Builder {
     return true;
   }
 
-  // Tries the removal of v without changing anything: ring, hole filling, local problem.
-  bool attempt(uint32_t v) {
+  // Tries the removal of v without changing anything: ring, hole filling, local problem. A cost
+  // refresh leaves out the stability guard (`check_gain`; 10 % of an l2 build): a vertex that fails
+  // it is refused when it is popped, before anything changes, so the removals are the same.
+  bool attempt(uint32_t v, bool check_gain = true) {
+    prepared_ = kNone;
     if (!ring_of(v, ring_)) return false;
     if (int(ring_.size()) > kMaxRingSize) return false;
     ring_pos_.resize(ring_.size());
@@ -298,17 +312,34 @@ class Builder {
     const OMeshView view{mesh_, pos_};
     if (!gather_.gather(view, in_.domain, v, ring_, tris_, opt_.k, stencil_, ids_)) return ++why_.rejected_reach, false;
     if (op_.assemble(stencil_) != AssembleStatus::ok) return ++why_.rejected_degenerate, false;
-    if (opt_.max_synthesis_gain > 0 && !(op_.synthesis_gain() <= opt_.max_synthesis_gain))
-      return ++why_.rejected_gain, false;
+    if (check_gain && !gain_ok()) return false;
     af_.resize(size_t(stencil_.k) + 1);
     for (int i = 0; i <= stencil_.k; ++i) af_[i] = values_[ids_[i]];
     ac_.resize(size_t(stencil_.k));
     op_.analyse(af_.data(), ac_.data(), detail_);
+    prepared_ = v;
+    prepared_gain_checked_ = check_gain;
+    return true;
+  }
+
+  bool gain_ok() {
+    if (opt_.max_synthesis_gain > 0 && !(op_.synthesis_gain() <= opt_.max_synthesis_gain))
+      return ++why_.rejected_gain, false;
+    return true;
+  }
+
+  // Before a removal: the analysis of v, complete with the stability guard, in the scratch.
+  bool prepare(uint32_t v) {
+    if (prepared_ != v) return attempt(v);
+    if (prepared_gain_checked_) return true;
+    if (!gain_ok()) return prepared_ = kNone, false;
+    prepared_gain_checked_ = true;
     return true;
   }
 
   // Applies the removal prepared by attempt(v).
   void commit(uint32_t v, Hierarchy& h) {
+    prepared_ = kNone;  // the mesh and values change: no analysis stays current
     h.removed.push_back(v);
     h.detail.push_back(detail_);
     h.ring.insert(h.ring.end(), ring_.begin(), ring_.end());
@@ -351,7 +382,15 @@ class Builder {
         }
       begin = end;
     }
-    for (uint32_t u : frontier) refresh(u);
+    // Lazy: changed_ (the frontier's head) is re-costed now: its coefficients were just re-fitted,
+    // so its costs moved most, and mostly down, which a stale key would hide. The rest, whose
+    // stencils changed only towards their edge, are re-costed when they reach the top.
+    const bool lazy = opt_.refresh == CostRefresh::lazy && opt_.cost != CostKind::paper;
+    for (size_t i = 0; i < frontier.size(); ++i) {
+      const uint32_t u = frontier[i];
+      if (lazy && i >= changed_.size() && heap_.contains(u)) stale_[u] = 1;
+      else refresh(u);
+    }
   }
 
   void add_faces_in_ear_order() {
@@ -387,6 +426,7 @@ class Builder {
 
   void refresh(uint32_t v) {
     heap_.erase(v);
+    stale_[v] = 0;
     if (locked_[v] == 2) return;
     if (locked_[v] && opt_.lock_mode == LockMode::strict) return;
     const VH vh{int(v)};
@@ -403,7 +443,7 @@ class Builder {
       if (ring_pos_.size() < 3 || ring_pos_.size() > size_t(kMaxRingSize)) return;
       cost = paper_cost(in_.domain, pos_[v], values_[v], ring_pos_, ring_val_);
     } else {
-      if (!attempt(v)) {  // not removable now: waits for a change around it
+      if (!attempt(v, /*check_gain=*/false)) {  // not removable now: waits for a change around it
         blocked_[v] = 1;
         return;
       }
@@ -425,6 +465,10 @@ class Builder {
   std::vector<Vec3> pos_;
   std::vector<double> values_;
   std::vector<uint8_t> locked_, blocked_;
+  std::vector<uint8_t> stale_;  // CostRefresh::lazy: the heap key predates a change in the stencil
+  static constexpr uint32_t kNone = UINT32_MAX;
+  uint32_t prepared_ = kNone;   // the vertex whose successful attempt() the scratch below holds
+  bool prepared_gain_checked_ = false;  // ... and whether that attempt ran the stability guard
   std::vector<uint64_t> spatial_order_;  // BuildOptions::order_bins > 0 only
   std::vector<uint32_t> visit_;
   uint32_t generation_ = 0;

@@ -17,6 +17,12 @@ CostKind parse_cost(const std::string& s) {
   if (s == "l2") return CostKind::l2;
   throw InputError("unknown cost '" + s + "'; expected paper, detail or l2");
 }
+const char* to_string(CostRefresh r) { return r == CostRefresh::eager ? "eager" : "lazy"; }
+CostRefresh parse_cost_refresh(const std::string& s) {
+  if (s == "eager") return CostRefresh::eager;
+  if (s == "lazy") return CostRefresh::lazy;
+  throw InputError("unknown cost refresh '" + s + "'; expected eager or lazy");
+}
 const char* to_string(LockMode m) { return m == LockMode::strict ? "strict" : "tiered"; }
 LockMode parse_lock_mode(const std::string& s) {
   if (s == "strict") return LockMode::strict;

@@ -14,8 +14,9 @@
 // Prints tables; writes CSV files and gnuplot PNGs into the output directory.
 //   bench_rd [OUT_DIR] [--level L] [--planar-n N] [--param-level L] [--param-planar-n N]
 //            [--points P] [--grid FILE:VAR] [--skip-curves] [--skip-params] [--skip-sphere]
-//            [--skip-planar]
-// (--skip-curves leaves out Figure 7 and the uniform baseline, --skip-params the K / cost table.)
+//            [--skip-planar] [--skip-l2cost]
+// (--skip-curves leaves out Figure 7 and the uniform baseline, --skip-params the K / cost table,
+// --skip-l2cost the curves of the exact-L2 cost with lazy refresh beside the paper's.)
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -48,14 +49,14 @@ struct Args {
   int param_level = 6;
   size_t param_planar_n = 0;  // 0: planar_n
   int points = 30;
-  bool params = true, curves = true, sphere = true, planar = true;
+  bool params = true, curves = true, sphere = true, planar = true, l2cost = true;
 };
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr,
                "bench_rd: %s\nusage: bench_rd [OUT_DIR] [--level L] [--planar-n N] [--param-level L] "
                "[--param-planar-n N] [--points P] [--grid FILE:VAR] [--skip-curves] [--skip-params] "
-               "[--skip-sphere] [--skip-planar]\n",
+               "[--skip-sphere] [--skip-planar] [--skip-l2cost]\n",
                why);
   std::exit(2);
 }
@@ -79,6 +80,7 @@ Args parse_args(int argc, char** argv) {
     else if (s == "--skip-curves") a.curves = false;
     else if (s == "--skip-sphere") a.sphere = false;
     else if (s == "--skip-planar") a.planar = false;
+    else if (s == "--skip-l2cost") a.l2cost = false;
     else if (s == "-h" || s == "--help") usage("help");
     else if (!s.empty() && s[0] == '-') usage(("unknown flag " + s).c_str());
     else if (!have_out) a.out = s, have_out = true;
@@ -173,10 +175,12 @@ const char* to_string(Locks l) { return l == Locks::strict ? "strict" : (l == Lo
 constexpr Locks kAllLocks[] = {Locks::strict, Locks::tiered, Locks::none};
 const char* label(Locks l) { return l == Locks::strict ? "strict locks" : (l == Locks::tiered ? "tiered locks" : "no locks"); }
 
-Built build(const ScalarMesh& mesh, int k, CostKind cost, Locks locks, const std::string& label) {
+Built build(const ScalarMesh& mesh, int k, CostKind cost, Locks locks, const std::string& label,
+            CostRefresh refresh = CostRefresh::eager) {
   BuildOptions o;
   o.k = k;
   o.cost = cost;
+  o.refresh = refresh;
   if (locks != Locks::none) o.keep_isovalues = {0.0};  // the coastline
   o.lock_mode = locks == Locks::strict ? LockMode::strict : LockMode::tiered;
   auto last = std::chrono::steady_clock::now();
@@ -202,20 +206,29 @@ void write_curve_csv(const std::string& path, const std::vector<CurvePoint>& c, 
 
 using Curves = std::vector<CurvePoint>[3];  // by Locks
 
-void print_curves(const std::string& title, const Curves& curves, size_t n) {
+// The paper's cost under each lock mode, then (`l2cost`, if not empty) the exact-L2 cost with lazy
+// refresh and no locks.
+void print_curves(const std::string& title, const Curves& curves, const std::vector<CurvePoint>& l2cost, size_t n) {
   std::printf("\n%s — relative L2 error ||F - F_N|| / ||F|| (n = %zu)\n", title.c_str(), n);
   std::printf("  %-7s %10s | %-11s %-11s %7s\n", "locks", "vertices", "L2 method", "sub-sample", "sub/L2");
+  auto row = [](const char* name, const CurvePoint& p) {
+    std::printf("  %-7s %10zu | %-11s %-11s %7s\n", name, p.vertices, fmt(p.l2).c_str(), fmt(p.sub).c_str(),
+                p.l2 > 0 ? fmt(p.sub / p.l2, "%.2f").c_str() : "-");
+  };
   for (Locks l : kAllLocks)
-    for (const CurvePoint& p : curves[int(l)])
-      std::printf("  %-7s %10zu | %-11s %-11s %7s\n", to_string(l), p.vertices, fmt(p.l2).c_str(), fmt(p.sub).c_str(),
-                  p.l2 > 0 ? fmt(p.sub / p.l2, "%.2f").c_str() : "-");
+    for (const CurvePoint& p : curves[int(l)]) row(to_string(l), p);
+  if (!l2cost.empty()) {
+    std::printf("  (cost l2, lazy refresh, no locks:)\n");
+    for (const CurvePoint& p : l2cost) row("l2-none", p);
+  }
 }
 
 bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 // One log-log plot of a domain's curves (the last point, the exact reconstruction at n, is left out:
 // its error is 0 up to rounding).
-void plot(const std::string& dir, const std::string& name, const std::string& title, size_t n, bool with_uniform) {
+void plot(const std::string& dir, const std::string& name, const std::string& title, size_t n, bool with_uniform,
+          bool with_l2cost) {
   const std::string gp = dir + "/" + name + ".gp";
   std::ofstream f(gp);
   f << "set terminal pngcairo size 1000,700 noenhanced\n"
@@ -235,6 +248,9 @@ void plot(const std::string& dir, const std::string& name, const std::string& ti
       << label(l) << "', \\\n     '' every ::1 using 1:(lim($1,$4)) with linespoints dt 2" << lc
       << " title 'sub-sampling, " << label(l) << "'";
   }
+  if (with_l2cost)
+    f << ", \\\n     '" << dir << "/" << name << "_l2cost_none.csv' every ::1 using 1:(lim($1,$3)) with linespoints lw 2 "
+      << "lc rgb '#d62728' title 'L2 method, cost l2 (lazy), no locks'";
   if (with_uniform)
     f << ", \\\n     '" << dir << "/rd_uniform.csv' every ::1 using 2:3 with points pt 7 ps 1.5 lc rgb 'black' title 'uniform icosphere levels, sub-sampled'";
   f << "\n";
@@ -243,11 +259,19 @@ void plot(const std::string& dir, const std::string& name, const std::string& ti
   if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "gnuplot failed on %s\n", gp.c_str());
 }
 
+// The costs of the K / cost table: the three, and the two full-analysis ones with lazy refresh.
+constexpr std::pair<CostKind, CostRefresh> kCostVariants[] = {
+    {CostKind::paper, CostRefresh::eager}, {CostKind::detail, CostRefresh::eager}, {CostKind::detail, CostRefresh::lazy},
+    {CostKind::l2, CostRefresh::eager},    {CostKind::l2, CostRefresh::lazy}};
+std::string cost_label(CostKind c, CostRefresh r) {
+  return std::string(to_string(c)) + (r == CostRefresh::lazy ? "/lazy" : "");
+}
+
 struct FractionRow {
   std::string domain;
   size_t n;
   int k;
-  CostKind cost;
+  std::string cost;
   double build_s;
   size_t base;
   double fraction;
@@ -283,10 +307,18 @@ int main(int argc, char** argv) {
                   to_string(lm), b.h.n(), b.stats.locked, b.h.m(), b.stats.seconds, seconds_since(t0), eval_s);
       write_curve_csv(args.out + "/rd_planar_" + to_string(lm) + ".csv", curves[int(lm)], mesh.vertex_count());
     }
-    print_curves("Planar (Figure 7, left)", curves, mesh.vertex_count());
+    std::vector<CurvePoint> l2cost;
+    if (args.l2cost) {
+      const Built b = build(mesh, 2, CostKind::l2, Locks::none, "planar l2 lazy", CostRefresh::lazy);
+      l2cost = error_curve(b.h, meter, curve_counts(b.h.m(), b.h.n(), args.points, {}), nullptr);
+      std::printf("planar l2 lazy none: base %zu, build %.2f s, %zu stale pops\n", b.h.m(), b.stats.seconds,
+                  b.stats.stale_pops);
+      write_curve_csv(args.out + "/rd_planar_l2cost_none.csv", l2cost, mesh.vertex_count());
+    }
+    print_curves("Planar (Figure 7, left)", curves, l2cost, mesh.vertex_count());
     if (plots)
       plot(args.out, "rd_planar", "ETOPO5, " + std::to_string(args.planar_n) + " random points in the plane, K = 2",
-           mesh.vertex_count(), false);
+           mesh.vertex_count(), false, args.l2cost);
   }
 
   // ---- Figure 7, sphere, and the uniform baseline ------------------------------------------------
@@ -327,31 +359,47 @@ int main(int argc, char** argv) {
                   counts.size());
       write_curve_csv(args.out + "/rd_sphere_" + to_string(lm) + ".csv", curves[int(lm)], mesh.vertex_count());
     }
-    print_curves("Sphere, icosphere level " + std::to_string(args.level) + " (Figure 7, right)", curves,
+    // The exact-L2 cost (lazy refresh: the same errors as eager at a third of the analyses, see
+    // codec/README.md) without locks, the fair match for a uniform mesh, which keeps no coastline.
+    std::vector<CurvePoint> l2cost;
+    if (args.l2cost) {
+      const Built b = build(mesh, 2, CostKind::l2, Locks::none, "sphere l2 lazy", CostRefresh::lazy);
+      const auto t0 = std::chrono::steady_clock::now();
+      l2cost = error_curve(b.h, meter, curve_counts(b.h.m(), b.h.n(), args.points, uniform_counts), nullptr);
+      std::printf("sphere l2 lazy none: n = %zu, base %zu, build %.2f s (%.0f removals/s, %zu stale pops), curve %.2f s\n",
+                  b.h.n(), b.h.m(), b.stats.seconds, double(b.stats.removals) / b.stats.seconds, b.stats.stale_pops,
+                  seconds_since(t0));
+      write_curve_csv(args.out + "/rd_sphere_l2cost_none.csv", l2cost, mesh.vertex_count());
+    }
+    print_curves("Sphere, icosphere level " + std::to_string(args.level) + " (Figure 7, right)", curves, l2cost,
                  mesh.vertex_count());
 
     std::ofstream f(args.out + "/rd_uniform.csv");
     f << "level,vertices,uniform_error,l2_strict,l2_tiered,l2_none,sub_none,ratio_l2_strict,ratio_l2_tiered,"
-         "ratio_l2_none\n";
+         "ratio_l2_none,l2cost_none,ratio_l2cost_none\n";
     std::printf("\nUniform vertex set (nested icosphere levels, sub-sampled) against the hierarchy at the same counts\n");
-    std::printf("  %5s %8s | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s\n", "level", "vertices", "uniform",
-                "L2 strict", "L2 tiered", "L2 none", "sub none", "s/unif", "t/unif", "n/unif");
+    std::printf("  %5s %8s | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s\n", "level", "vertices",
+                "uniform", "L2 strict", "L2 tiered", "L2 none", "sub none", "s/unif", "t/unif", "n/unif", "l2c none",
+                "l/unif");
     for (const Uniform& u : uniform) {
       const double ls = interpolate(curves[0], u.vertices, false), lt = interpolate(curves[1], u.vertices, false),
                    ln = interpolate(curves[2], u.vertices, false), sn = interpolate(curves[2], u.vertices, true);
-      std::printf("  %5d %8zu | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s\n", u.level, u.vertices,
+      const double lc = l2cost.empty() ? NAN : interpolate(l2cost, u.vertices, false);
+      std::printf("  %5d %8zu | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s\n", u.level, u.vertices,
                   fmt(u.error).c_str(), fmt(ls).c_str(), fmt(lt).c_str(), fmt(ln).c_str(), fmt(sn).c_str(),
-                  fmt(ls / u.error, "%.3f").c_str(), fmt(lt / u.error, "%.3f").c_str(), fmt(ln / u.error, "%.3f").c_str());
-      char b[320];
-      std::snprintf(b, sizeof b, "%d,%zu,%.8e,%.8e,%.8e,%.8e,%.8e,%.6f,%.6f,%.6f\n", u.level, u.vertices, u.error, ls,
-                    lt, ln, sn, ls / u.error, lt / u.error, ln / u.error);
+                  fmt(ls / u.error, "%.3f").c_str(), fmt(lt / u.error, "%.3f").c_str(), fmt(ln / u.error, "%.3f").c_str(),
+                  fmt(lc).c_str(), fmt(lc / u.error, "%.3f").c_str());
+      char b[400];
+      std::snprintf(b, sizeof b, "%d,%zu,%.8e,%.8e,%.8e,%.8e,%.8e,%.6f,%.6f,%.6f,%.8e,%.6f\n", u.level, u.vertices,
+                    u.error, ls, lt, ln, sn, ls / u.error, lt / u.error, ln / u.error, lc, lc / u.error);
       f << b;
     }
-    std::printf("  (L2 .../unif: the hierarchy's L2 error over the uniform mesh's; < 1: the hierarchy wins)\n");
+    std::printf("  (L2 .../unif: the hierarchy's L2 error over the uniform mesh's; < 1: the hierarchy wins. L2 strict,\n"
+                "   tiered, none: the paper's cost (1); l2c none: the exact-L2 cost, lazy refresh, no locks)\n");
     f.close();
     if (plots)
       plot(args.out, "rd_sphere", "ETOPO5 on the level-" + std::to_string(args.level) + " icosphere, K = 2",
-           mesh.vertex_count(), true);
+           mesh.vertex_count(), true, args.l2cost);
   }
 
   // ---- K and the cost ----------------------------------------------------------------------------
@@ -375,8 +423,9 @@ int main(int argc, char** argv) {
       const L2ErrorMeter meter(mesh);
       const size_t n = mesh.vertex_count();
       for (int k : {1, 2, 3})
-        for (CostKind cost : {CostKind::paper, CostKind::detail, CostKind::l2}) {
-          const Built b = build(mesh, k, cost, Locks::tiered, domain + " K=" + std::to_string(k) + " " + to_string(cost));
+        for (auto [cost, refresh] : kCostVariants) {
+          const std::string name = cost_label(cost, refresh);
+          const Built b = build(mesh, k, cost, Locks::tiered, domain + " K=" + std::to_string(k) + " " + name, refresh);
           std::vector<size_t> counts;
           for (double fr : fractions) counts.push_back(size_t(std::llround(fr * double(n))));
           std::vector<size_t> reachable;
@@ -385,22 +434,22 @@ int main(int argc, char** argv) {
           std::sort(reachable.begin(), reachable.end());
           const auto curve = error_curve(b.h, meter, reachable, nullptr);
           for (size_t i = 0; i < counts.size(); ++i) {
-            FractionRow r{domain, n, k, cost, b.stats.seconds, b.h.m(), fractions[i], counts[i], NAN, NAN};
+            FractionRow r{domain, n, k, name, b.stats.seconds, b.h.m(), fractions[i], counts[i], NAN, NAN};
             for (const CurvePoint& p : curve)
               if (p.vertices == counts[i]) r.l2 = p.l2, r.sub = p.sub;
             rows.push_back(r);
           }
-          std::fprintf(stderr, "  %s K=%d %s: %.2f s\n", domain.c_str(), k, to_string(cost), b.stats.seconds);
+          std::fprintf(stderr, "  %s K=%d %s: %.2f s\n", domain.c_str(), k, name.c_str(), b.stats.seconds);
         }
     }
     std::ofstream f(args.out + "/rd_params.csv");
     f << "domain,n,k,cost,build_seconds,base_vertices,fraction,vertices,l2_error,subsample_error\n";
     std::printf("\nK and cost (tiered coastline locks): relative L2 error at 10 %%, 1 %%, 0.3 %% of the vertices\n");
-    std::printf("  %-10s %2s %-6s %8s %6s | %-21s | %-21s | %-21s\n", "domain", "K", "cost", "build s", "base",
+    std::printf("  %-10s %2s %-11s %8s %6s | %-21s | %-21s | %-21s\n", "domain", "K", "cost", "build s", "base",
                 "10 %: L2 / sub", "1 %: L2 / sub", "0.3 %: L2 / sub");
     for (size_t i = 0; i < rows.size(); i += 3) {
       const FractionRow& r = rows[i];
-      std::printf("  %-10s %2d %-6s %8.2f %6zu", r.domain.c_str(), r.k, to_string(r.cost), r.build_s, r.base);
+      std::printf("  %-10s %2d %-11s %8.2f %6zu", r.domain.c_str(), r.k, r.cost.c_str(), r.build_s, r.base);
       for (size_t j = i; j < i + 3; ++j)
         std::printf(" | %-10s %-10s", fmt(rows[j].l2, "%.3e").c_str(), fmt(rows[j].sub, "%.3e").c_str());
       std::printf("\n");
@@ -408,7 +457,7 @@ int main(int argc, char** argv) {
     for (const FractionRow& r : rows) {
       char b[256];
       std::snprintf(b, sizeof b, "%s,%zu,%d,%s,%.3f,%zu,%.4f,%zu,%.8e,%.8e\n", r.domain.c_str(), r.n, r.k,
-                    to_string(r.cost), r.build_s, r.base, r.fraction, r.vertices, r.l2, r.sub);
+                    r.cost.c_str(), r.build_s, r.base, r.fraction, r.vertices, r.l2, r.sub);
       f << b;
     }
   }

@@ -31,6 +31,12 @@ check "same input gives the same bytes" cmp -s "$WORK/a.lod" "$WORK/first.lod"
   --keep-isovalue 0 --out "$WORK/p.lod" >/dev/null 2>&1
 check "build planar exits 0" [ $? -eq 0 ]
 
+"$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 3 --cost l2 --cost-refresh lazy \
+  --out "$WORK/lazy.lod" >/dev/null 2>&1
+check "build --cost l2 --cost-refresh lazy exits 0" [ $? -eq 0 ]
+"$LODGLOBE" info --json "$WORK/lazy.lod" >"$WORK/lazy.json"
+check "its metadata names the cost and the refresh" grep -q '"cost_refresh": "lazy"' "$WORK/lazy.json"
+
 "$LODGLOBE" info "$WORK/a.lod" >"$WORK/info.out"
 check "info names the data" grep -q "ROSE" "$WORK/info.out"
 check "info gives n and m" grep -q "n = 2562 (full), m = 300 (base)" "$WORK/info.out"
@@ -71,6 +77,7 @@ expect_exit2 "draco speed out of range" "out of range.*0 \(smallest\)" extract "
 expect_exit2 "draco speed for a PLY" "applies to drc and glb" extract "$WORK/a.lod" --vertices 1000 --draco-speed 3 --out "$WORK/x.ply"
 expect_exit2 "position bits past float precision" "at most 22" build --grid "$DATA/etopo60.cdf" --icosphere 3 --position-bits 24 --out "$WORK/x.lod"
 expect_exit2 "bad cost" "cost" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost fancy --out "$WORK/x.lod"
+expect_exit2 "bad cost refresh" "cost refresh.*eager or lazy" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost l2 --cost-refresh sometimes --out "$WORK/x.lod"
 expect_exit2 "bad K" "k" build --grid "$DATA/etopo60.cdf" --icosphere 2 --k 0 --out "$WORK/x.lod"
 expect_exit2 "N out of range says the range" "valid is 300 .*2562" extract "$WORK/a.lod" --vertices 10 --out "$WORK/x.ply"
 expect_exit2 "unknown output format" "format" extract "$WORK/a.lod" --vertices 400 --out "$WORK/x.obj"

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "lodglobe/error_metric.hpp"
 #include "lodglobe/hierarchy.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/mesh_check.hpp"
@@ -197,4 +198,43 @@ TEST_CASE("spatial order among near-equal costs: exact, deterministic, and conse
   CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
   bad.order_bins = 65;
   CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
+}
+
+TEST_CASE("lazy cost refresh: exact, deterministic, and as good as eager at a fraction of the analyses") {
+  const int level = testing::small_test_sizes() ? 3 : 4;
+  const ScalarMesh mesh = test_sphere(level);
+  const L2ErrorMeter meter(mesh);
+  BuildOptions eager;
+  eager.cost = CostKind::l2;
+  eager.base_vertices = 150;
+  BuildOptions lazy = eager;
+  lazy.refresh = CostRefresh::lazy;
+  BuildStats se, sl;
+  const Hierarchy he = build_hierarchy(mesh, eager, &se), hl = build_hierarchy(mesh, lazy, &sl);
+  CHECK(hl.m() == 150);
+  CHECK(hl.refresh == CostRefresh::lazy);
+  CHECK(se.stale_pops == 0);
+  CHECK(sl.stale_pops > 0);         // some costs were deferred and recomputed at the top
+  CHECK(hl.removed != he.removed);  // so the order differs
+  const auto back = refine_all_checked(hl, 7);
+  double err = 0;
+  for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+  CHECK(err <= 1e-9 * range_of(mesh.values));
+  // What it must keep: the error at every intermediate resolution, within 10 % of the exact greedy
+  // order's, and well below the paper's cost (which orders by a local residual, blind to area).
+  BuildOptions paper = eager;
+  paper.cost = CostKind::paper;
+  const Hierarchy hp = build_hierarchy(mesh, paper);
+  for (size_t N : {size_t(300), size_t(600), mesh.vertex_count() / 2}) {
+    const double ee = meter.relative_error(reconstruct(he, N)), el = meter.relative_error(reconstruct(hl, N)),
+                 ep = meter.relative_error(reconstruct(hp, N));
+    INFO("N = " << N << ": eager " << ee << ", lazy " << el << ", paper " << ep);
+    CHECK(el <= 1.1 * ee);
+    CHECK(el < ep);
+  }
+  const Hierarchy again = build_hierarchy(mesh, lazy);
+  CHECK(again.removed == hl.removed);
+  CHECK(std::memcmp(again.detail.data(), hl.detail.data(), hl.detail.size() * sizeof(double)) == 0);
+  CHECK(parse_cost_refresh("lazy") == CostRefresh::lazy);
+  CHECK_THROWS_AS(parse_cost_refresh("sometimes"), InputError);
 }

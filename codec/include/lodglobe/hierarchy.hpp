@@ -28,9 +28,20 @@ enum class LockMode : uint8_t {
 const char* to_string(LockMode m);
 LockMode parse_lock_mode(const std::string& s);
 
+// When the costs of the full-analysis kinds (detail, l2) are recomputed after a removal
+// (codec/README.md, "Refreshing costs"). The paper's cost is cheap and always eager.
+enum class CostRefresh : uint8_t {
+  eager = 0,  // every cost whose inputs changed, at once: the exact greedy order
+  lazy = 1,   // at once the vertices whose own coefficient changed; the rest of the stencils
+              // that saw a change are marked stale and recomputed when they reach the top
+};
+const char* to_string(CostRefresh r);
+CostRefresh parse_cost_refresh(const std::string& s);
+
 struct BuildOptions {
   int k = 2;                          // localization: K-ring of the local problem
   CostKind cost = CostKind::paper;
+  CostRefresh refresh = CostRefresh::eager;
   std::vector<double> keep_isovalues;  // lock vertices whose closed 1-ring crosses one of these
   LockMode lock_mode = LockMode::strict;
   size_t base_vertices = 0;           // stop at this many vertices (0: as few as allowed)
@@ -59,6 +70,7 @@ struct Hierarchy {
   double radius = 1.0;
   int k = 2;
   CostKind cost = CostKind::paper;
+  CostRefresh refresh = CostRefresh::eager;
   LockMode lock_mode = LockMode::strict;
   std::vector<double> keep_isovalues;
 
@@ -97,6 +109,7 @@ struct BuildStats {
   double seconds = 0;
   size_t removals = 0;
   size_t rejected_attempts = 0;  // pops whose removal was refused now (the vertex waited)
+  size_t stale_pops = 0;         // CostRefresh::lazy: pops of a stale cost, recomputed and pushed back
   // Why: no valid hole filling (or degree > kMaxRingSize), the stencil reaches too far around the
   // sphere, a degenerate local problem, the stability guard (max_synthesis_gain).
   size_t rejected_fill = 0, rejected_reach = 0, rejected_degenerate = 0, rejected_gain = 0;
