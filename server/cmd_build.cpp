@@ -26,6 +26,7 @@ struct BuildArgs {
   int icosphere = -1;
   long long planar = -1;
   int k = 2;
+  int threads = 0;         // BuildOptions::threads
   std::vector<double> isovalues;
   long long base_vertices = 0;
   unsigned long long seed = 1;
@@ -125,6 +126,7 @@ int run_build(const BuildArgs& a) {
   opt.cost = parse_cost(a.cost);
   opt.refresh = parse_cost_refresh(a.cost_refresh);
   opt.order_bins = a.order_bins;
+  opt.threads = a.threads;
   opt.lock_mode = parse_lock_mode(a.locks);
   opt.keep_isovalues = a.isovalues;
   opt.base_vertices = size_t(a.base_vertices);
@@ -206,6 +208,9 @@ Run add_build(CLI::App& app) {
   c->add_option("--cost-refresh", a->cost_refresh,
                 "detail and l2: eager (every changed cost at once: the exact greedy order) or lazy (stale costs "
                 "recomputed when they reach the top: about 3x faster, the same errors measured)");
+  c->add_option("--threads", a->threads,
+                "threads for the cost refreshes of --cost detail and l2 (default 0: every core); the result does not "
+                "depend on it");
   c->add_option("--order-bins", a->order_bins,
                 "costs within 2^(1/B) of each other are removed in a spatial order, so consecutive records lie close "
                 "together and cost fewer bits (default 1; 0: exact cost order, the paper's)");

@@ -4,9 +4,15 @@
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <system_error>
+#include <thread>
 
 #include "lodglobe/hierarchy.hpp"
 #include "lodglobe/indexed_heap.hpp"
@@ -137,6 +143,95 @@ std::vector<uint64_t> spatial_order(const ScalarMesh& in) {
   return key;
 }
 
+// One removal's local problem, prepared without changing anything (Builder::try_removal). The
+// builder keeps one for itself and one per refresh helper thread.
+struct Scratch {
+  std::vector<uint32_t> ring, ids;
+  std::vector<Vec3> ring_pos;
+  std::vector<RingTriangle> tris;
+  StencilGatherer gather;
+  LocalStencil stencil;
+  LocalOperator op;
+  std::vector<double> ring_val, af, ac;
+  double detail = 0;
+  BuildStats why;  // the rejected_* counts of its attempts
+};
+
+// Helper threads for the eager cost refreshes of the full-analysis costs: after a removal, the
+// costs to recompute at once (about 19 at K = 2 with lazy refresh, 60 with eager) are independent
+// local analyses on a mesh nobody changes meanwhile, so they are shared out by index (helper t takes
+// t + 1, t + 1 + T, ...; the caller takes 0, T, ...) and their results applied in order afterwards:
+// the hierarchy is the same whatever the number of threads.
+class RefreshPool {
+ public:
+  // Starts up to `helpers` threads (fewer when the system refuses one: the work is then shared
+  // among those that started, or done by the caller alone).
+  explicit RefreshPool(int helpers) {
+    for (int t = 0; t < helpers; ++t) {
+      try {
+        threads_.emplace_back([this, t] { loop(t); });
+      } catch (const std::system_error&) {
+        break;
+      }
+    }
+  }
+  ~RefreshPool() {
+    stop_ = true;
+    generation_.fetch_add(1);
+    generation_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  int helpers() const { return int(threads_.size()); }
+
+  // f(worker, i) for i in [0, count): worker 0 is the caller, 1.. the helpers. Returns when all
+  // are done; rethrows the first exception a helper raised.
+  template <class F>
+  void run(size_t count, F&& f) {
+    const int workers = helpers() + 1;
+    task_ = [&f, count, workers](int w) {
+      for (size_t i = size_t(w); i < count; i += size_t(workers)) f(w, i);
+    };
+    done_.store(0);
+    generation_.fetch_add(1);
+    generation_.notify_all();
+    std::exception_ptr mine;
+    try {
+      task_(0);
+    } catch (...) {
+      mine = std::current_exception();
+    }
+    for (int d = done_.load(); d < helpers(); d = done_.load()) done_.wait(d);
+    if (mine) std::rethrow_exception(mine);
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+
+ private:
+  void loop(int t) {
+    uint32_t seen = 0;
+    for (;;) {
+      generation_.wait(seen);
+      seen = generation_.load();
+      if (stop_) return;
+      try {
+        task_(t + 1);
+      } catch (...) {
+        std::lock_guard lock(error_mutex_);
+        if (!error_) error_ = std::current_exception();
+      }
+      done_.fetch_add(1);
+      done_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> threads_;
+  std::function<void(int)> task_;
+  std::atomic<uint32_t> generation_{0};
+  std::atomic<int> done_{0};
+  std::atomic<bool> stop_{false};
+  std::mutex error_mutex_;
+  std::exception_ptr error_;
+};
+
 class Builder {
  public:
   Builder(const ScalarMesh& in, const BuildOptions& opt)
@@ -174,6 +269,15 @@ class Builder {
     if (opt.order_bins < 0 || opt.order_bins > 64)
       throw InputError("--order-bins must be between 0 (exact cost order) and 64 (got " + std::to_string(opt.order_bins) + ")");
     if (opt.order_bins > 0) spatial_order_ = spatial_order(in);
+    if (opt.threads < 0 || opt.threads > 256)
+      throw InputError("--threads must be between 0 (every core) and 256 (got " + std::to_string(opt.threads) + ")");
+    // Helpers only pay for the full-analysis costs: the paper's cost is a few dozen flops.
+    const int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    if (opt.cost != CostKind::paper && threads > 1) {
+      pool_ = std::make_unique<RefreshPool>(threads - 1);
+      helper_scratch_.resize(size_t(pool_->helpers()));
+      if (pool_->helpers() == 0) pool_.reset();
+    }
   }
 
   Hierarchy run(BuildStats* stats) {
@@ -220,11 +324,11 @@ class Builder {
         continue;
       }
       if (opt_.verify_roundtrip) {
-        back_.resize(af_.size());
-        op_.synthesise(ac_.data(), detail_, back_.data());
-        for (size_t i = 0; i < af_.size(); ++i)
-          if (std::abs(back_[i] - af_[i]) > max_roundtrip_) {
-            max_roundtrip_ = std::abs(back_[i] - af_[i]);
+        back_.resize(main_.af.size());
+        main_.op.synthesise(main_.ac.data(), main_.detail, back_.data());
+        for (size_t i = 0; i < main_.af.size(); ++i)
+          if (std::abs(back_[i] - main_.af[i]) > max_roundtrip_) {
+            max_roundtrip_ = std::abs(back_[i] - main_.af[i]);
             max_roundtrip_at_ = h.removed.size();
           }
       }
@@ -261,10 +365,16 @@ class Builder {
       stats->removals = h.removed.size();
       stats->rejected_attempts = rejected;
       stats->stale_pops = stale_pops;
-      stats->rejected_fill = why_.rejected_fill;
-      stats->rejected_reach = why_.rejected_reach;
-      stats->rejected_degenerate = why_.rejected_degenerate;
-      stats->rejected_gain = why_.rejected_gain;
+      stats->rejected_fill = stats->rejected_reach = stats->rejected_degenerate = stats->rejected_gain = 0;
+      auto add = [stats](const BuildStats& why) {
+        stats->rejected_fill += why.rejected_fill;
+        stats->rejected_reach += why.rejected_reach;
+        stats->rejected_degenerate += why.rejected_degenerate;
+        stats->rejected_gain += why.rejected_gain;
+      };
+      add(main_.why);
+      for (const Scratch& helper : helper_scratch_) add(helper.why);
+      stats->refresh_threads = pool_ ? pool_->helpers() + 1 : 1;
       stats->locked = locked_count;
       stats->max_roundtrip_error = max_roundtrip_;
       stats->max_roundtrip_removal = max_roundtrip_at_;
@@ -276,7 +386,7 @@ class Builder {
   // The CCW 1-ring of an interior vertex, starting at its smallest neighbour id. Walks the
   // outgoing halfedges: for h = M->a in face (M, a, b), the next one counter-clockwise is M->b,
   // the opposite of prev(h) = b->M.
-  bool ring_of(uint32_t v, std::vector<uint32_t>& ring) {
+  bool ring_of(uint32_t v, std::vector<uint32_t>& ring) const {
     ring.clear();
     const VH vh{int(v)};
     const auto h0 = mesh_.halfedge_handle(vh);
@@ -296,35 +406,44 @@ class Builder {
     return true;
   }
 
-  // Tries the removal of v without changing anything: ring, hole filling, local problem. A cost
-  // refresh leaves out the stability guard (`check_gain`; 10 % of an l2 build): a vertex that fails
-  // it is refused when it is popped, before anything changes, so the removals are the same.
+  // Tries the removal of v without changing anything: ring, hole filling, local problem, into `s`.
+  // Reads the mesh, positions and values only, so helper threads run it at once on their own
+  // scratch. A cost refresh leaves out the stability guard (`check_gain`; 10 % of an l2 build): a
+  // vertex that fails it is refused when it is popped, before anything changes, so the removals
+  // are the same.
+  bool try_removal(uint32_t v, bool check_gain, Scratch& s) const {
+    if (!ring_of(v, s.ring)) return false;
+    if (int(s.ring.size()) > kMaxRingSize) return false;
+    s.ring_pos.resize(s.ring.size());
+    for (size_t i = 0; i < s.ring.size(); ++i) s.ring_pos[i] = pos_[s.ring[i]];
+    auto edge_exists = [this, &s](int i, int j) {
+      return mesh_.find_halfedge(VH(int(s.ring[i])), VH(int(s.ring[j]))).is_valid();
+    };
+    if (!retriangulate(in_.domain, s.ring_pos, edge_exists, s.tris)) return ++s.why.rejected_fill, false;
+    const OMeshView view{mesh_, pos_};
+    if (!s.gather.gather(view, in_.domain, v, s.ring, s.tris, opt_.k, s.stencil, s.ids))
+      return ++s.why.rejected_reach, false;
+    if (s.op.assemble(s.stencil) != AssembleStatus::ok) return ++s.why.rejected_degenerate, false;
+    if (check_gain && !gain_ok(s)) return false;
+    s.af.resize(size_t(s.stencil.k) + 1);
+    for (int i = 0; i <= s.stencil.k; ++i) s.af[i] = values_[s.ids[i]];
+    s.ac.resize(size_t(s.stencil.k));
+    s.op.analyse(s.af.data(), s.ac.data(), s.detail);
+    return true;
+  }
+
+  // try_removal into the builder's own scratch, remembering what it holds.
   bool attempt(uint32_t v, bool check_gain = true) {
     prepared_ = kNone;
-    if (!ring_of(v, ring_)) return false;
-    if (int(ring_.size()) > kMaxRingSize) return false;
-    ring_pos_.resize(ring_.size());
-    for (size_t i = 0; i < ring_.size(); ++i) ring_pos_[i] = pos_[ring_[i]];
-    auto edge_exists = [this](int i, int j) {
-      return mesh_.find_halfedge(VH(int(ring_[i])), VH(int(ring_[j]))).is_valid();
-    };
-    if (!retriangulate(in_.domain, ring_pos_, edge_exists, tris_)) return ++why_.rejected_fill, false;
-    const OMeshView view{mesh_, pos_};
-    if (!gather_.gather(view, in_.domain, v, ring_, tris_, opt_.k, stencil_, ids_)) return ++why_.rejected_reach, false;
-    if (op_.assemble(stencil_) != AssembleStatus::ok) return ++why_.rejected_degenerate, false;
-    if (check_gain && !gain_ok()) return false;
-    af_.resize(size_t(stencil_.k) + 1);
-    for (int i = 0; i <= stencil_.k; ++i) af_[i] = values_[ids_[i]];
-    ac_.resize(size_t(stencil_.k));
-    op_.analyse(af_.data(), ac_.data(), detail_);
+    if (!try_removal(v, check_gain, main_)) return false;
     prepared_ = v;
     prepared_gain_checked_ = check_gain;
     return true;
   }
 
-  bool gain_ok() {
-    if (opt_.max_synthesis_gain > 0 && !(op_.synthesis_gain() <= opt_.max_synthesis_gain))
-      return ++why_.rejected_gain, false;
+  bool gain_ok(Scratch& s) const {
+    if (opt_.max_synthesis_gain > 0 && !(s.op.synthesis_gain() <= opt_.max_synthesis_gain))
+      return ++s.why.rejected_gain, false;
     return true;
   }
 
@@ -332,7 +451,7 @@ class Builder {
   bool prepare(uint32_t v) {
     if (prepared_ != v) return attempt(v);
     if (prepared_gain_checked_) return true;
-    if (!gain_ok()) return prepared_ = kNone, false;
+    if (!gain_ok(main_)) return prepared_ = kNone, false;
     prepared_gain_checked_ = true;
     return true;
   }
@@ -341,20 +460,20 @@ class Builder {
   void commit(uint32_t v, Hierarchy& h) {
     prepared_ = kNone;  // the mesh and values change: no analysis stays current
     h.removed.push_back(v);
-    h.detail.push_back(detail_);
-    h.ring.insert(h.ring.end(), ring_.begin(), ring_.end());
+    h.detail.push_back(main_.detail);
+    h.ring.insert(h.ring.end(), main_.ring.begin(), main_.ring.end());
     h.ring_offset.push_back(uint32_t(h.ring.size()));
-    h.coarse.insert(h.coarse.end(), tris_.begin(), tris_.end());
+    h.coarse.insert(h.coarse.end(), main_.tris.begin(), main_.tris.end());
     h.coarse_offset.push_back(uint32_t(h.coarse.size()));
-    for (int i = 1; i <= stencil_.k; ++i) values_[ids_[i]] = ac_[i - 1];
-    const int k = stencil_.k;
-    changed_.assign(ids_.begin() + 1, ids_.begin() + 1 + k);
+    for (int i = 1; i <= main_.stencil.k; ++i) values_[main_.ids[i]] = main_.ac[i - 1];
+    const int k = main_.stencil.k;
+    changed_.assign(main_.ids.begin() + 1, main_.ids.begin() + 1 + k);
 
     mesh_.delete_vertex(VH(int(v)), false);
     add_faces_in_ear_order();
     // The connectivity changed around the ring: its vertices and their neighbours may be
     // removable now.
-    for (uint32_t r : ring_) {
+    for (uint32_t r : main_.ring) {
       blocked_[r] = 0;
       for (auto w : mesh_.vv_range(VH(int(r)))) blocked_[w.idx()] = 0;
     }
@@ -386,10 +505,22 @@ class Builder {
     // so its costs moved most, and mostly down, which a stale key would hide. The rest, whose
     // stencils changed only towards their edge, are re-costed when they reach the top.
     const bool lazy = opt_.refresh == CostRefresh::lazy && opt_.cost != CostKind::paper;
+    eager_.clear();
     for (size_t i = 0; i < frontier.size(); ++i) {
       const uint32_t u = frontier[i];
       if (lazy && i >= changed_.size() && heap_.contains(u)) stale_[u] = 1;
-      else refresh(u);
+      else eager_.push_back(u);
+    }
+    if (pool_ && eager_.size() >= 4) {
+      // The analyses on the helpers too, then the heap updated in frontier order as refresh()
+      // would have, one vertex after another.
+      results_.resize(eager_.size());
+      pool_->run(eager_.size(), [this](int w, size_t i) {
+        results_[i] = evaluate(eager_[i], w == 0 ? main_ : helper_scratch_[size_t(w - 1)]);
+      });
+      for (size_t i = 0; i < eager_.size(); ++i) apply(eager_[i], results_[i]);
+    } else {
+      for (uint32_t u : eager_) refresh(u);
     }
   }
 
@@ -397,23 +528,23 @@ class Builder {
     // OpenMesh fills a hole safely when every added triangle shares two edges with the hole's
     // current boundary (an ear): order the triangulation accordingly.
     needed_.clear();
-    const size_t l = ring_.size();
-    for (size_t i = 0; i < l; ++i) needed_.emplace_back(ring_[i], ring_[(i + 1) % l]);
-    std::vector<bool> done(tris_.size(), false);
-    for (size_t added = 0; added < tris_.size(); ++added) {
-      size_t pick = tris_.size();
-      for (size_t t = 0; t < tris_.size() && pick == tris_.size(); ++t) {
+    const size_t l = main_.ring.size();
+    for (size_t i = 0; i < l; ++i) needed_.emplace_back(main_.ring[i], main_.ring[(i + 1) % l]);
+    std::vector<bool> done(main_.tris.size(), false);
+    for (size_t added = 0; added < main_.tris.size(); ++added) {
+      size_t pick = main_.tris.size();
+      for (size_t t = 0; t < main_.tris.size() && pick == main_.tris.size(); ++t) {
         if (done[t]) continue;
         int on_boundary = 0;
         for (int e = 0; e < 3; ++e) {
-          const auto edge = std::make_pair(ring_[tris_[t][e]], ring_[tris_[t][(e + 1) % 3]]);
+          const auto edge = std::make_pair(main_.ring[main_.tris[t][e]], main_.ring[main_.tris[t][(e + 1) % 3]]);
           if (std::find(needed_.begin(), needed_.end(), edge) != needed_.end()) ++on_boundary;
         }
-        if (on_boundary >= 2 || (on_boundary >= 1 && added + 1 == tris_.size())) pick = t;
+        if (on_boundary >= 2 || (on_boundary >= 1 && added + 1 == main_.tris.size())) pick = t;
       }
-      if (pick == tris_.size()) pick = std::find(done.begin(), done.end(), false) - done.begin();
+      if (pick == main_.tris.size()) pick = std::find(done.begin(), done.end(), false) - done.begin();
       done[pick] = true;
-      const uint32_t a = ring_[tris_[pick][0]], b = ring_[tris_[pick][1]], c = ring_[tris_[pick][2]];
+      const uint32_t a = main_.ring[main_.tris[pick][0]], b = main_.ring[main_.tris[pick][1]], c = main_.ring[main_.tris[pick][2]];
       for (auto edge : {std::make_pair(a, b), std::make_pair(b, c), std::make_pair(c, a)}) {
         auto it = std::find(needed_.begin(), needed_.end(), edge);
         if (it != needed_.end()) needed_.erase(it);
@@ -424,39 +555,57 @@ class Builder {
     }
   }
 
-  void refresh(uint32_t v) {
-    heap_.erase(v);
-    stale_[v] = 0;
-    if (locked_[v] == 2) return;
-    if (locked_[v] && opt_.lock_mode == LockMode::strict) return;
+  // What a cost refresh finds for one vertex: nothing to queue (locked for good, deleted, waiting),
+  // not removable now (blocked until the connectivity next to it changes), or a cost.
+  struct Evaluation {
+    enum Kind : uint8_t { none, blocked, queued } kind = none;
+    double cost = 0;
+  };
+
+  // The cost of v from the current mesh and values, into scratch `s` (full-analysis costs); reads
+  // only, so helper threads run it at once.
+  Evaluation evaluate(uint32_t v, Scratch& s) {
+    if (locked_[v] == 2) return {};
+    if (locked_[v] && opt_.lock_mode == LockMode::strict) return {};
     const VH vh{int(v)};
-    if (mesh_.status(vh).deleted() || blocked_[v]) return;
-    double cost;
+    if (mesh_.status(vh).deleted() || blocked_[v]) return {};
     if (opt_.cost == CostKind::paper) {
       // Only the neighbours' positions and values matter, in any order.
-      ring_pos_.clear();
-      ring_val_.clear();
+      s.ring_pos.clear();
+      s.ring_val.clear();
       for (auto u : mesh_.vv_range(vh)) {
-        ring_pos_.push_back(pos_[u.idx()]);
-        ring_val_.push_back(values_[u.idx()]);
+        s.ring_pos.push_back(pos_[u.idx()]);
+        s.ring_val.push_back(values_[u.idx()]);
       }
-      if (ring_pos_.size() < 3 || ring_pos_.size() > size_t(kMaxRingSize)) return;
-      cost = paper_cost(in_.domain, pos_[v], values_[v], ring_pos_, ring_val_);
-    } else {
-      if (!attempt(v, /*check_gain=*/false)) {  // not removable now: waits for a change around it
-        blocked_[v] = 1;
-        return;
-      }
-      cost = opt_.cost == CostKind::detail ? std::abs(detail_)
-                                           : std::sqrt(op_.removal_error2(af_.data()));
+      if (s.ring_pos.size() < 3 || s.ring_pos.size() > size_t(kMaxRingSize)) return {};
+      return {Evaluation::queued, paper_cost(in_.domain, pos_[v], values_[v], s.ring_pos, s.ring_val)};
     }
+    // Not removable now: waits for a change around it.
+    if (!try_removal(v, /*check_gain=*/false, s)) return {Evaluation::blocked, 0};
+    return {Evaluation::queued, opt_.cost == CostKind::detail ? std::abs(s.detail) : std::sqrt(s.op.removal_error2(s.af.data()))};
+  }
+
+  void apply(uint32_t v, const Evaluation& e) {
+    heap_.erase(v);
+    stale_[v] = 0;
+    if (e.kind == Evaluation::blocked) blocked_[v] = 1;
+    if (e.kind != Evaluation::queued) return;
     if (opt_.order_bins > 0) {
       // Near-equal costs in one bin, taken in spatial order (BuildOptions::order_bins).
-      const double bin = std::floor(std::log2(std::max(cost, 1e-300)) * double(opt_.order_bins));
+      const double bin = std::floor(std::log2(std::max(e.cost, 1e-300)) * double(opt_.order_bins));
       heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, bin, spatial_order_[v]});
     } else {
-      heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, cost});
+      heap_.set(v, IndexedHeap::Key{locked_[v] ? 1u : 0u, e.cost});
     }
+  }
+
+  // Recomputes v's cost on this thread. The scratch then holds v's analysis, which a pop of v right
+  // after can commit (prepare()).
+  void refresh(uint32_t v) {
+    const Evaluation e = evaluate(v, main_);
+    prepared_ = e.kind == Evaluation::queued && opt_.cost != CostKind::paper ? v : kNone;
+    prepared_gain_checked_ = false;
+    apply(v, e);
   }
 
   const ScalarMesh& in_;
@@ -474,15 +623,13 @@ class Builder {
   uint32_t generation_ = 0;
   IndexedHeap heap_;
 
-  // Scratch, reused across removals.
-  StencilGatherer gather_;
-  LocalStencil stencil_;
-  LocalOperator op_;
-  std::vector<uint32_t> ring_, ids_, changed_, frontier_;
-  std::vector<Vec3> ring_pos_;
-  std::vector<double> ring_val_, af_, ac_;
-  double detail_ = 0;
-  BuildStats why_;
+  // Scratch, reused across removals: the builder's own analysis (the one a removal commits), and
+  // the refresh helpers' (BuildOptions::threads).
+  Scratch main_;
+  std::vector<Scratch> helper_scratch_;
+  std::unique_ptr<RefreshPool> pool_;
+  std::vector<uint32_t> changed_, frontier_, eager_;
+  std::vector<Evaluation> results_;
   std::vector<double> back_;
   double max_roundtrip_ = 0;
   size_t max_roundtrip_at_ = 0;

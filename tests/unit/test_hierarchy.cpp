@@ -200,7 +200,7 @@ TEST_CASE("spatial order among near-equal costs: exact, deterministic, and conse
   CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
 }
 
-TEST_CASE("lazy cost refresh: exact, deterministic, and as good as eager at a fraction of the analyses") {
+TEST_CASE("lazy cost refresh: exact, deterministic, as good as eager at a fraction of the analyses; threads change nothing") {
   const int level = testing::small_test_sizes() ? 3 : 4;
   const ScalarMesh mesh = test_sphere(level);
   const L2ErrorMeter meter(mesh);
@@ -235,6 +235,25 @@ TEST_CASE("lazy cost refresh: exact, deterministic, and as good as eager at a fr
   const Hierarchy again = build_hierarchy(mesh, lazy);
   CHECK(again.removed == hl.removed);
   CHECK(std::memcmp(again.detail.data(), hl.detail.data(), hl.detail.size() * sizeof(double)) == 0);
+  // The refresh threads share out the analyses, never change the result: one, two and three
+  // threads give the same hierarchy, eager and lazy.
+  for (const BuildOptions* base : {&eager, &lazy})
+    for (int threads : {1, 2, 3}) {
+      BuildOptions o = *base;
+      o.threads = threads;
+      BuildStats st;
+      const Hierarchy t = build_hierarchy(mesh, o, &st);
+      const Hierarchy& ref = base == &eager ? he : hl;
+      INFO(to_string(o.refresh) << ", " << threads << " threads");
+      CHECK(st.refresh_threads == threads);
+      CHECK(t.removed == ref.removed);
+      CHECK(t.coarse == ref.coarse);
+      CHECK(std::memcmp(t.detail.data(), ref.detail.data(), ref.detail.size() * sizeof(double)) == 0);
+      CHECK(std::memcmp(t.base_values.data(), ref.base_values.data(), ref.base_values.size() * sizeof(double)) == 0);
+    }
+  BuildOptions bad = lazy;
+  bad.threads = -1;
+  CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
   CHECK(parse_cost_refresh("lazy") == CostRefresh::lazy);
   CHECK_THROWS_AS(parse_cost_refresh("sometimes"), InputError);
 }

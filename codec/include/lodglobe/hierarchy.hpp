@@ -61,6 +61,9 @@ struct BuildOptions {
   // Numerical stability: a removal whose synthesis would amplify coarse-coefficient errors by more
   // than this (LocalOperator::synthesis_gain) waits. 0 disables the guard.
   double max_synthesis_gain = 8;
+  // Threads for the cost refreshes of the detail and l2 costs (0: every core; the paper's cost always
+  // runs on one). The hierarchy does not depend on it.
+  int threads = 0;
   // Called about every 0.25 s with (removed so far, removals planned at most).
   std::function<void(size_t, size_t)> progress;
 };
@@ -114,6 +117,7 @@ struct BuildStats {
   // sphere, a degenerate local problem, the stability guard (max_synthesis_gain).
   size_t rejected_fill = 0, rejected_reach = 0, rejected_degenerate = 0, rejected_gain = 0;
   size_t locked = 0;
+  int refresh_threads = 1;       // threads that computed costs (BuildOptions::threads)
   double max_roundtrip_error = 0;  // with verify_roundtrip: max |synthesise(analyse(a)) - a|
   size_t max_roundtrip_removal = 0;
 };
