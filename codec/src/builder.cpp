@@ -409,8 +409,8 @@ class Builder {
   // Tries the removal of v without changing anything: ring, hole filling, local problem, into `s`.
   // Reads the mesh, positions and values only, so helper threads run it at once on their own
   // scratch. A cost refresh leaves out the stability guard (`check_gain`; 10 % of an l2 build): a
-  // vertex that fails it is refused when it is popped, before anything changes, so the removals
-  // are the same.
+  // vertex that fails it is refused when it is popped, on the mesh as it is then (codec/README.md,
+  // "Refreshing costs").
   bool try_removal(uint32_t v, bool check_gain, Scratch& s) const {
     if (!ring_of(v, s.ring)) return false;
     if (int(s.ring.size()) > kMaxRingSize) return false;
