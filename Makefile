@@ -58,7 +58,7 @@ test-asan: configure-asan
 	  LODGLOBE_TEST_SMALL=1 ctest --output-on-failure --no-tests=error -j $(JOBS) --timeout 1500
 
 # The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take
-# at once. The exact-L2 cost with lazy refresh: 3.6 minutes on 2 cores (1.5 with the paper's cost),
+# at once. The exact-L2 cost with lazy refresh: 3.6 minutes on 2 cores (1.4 with the paper's cost),
 # for half the error at every count above the coastline's 29k vertices and a 13 % smaller stream
 # (codec/README.md, "Which cost to use"). Rebuilt only when missing or unreadable (e.g. an older
 # format): delete it to rebuild.
