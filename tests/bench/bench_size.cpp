@@ -4,7 +4,8 @@
 // uses by default (20 bits on the icosphere, whose records name lattice points; 16 on the plane),
 // removals among near-equal costs in spatial order (--order-bins 1, lodglobe build's default); and
 // the same in exact cost order, and the sphere on the 16-bit grid in exact order (both the
-// defaults before this release), for comparison:
+// defaults before this release), and with the exact-L2 cost (lazy refresh, the demo's), for
+// comparison:
 //   - bits per record split into connectivity / position / detail, the final corrections, the base;
 //   - side by side in the same run: Draco single-rate encoding of the full-resolution mesh with the
 //     value attribute (value error <= 0.5 m) and 16-bit positions, the precision the issue names, at
@@ -110,10 +111,12 @@ class References {
 };
 
 void run(const std::string& base_name, ScalarMesh mesh, References& ref, const std::string& out_dir, std::vector<Row>& rows,
-         size_t base, const std::vector<Variant>& variants, int position_bits, int order_bins) {
-  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions, %s\n", base_name.c_str(), mesh.vertex_count(),
-              mesh.triangle_count(), position_bits,
-              order_bins ? ("order bins " + std::to_string(order_bins)).c_str() : "exact cost order");
+         size_t base, const std::vector<Variant>& variants, int position_bits, int order_bins,
+         CostKind cost = CostKind::paper) {
+  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions, %s, cost %s\n", base_name.c_str(),
+              mesh.vertex_count(), mesh.triangle_count(), position_bits,
+              order_bins ? ("order bins " + std::to_string(order_bins)).c_str() : "exact cost order",
+              cost == CostKind::paper ? "paper" : (std::string(to_string(cost)) + " (lazy refresh)").c_str());
   std::fflush(stdout);
   const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, position_bits);
   snap_positions(mesh.positions, grid);
@@ -122,6 +125,8 @@ void run(const std::string& base_name, ScalarMesh mesh, References& ref, const s
   o.lock_mode = LockMode::tiered;
   o.base_vertices = base;
   o.order_bins = order_bins;
+  o.cost = cost;
+  o.refresh = CostRefresh::lazy;  // for the full-analysis costs; the paper's is always eager
   auto t0 = std::chrono::steady_clock::now();
   const Hierarchy h = build_hierarchy(mesh, o);
   std::printf("  built in %.1f s: n = %zu, m = %zu\n", seconds_since(t0), h.n(), h.m());
@@ -224,6 +229,8 @@ int main(int argc, char** argv) {
     run(name, s, ref, out, rows, 4000, {{"", level}}, 20, 1);
     run(name + "-exact", s, ref, out, rows, 4000, {{"", level}}, 20, 0);
     run(name + "-16bit-exact", s, ref, out, rows, 4000, {{"", level}}, 16, 0);
+    // The demo's hierarchy: the exact-L2 cost (codec/README.md, "Which cost to use").
+    run(name + "-l2", s, ref, out, rows, 4000, {{"", level}}, 20, 1, CostKind::l2);
   }
   {
     ScalarMesh p = make_planar_random(size_t(planar), 1);
@@ -233,6 +240,7 @@ int main(int argc, char** argv) {
     const std::string name = "planar-" + std::to_string(planar);
     run(name, p, ref, out, rows, 500, {{"", -1}}, 16, 1);
     run(name + "-exact", p, ref, out, rows, 500, {{"", -1}}, 16, 0);
+    run(name + "-l2", p, ref, out, rows, 500, {{"", -1}}, 16, 1, CostKind::l2);
   }
   std::printf("\nbench_size — stream vs single-rate, final values within 0.5 m; Draco with 16-bit positions (d-s0, d-s3) and with the\n"
               "stream's own position bits (d-s3 same: equal precision)\n");
