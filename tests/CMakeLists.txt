@@ -18,7 +18,9 @@ add_executable(lodglobe_unit_tests
 )
 # lodglobe_http, not lodglobe_serve: the unit tests need no sockets, hence no Beast (server/CMakeLists.txt).
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_http lodglobe_codec Catch2::Catch2 lodglobe_warnings)
-catch_discover_tests(lodglobe_unit_tests PROPERTIES TIMEOUT 600)
+# -w NoTests: a ctest entry whose filter matches no test case fails instead of passing empty (a
+# test name with ';' is split by CMake's lists into a name that matches nothing).
+catch_discover_tests(lodglobe_unit_tests EXTRA_ARGS -w NoTests PROPERTIES TIMEOUT 600)
 if(LODGLOBE_UNIT_TESTS_ONLY)
   return()
 endif()

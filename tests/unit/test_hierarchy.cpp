@@ -200,7 +200,7 @@ TEST_CASE("spatial order among near-equal costs: exact, deterministic, and conse
   CHECK_THROWS_AS(build_hierarchy(mesh, bad), InputError);
 }
 
-TEST_CASE("lazy cost refresh: exact, deterministic, as good as eager at a fraction of the analyses; threads change nothing") {
+TEST_CASE("lazy cost refresh: exact, deterministic, as good as eager at a fraction of the analyses, and threads change nothing") {
   const int level = testing::small_test_sizes() ? 3 : 4;
   const ScalarMesh mesh = test_sphere(level);
   const L2ErrorMeter meter(mesh);

@@ -178,7 +178,7 @@ TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, i
   CHECK_THROWS(kc.mesh_at("small", lod, n + 1));
 }
 
-TEST_CASE("keyframes: the byte budget bounds what is kept; 0 keeps nothing", "[serve]") {
+TEST_CASE("keyframes: the byte budget bounds what is kept, and 0 keeps nothing", "[serve]") {
   const lodglobe::testing::TempDir dir("keyframes-budget");
   const lodglobe::LodDataset lod = small_lod(dir);
   const uint64_t m = lod.m(), cr = 128;
