@@ -161,7 +161,8 @@ struct Scratch {
 // costs to recompute at once (about 19 at K = 2 with lazy refresh, 60 with eager) are independent
 // local analyses on a mesh nobody changes meanwhile, so they are shared out by index (helper t takes
 // t + 1, t + 1 + T, ...; the caller takes 0, T, ...) and their results applied in order afterwards:
-// the hierarchy is the same whatever the number of threads.
+// the hierarchy is the same whatever the number of threads. The threads persist for the whole
+// build: a thread per removal (start_task) would cost more than the ~20 analyses it shares.
 class RefreshPool {
  public:
   // Starts up to `helpers` threads (fewer when the system refuses one: the work is then shared
@@ -187,16 +188,14 @@ class RefreshPool {
   // are done; rethrows the first exception a helper raised.
   template <class F>
   void run(size_t count, F&& f) {
-    const int workers = helpers() + 1;
-    task_ = [&f, count, workers](int w) {
-      for (size_t i = size_t(w); i < count; i += size_t(workers)) f(w, i);
-    };
+    count_ = count;
+    task_ = [&f](int w, size_t i) { f(w, i); };  // one reference: no allocation per removal
     done_.store(0);
     generation_.fetch_add(1);
     generation_.notify_all();
     std::exception_ptr mine;
     try {
-      task_(0);
+      work(0);
     } catch (...) {
       mine = std::current_exception();
     }
@@ -206,6 +205,11 @@ class RefreshPool {
   }
 
  private:
+  void work(int w) {
+    const size_t workers = threads_.size() + 1;
+    for (size_t i = size_t(w); i < count_; i += workers) task_(w, i);
+  }
+
   void loop(int t) {
     uint32_t seen = 0;
     for (;;) {
@@ -213,7 +217,7 @@ class RefreshPool {
       seen = generation_.load();
       if (stop_) return;
       try {
-        task_(t + 1);
+        work(t + 1);
       } catch (...) {
         std::lock_guard lock(error_mutex_);
         if (!error_) error_ = std::current_exception();
@@ -224,7 +228,8 @@ class RefreshPool {
   }
 
   std::vector<std::thread> threads_;
-  std::function<void(int)> task_;
+  std::function<void(int, size_t)> task_;
+  size_t count_ = 0;
   std::atomic<uint32_t> generation_{0};
   std::atomic<int> done_{0};
   std::atomic<bool> stop_{false};
@@ -273,7 +278,7 @@ class Builder {
       throw InputError("--threads must be between 0 (every core) and 256 (got " + std::to_string(opt.threads) + ")");
     // Helpers only pay for the full-analysis costs: the paper's cost is a few dozen flops.
     const int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    if (opt.cost != CostKind::paper && threads > 1) {
+    if (full_analysis_ && threads > 1) {
       pool_ = std::make_unique<RefreshPool>(threads - 1);
       helper_scratch_.resize(size_t(pool_->helpers()));
       if (pool_->helpers() == 0) pool_.reset();
@@ -480,7 +485,7 @@ class Builder {
 
     // Refresh every vertex whose cost inputs changed. Paper cost: own value and 1-ring, so the
     // closed 1-ring of the changed set. |b| and L2: the whole local problem, so its K-ring.
-    const int reach = opt_.cost == CostKind::paper ? 1 : opt_.k;
+    const int reach = full_analysis_ ? opt_.k : 1;
     ++generation_;
     std::vector<uint32_t>& frontier = frontier_;
     frontier.clear();
@@ -504,7 +509,7 @@ class Builder {
     // Lazy: changed_ (the frontier's head) is re-costed now: its coefficients were just re-fitted,
     // so its costs moved most, and mostly down, which a stale key would hide. The rest, whose
     // stencils changed only towards their edge, are re-costed when they reach the top.
-    const bool lazy = opt_.refresh == CostRefresh::lazy && opt_.cost != CostKind::paper;
+    const bool lazy = opt_.refresh == CostRefresh::lazy && full_analysis_;
     eager_.clear();
     for (size_t i = 0; i < frontier.size(); ++i) {
       const uint32_t u = frontier[i];
@@ -564,12 +569,12 @@ class Builder {
 
   // The cost of v from the current mesh and values, into scratch `s` (full-analysis costs); reads
   // only, so helper threads run it at once.
-  Evaluation evaluate(uint32_t v, Scratch& s) {
+  Evaluation evaluate(uint32_t v, Scratch& s) const {
     if (locked_[v] == 2) return {};
     if (locked_[v] && opt_.lock_mode == LockMode::strict) return {};
     const VH vh{int(v)};
     if (mesh_.status(vh).deleted() || blocked_[v]) return {};
-    if (opt_.cost == CostKind::paper) {
+    if (!full_analysis_) {
       // Only the neighbours' positions and values matter, in any order.
       s.ring_pos.clear();
       s.ring_val.clear();
@@ -603,13 +608,16 @@ class Builder {
   // after can commit (prepare()).
   void refresh(uint32_t v) {
     const Evaluation e = evaluate(v, main_);
-    prepared_ = e.kind == Evaluation::queued && opt_.cost != CostKind::paper ? v : kNone;
+    prepared_ = e.kind == Evaluation::queued && full_analysis_ ? v : kNone;
     prepared_gain_checked_ = false;
     apply(v, e);
   }
 
   const ScalarMesh& in_;
   const BuildOptions& opt_;
+  // detail and l2: a cost is a whole local analysis (K-ring inputs, helper threads, lazy refresh);
+  // the paper's cost reads the 1-ring only.
+  const bool full_analysis_ = opt_.cost != CostKind::paper;
   OMesh mesh_;
   std::vector<Vec3> pos_;
   std::vector<double> values_;

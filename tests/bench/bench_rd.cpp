@@ -206,6 +206,21 @@ void write_curve_csv(const std::string& path, const std::vector<CurvePoint>& c, 
 
 using Curves = std::vector<CurvePoint>[3];  // by Locks
 
+// The exact-L2 cost (lazy refresh: the same errors as eager at a third of the analyses, see
+// codec/README.md) without locks, the fair match for a uniform mesh, which keeps no coastline: its
+// curve at `points` counts plus `extra`, printed as one line and written to `csv`.
+std::vector<CurvePoint> l2cost_curve(const ScalarMesh& mesh, const L2ErrorMeter& meter, int points,
+                                     const std::vector<size_t>& extra, const std::string& domain, const std::string& csv) {
+  const Built b = build(mesh, 2, CostKind::l2, Locks::none, domain + " l2 lazy", CostRefresh::lazy);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<CurvePoint> c = error_curve(b.h, meter, curve_counts(b.h.m(), b.h.n(), points, extra), nullptr);
+  std::printf("%s l2 lazy none: n = %zu, base %zu, build %.2f s (%.0f removals/s, %zu stale pops), curve %.2f s\n",
+              domain.c_str(), b.h.n(), b.h.m(), b.stats.seconds, double(b.stats.removals) / b.stats.seconds,
+              b.stats.stale_pops, seconds_since(t0));
+  write_curve_csv(csv, c, mesh.vertex_count());
+  return c;
+}
+
 // The paper's cost under each lock mode, then (`l2cost`, if not empty) the exact-L2 cost with lazy
 // refresh and no locks.
 void print_curves(const std::string& title, const Curves& curves, const std::vector<CurvePoint>& l2cost, size_t n) {
@@ -307,14 +322,9 @@ int main(int argc, char** argv) {
                   to_string(lm), b.h.n(), b.stats.locked, b.h.m(), b.stats.seconds, seconds_since(t0), eval_s);
       write_curve_csv(args.out + "/rd_planar_" + to_string(lm) + ".csv", curves[int(lm)], mesh.vertex_count());
     }
-    std::vector<CurvePoint> l2cost;
-    if (args.l2cost) {
-      const Built b = build(mesh, 2, CostKind::l2, Locks::none, "planar l2 lazy", CostRefresh::lazy);
-      l2cost = error_curve(b.h, meter, curve_counts(b.h.m(), b.h.n(), args.points, {}), nullptr);
-      std::printf("planar l2 lazy none: base %zu, build %.2f s, %zu stale pops\n", b.h.m(), b.stats.seconds,
-                  b.stats.stale_pops);
-      write_curve_csv(args.out + "/rd_planar_l2cost_none.csv", l2cost, mesh.vertex_count());
-    }
+    const std::vector<CurvePoint> l2cost =
+        args.l2cost ? l2cost_curve(mesh, meter, args.points, {}, "planar", args.out + "/rd_planar_l2cost_none.csv")
+                    : std::vector<CurvePoint>{};
     print_curves("Planar (Figure 7, left)", curves, l2cost, mesh.vertex_count());
     if (plots)
       plot(args.out, "rd_planar", "ETOPO5, " + std::to_string(args.planar_n) + " random points in the plane, K = 2",
@@ -359,18 +369,9 @@ int main(int argc, char** argv) {
                   counts.size());
       write_curve_csv(args.out + "/rd_sphere_" + to_string(lm) + ".csv", curves[int(lm)], mesh.vertex_count());
     }
-    // The exact-L2 cost (lazy refresh: the same errors as eager at a third of the analyses, see
-    // codec/README.md) without locks, the fair match for a uniform mesh, which keeps no coastline.
-    std::vector<CurvePoint> l2cost;
-    if (args.l2cost) {
-      const Built b = build(mesh, 2, CostKind::l2, Locks::none, "sphere l2 lazy", CostRefresh::lazy);
-      const auto t0 = std::chrono::steady_clock::now();
-      l2cost = error_curve(b.h, meter, curve_counts(b.h.m(), b.h.n(), args.points, uniform_counts), nullptr);
-      std::printf("sphere l2 lazy none: n = %zu, base %zu, build %.2f s (%.0f removals/s, %zu stale pops), curve %.2f s\n",
-                  b.h.n(), b.h.m(), b.stats.seconds, double(b.stats.removals) / b.stats.seconds, b.stats.stale_pops,
-                  seconds_since(t0));
-      write_curve_csv(args.out + "/rd_sphere_l2cost_none.csv", l2cost, mesh.vertex_count());
-    }
+    const std::vector<CurvePoint> l2cost =
+        args.l2cost ? l2cost_curve(mesh, meter, args.points, uniform_counts, "sphere", args.out + "/rd_sphere_l2cost_none.csv")
+                    : std::vector<CurvePoint>{};
     print_curves("Sphere, icosphere level " + std::to_string(args.level) + " (Figure 7, right)", curves, l2cost,
                  mesh.vertex_count());
 
