@@ -123,6 +123,14 @@ await checks.step('pause, server killed, resume', async () => {
   checks.ok(d <= 1e-9 * range, 'final values equal /mesh?vertices=n', `max |difference| ${d}`);
   await page.waitForTimeout(200);
   await page.screenshot({ path: path.join(shots, 'full.png') });
+  // Compare mode once the stream is complete: the decoder's own values, without asking the server.
+  await page.selectOption('#compare', 'final');
+  await waitFor('the final values', async () => (await state()).finalValuesLoaded, 20000);
+  const c = await state(true);
+  const dc = maxDifference(c.worker.finalValues, full.values);
+  checks.ok(c.worker.finalValuesSource === 'decoder' && dc === 0, 'compare on a complete stream: the decoder\'s values, equal to the server\'s',
+    `source ${c.worker.finalValuesSource}, max |difference| ${dc}`);
+  await page.selectOption('#compare', 'off');
 });
 
 await checks.step('compare mode', async () => {
@@ -133,7 +141,8 @@ await checks.step('compare mode', async () => {
   const s = await state(true);
   const full = await fetchMesh('tiny', n);
   const d = maxDifference(s.worker.finalValues, full.values.slice(0, mid));
-  checks.ok(s.compare === 'final' && d === 0, 'compare: the original values at the first N vertices', `mode ${s.compare}, max |difference| ${d}`);
+  checks.ok(s.compare === 'final' && d === 0 && s.worker.finalValuesSource === 'server', 'compare: the original values at the first N vertices, from the server',
+    `mode ${s.compare}, source ${s.worker.finalValuesSource}, max |difference| ${d}`);
   await page.waitForTimeout(200);
   await page.screenshot({ path: path.join(shots, 'compare.png') });
   await page.selectOption('#compare', 'split');

@@ -35,6 +35,7 @@ const s = {
   recordsApplied: 0,
   recent: [],          // [time, records] of the last slices, for the current rate
   finalValues: null,   // Float64Array(n): the full-resolution values, fetched for compare mode
+  finalValuesSource: null,  // where they came from: 'decoder' (the stream was complete) or 'server'
   lastSync: 0,
   unsynced: false,     // records applied since the last update was posted
 };
@@ -136,6 +137,7 @@ function status() {
     lastFrom: s.connection?.lastFrom ?? null,
     paused: s.paused,
     recordsApplied: s.recordsApplied,
+    finalValuesSource: s.finalValuesSource,  // compare mode's values: 'decoder' or 'server' (null: none yet)
     ...rates(),
     marks,
   };
@@ -220,6 +222,16 @@ async function open({ apiBase, wsBase, dataset, target }) {
 // n comes with the request: compare mode may be asked for (from the URL) before the hello.
 async function fetchFinalValues(n) {
   if (s.finalValues || s.fetchingFinal) return;
+  // A complete stream: the decoder itself holds the full-resolution values, the very doubles the
+  // server's format=values sends (the wasm refiner is the native one, bit for bit), so compare mode
+  // needs no request; at level 8 the server's first answer takes ~13 s (it decodes the stream).
+  if (s.refiner?.complete && s.refiner.vertices === n) {
+    s.finalValues = s.refiner.values();
+    s.finalValuesSource = 'decoder';
+    const values = Float32Array.from(s.finalValues);
+    post({ type: 'finalValues', values }, [values.buffer]);
+    return;
+  }
   s.fetchingFinal = true;
   // format=values: the values alone, float64 little-endian in stream order (8 bytes per vertex).
   const url = `${s.apiBase}/datasets/${encodeURIComponent(s.dataset)}/mesh?vertices=${n}&format=values`;
@@ -229,6 +241,7 @@ async function fetchFinalValues(n) {
     const bytes = await response.arrayBuffer();
     if (bytes.byteLength !== 8 * n) throw new Error(`${bytes.byteLength} bytes for ${n} values`);
     s.finalValues = new Float64Array(bytes);
+    s.finalValuesSource = 'server';
     const values = Float32Array.from(s.finalValues);
     post({ type: 'finalValues', values }, [values.buffer]);
   } catch (e) {
