@@ -58,16 +58,17 @@ test-asan: configure-asan
 	  LODGLOBE_TEST_SMALL=1 ctest --output-on-failure --no-tests=error -j $(JOBS) --timeout 1500
 
 # The paper's sphere experiment, coastlines kept (tiered) down to a base a streaming client can take
-# at once. The exact-L2 cost with lazy refresh: 3.6 minutes on 2 cores (1.4 with the paper's cost),
-# for half the error at every count above the coastline's 29k vertices and a 13 % smaller stream
-# (codec/README.md, "Which cost to use"). Rebuilt only when missing or unreadable (e.g. an older
-# format): delete it to rebuild.
+# at once. The exact-L2 cost with lazy refresh, for half the error of the paper's cost at every
+# count above the coastline's 29k vertices and a 14 % smaller stream (codec/README.md, "Which cost to
+# use"); K = 1, whose errors measured those of K = 2 within -0.8 / +3.5 %, for a build in 1.6 minutes
+# instead of 3.7 and a stream the browser decodes 1.7 times as fast (codec/README.md, "Choosing K").
+# Rebuilt only when missing or unreadable (e.g. an older format): delete it to rebuild.
 .PHONY: demo-data
 demo-data: build
 	@mkdir -p $(dir $(DEMO_LOD))
 	@$(BUILD)/server/lodglobe info $(DEMO_LOD) >/dev/null 2>&1 || \
 	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
-	  --locks tiered --base-vertices 4000 --max-error 0.5 --cost l2 --cost-refresh lazy --out $(DEMO_LOD)
+	  --locks tiered --base-vertices 4000 --max-error 0.5 --cost l2 --cost-refresh lazy --k 1 --out $(DEMO_LOD)
 
 DEMO_LISTEN ?= 127.0.0.1:8080
 # The browser globe, when it has been built (web/); the API is served either way. Looked up when the

@@ -112,15 +112,16 @@ class References {
 
 void run(const std::string& base_name, ScalarMesh mesh, References& ref, const std::string& out_dir, std::vector<Row>& rows,
          size_t base, const std::vector<Variant>& variants, int position_bits, int order_bins,
-         CostKind cost = CostKind::paper) {
-  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions, %s, cost %s\n", base_name.c_str(),
-              mesh.vertex_count(), mesh.triangle_count(), position_bits,
+         CostKind cost = CostKind::paper, int k = 2) {
+  std::printf("\n== %s: %zu vertices, %zu triangles, %d-bit positions, K = %d, %s, cost %s\n", base_name.c_str(),
+              mesh.vertex_count(), mesh.triangle_count(), position_bits, k,
               order_bins ? ("order bins " + std::to_string(order_bins)).c_str() : "exact cost order",
               cost == CostKind::paper ? "paper" : (std::string(to_string(cost)) + " (lazy refresh)").c_str());
   std::fflush(stdout);
   const PositionGrid grid = stream_grid(mesh.domain, mesh.positions, position_bits);
   snap_positions(mesh.positions, grid);
   BuildOptions o;
+  o.k = k;
   o.keep_isovalues = {0};
   o.lock_mode = LockMode::tiered;
   o.base_vertices = base;
@@ -229,8 +230,10 @@ int main(int argc, char** argv) {
     run(name, s, ref, out, rows, 4000, {{"", level}}, 20, 1);
     run(name + "-exact", s, ref, out, rows, 4000, {{"", level}}, 20, 0);
     run(name + "-16bit-exact", s, ref, out, rows, 4000, {{"", level}}, 16, 0);
-    // The demo's hierarchy: the exact-L2 cost (codec/README.md, "Which cost to use").
+    // The exact-L2 cost (codec/README.md, "Which cost to use"), at K = 2 and at K = 1 (the demo's:
+    // codec/README.md, "Choosing K").
     run(name + "-l2", s, ref, out, rows, 4000, {{"", level}}, 20, 1, CostKind::l2);
+    run(name + "-l2-k1", s, ref, out, rows, 4000, {{"", level}}, 20, 1, CostKind::l2, 1);
   }
   {
     ScalarMesh p = make_planar_random(size_t(planar), 1);

@@ -16,14 +16,14 @@ const out = path.resolve(args.out ?? 'build/bench');
 const data = path.join(out, `bench_web-data-l${level}`);
 fs.mkdirSync(data, { recursive: true });
 // The demo's hierarchy (Makefile, demo-data): what a user of `make demo` streams.
-const lod = path.join(data, `etopo5-l${level}-l2.lod`);
+const lod = path.join(data, `etopo5-l${level}-l2-k1.lod`);
 if (args.lod) fs.copyFileSync(args.lod, lod);
 if (!fs.existsSync(lod)) {
   console.log(`building ${lod} (ETOPO5, icosphere level ${level}, as make demo does; minutes at level 8)`);
   const t0 = Date.now();
   buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/etopo5.cdf:ROSE', '--icosphere', String(level),
     '--keep-isovalue', '0', '--locks', 'tiered', '--base-vertices', '4000', '--max-error', '0.5',
-    '--cost', 'l2', '--cost-refresh', 'lazy'], lod);
+    '--cost', 'l2', '--cost-refresh', 'lazy', '--k', '1'], lod);
   console.log(`  built in ${((Date.now() - t0) / 1000).toFixed(1)} s`);
 }
 const id = path.basename(lod, '.lod');
