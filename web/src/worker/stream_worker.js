@@ -224,7 +224,7 @@ async function fetchFinalValues(n) {
   if (s.finalValues || s.fetchingFinal) return;
   // A complete stream: the decoder itself holds the full-resolution values, the very doubles the
   // server's format=values sends (the wasm refiner is the native one, bit for bit), so compare mode
-  // needs no request; at level 8 the server's first answer takes ~13 s (it decodes the stream).
+  // needs no request; at level 8 the server's first answer takes 8-11 s (it decodes the stream).
   if (s.refiner?.complete && s.refiner.vertices === n) {
     s.finalValues = s.refiner.values();
     s.finalValuesSource = 'decoder';
