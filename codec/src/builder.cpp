@@ -641,7 +641,6 @@ class Builder {
   std::vector<double> back_;
   double max_roundtrip_ = 0;
   size_t max_roundtrip_at_ = 0;
-  std::vector<RingTriangle> tris_;
   std::vector<std::pair<uint32_t, uint32_t>> needed_;
 };
 

@@ -219,6 +219,14 @@ async function open({ apiBase, wsBase, dataset, target }) {
   s.connection.open(target);
 }
 
+// Keeps compare mode's values (doubles, stream order) and hands the view its float copy.
+function setFinalValues(values, source) {
+  s.finalValues = values;
+  s.finalValuesSource = source;
+  const floats = Float32Array.from(values);
+  post({ type: 'finalValues', values: floats }, [floats.buffer]);
+}
+
 // n comes with the request: compare mode may be asked for (from the URL) before the hello.
 async function fetchFinalValues(n) {
   if (s.finalValues || s.fetchingFinal) return;
@@ -226,10 +234,7 @@ async function fetchFinalValues(n) {
   // server's format=values sends (the wasm refiner is the native one, bit for bit), so compare mode
   // needs no request; at level 8 the server's first answer takes 8-11 s (it decodes the stream).
   if (s.refiner?.complete && s.refiner.vertices === n) {
-    s.finalValues = s.refiner.values();
-    s.finalValuesSource = 'decoder';
-    const values = Float32Array.from(s.finalValues);
-    post({ type: 'finalValues', values }, [values.buffer]);
+    setFinalValues(s.refiner.values(), 'decoder');
     return;
   }
   s.fetchingFinal = true;
@@ -240,10 +245,7 @@ async function fetchFinalValues(n) {
     if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
     const bytes = await response.arrayBuffer();
     if (bytes.byteLength !== 8 * n) throw new Error(`${bytes.byteLength} bytes for ${n} values`);
-    s.finalValues = new Float64Array(bytes);
-    s.finalValuesSource = 'server';
-    const values = Float32Array.from(s.finalValues);
-    post({ type: 'finalValues', values }, [values.buffer]);
+    setFinalValues(new Float64Array(bytes), 'server');
   } catch (e) {
     post({ type: 'warning', message: `compare mode: the full-resolution values did not load (${e.message})` });
   } finally {
