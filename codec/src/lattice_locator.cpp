@@ -124,14 +124,10 @@ int LatticeLocator::locate(const Refiner& r, uint32_t x_id) const {
         }
       }
       if (out < 0) return apply_tie_rule(r, f, x);
-      const int g = r.face_across(f, out);
-      if (g < 0) break;
-      const uint32_t a = t[out], b = t[(out + 1) % 3];
-      const Triangle& tg = r.face(uint32_t(g));
-      entry = -1;
-      for (int q = 0; q < 3; ++q)
-        if (tg[q] == b && tg[(q + 1) % 3] == a) entry = q;
-      f = uint32_t(g);
+      const Refiner::Across g = r.across(f, out);
+      if (g.face < 0) break;
+      entry = g.edge;
+      f = uint32_t(g.face);
     }
   }
   for (uint32_t f = 0; f < r.face_slots(); ++f)

@@ -105,8 +105,11 @@ class LatticeLocator {
   std::vector<uint32_t> lattice_of_;
   std::vector<std::vector<uint32_t>> cells_;  // per level j: 6 * 4^j cube-map cells
   // Breadth-first scratch: seen_[id] == epoch_ marks a point reached in the current walk.
-  mutable std::vector<uint32_t> seen_, frontier_, next_, absent_;
-  mutable uint32_t epoch_ = 0;
+  // One byte per point (655 KB at level 8, not 2.6 MB: the walk's look-ups miss the cache less),
+  // so the marks are wiped every 255 walks.
+  mutable std::vector<uint8_t> seen_;
+  mutable std::vector<uint32_t> frontier_, next_, absent_;
+  mutable uint8_t epoch_ = 0;
 };
 
 }  // namespace lodglobe

@@ -31,6 +31,7 @@ void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> posi
   if (!ids.empty() && top < capacity_) ensure_storage(uint32_t(std::min<size_t>(capacity_ - 1, size_t(top) + top / 2 + 1024)));
   faces_.reserve(faces_.size() + triangles.size());
   face_alive_.reserve(faces_.size() + triangles.size());
+  across_.reserve(faces_.size() + triangles.size());
   for (size_t i = 0; i < ids.size(); ++i) {
     const uint32_t v = ids[i];
     if (v >= capacity_) throw RefineError("base vertex id " + std::to_string(v) + " out of range");
@@ -59,8 +60,10 @@ uint32_t Refiner::add_face(const Triangle& t) {
     f = uint32_t(faces_.size());
     faces_.push_back(t);
     face_alive_.push_back(0);
+    across_.emplace_back();
   }
   face_alive_[f] = 1;
+  across_[f] = {kAcrossUnknown, kAcrossUnknown, kAcrossUnknown};
   for (uint32_t v : t) vfaces_.add(v, f);
   return f;
 }
@@ -71,14 +74,19 @@ void Refiner::remove_face(uint32_t f) {
   face_alive_[f] = 0;
 }
 
-int Refiner::face_across(uint32_t f, int e) const {
-  const uint32_t a = faces_[f][e], b = faces_[f][(e + 1) % 3];
+uint32_t Refiner::resolve_across(uint32_t f, int e) const {
+  const uint32_t a = faces_[f][size_t(e)], b = faces_[f][size_t(e + 1) % 3];
   for (uint32_t g : vfaces_.of(b)) {
     const Triangle& t = faces_[g];
     for (int r = 0; r < 3; ++r)
-      if (t[r] == b && t[(r + 1) % 3] == a) return int(g);
+      if (t[size_t(r)] == b && t[size_t(r + 1) % 3] == a) {
+        across_[f][size_t(e)] = g << 2 | uint32_t(r);
+        across_[g][size_t(r)] = f << 2 | uint32_t(e);
+        return across_[f][size_t(e)];
+      }
   }
-  return -1;
+  across_[f][size_t(e)] = kAcrossNone;
+  return kAcrossNone;
 }
 
 int Refiner::find_face(const Triangle& t) const {
@@ -121,12 +129,44 @@ void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t
       if (slots[d] == uint32_t(f)) throw RefineError("record for vertex " + std::to_string(v) + " names a triangle twice");
     slots[c] = uint32_t(f);
   }
+  // The face outside each ring edge ring[i] -> ring[i+1], from the one coarse triangle holding that
+  // edge: the fan's faces are joined to these. A ring edge in no coarse triangle, or with a coarse
+  // triangle on both sides, means the triangles are not a triangulation of the ring's polygon.
+  std::array<uint32_t, kMaxRingSize> outside;
+  outside.fill(kAcrossUnknown);
+  for (size_t c = 0; c < coarse.size(); ++c)
+    for (int e = 0; e < 3; ++e) {
+      const size_t i = coarse[c][size_t(e)];
+      if (coarse[c][size_t(e + 1) % 3] != (i + 1) % l) continue;
+      // The face slot holds the triangle in some rotation: find the edge that starts at ring[i].
+      int fe = 0;
+      while (faces_[slots[c]][size_t(fe)] != ring[i]) ++fe;
+      const Across g = across(slots[c], fe);
+      const uint32_t packed = g.face < 0 ? kAcrossNone : uint32_t(g.face) << 2 | uint32_t(g.edge);
+      if (outside[i] != kAcrossUnknown ||
+          (g.face >= 0 && std::find(slots.begin(), slots.begin() + coarse.size(), uint32_t(g.face)) != slots.begin() + coarse.size()))
+        throw RefineError("record for vertex " + std::to_string(v) + " has coarse triangles that do not tile its ring");
+      outside[i] = packed;
+    }
+  for (size_t i = 0; i < l; ++i)
+    if (outside[i] == kAcrossUnknown)
+      throw RefineError("record for vertex " + std::to_string(v) + " has coarse triangles that do not tile its ring");
   // Take out the coarse triangles of the polygon of influence; put in the fan of v.
   for (size_t c = 0; c < coarse.size(); ++c) remove_face(slots[c]);
   positions_[v] = p;
   alive_[v] = 1;
   ++alive_count_;
-  for (size_t i = 0; i < l; ++i) add_face(Triangle{v, ring[i], ring[(i + 1) % l]});
+  std::array<uint32_t, kMaxRingSize> fan;
+  for (size_t i = 0; i < l; ++i) fan[i] = add_face(Triangle{v, ring[i], ring[(i + 1) % l]});
+  // Fan face i is (v, ring[i], ring[i+1]): edge 0 is shared with fan face i-1's edge 2, edge 1
+  // with the outside face.
+  for (size_t i = 0; i < l; ++i) {
+    const uint32_t f = fan[i];
+    across_[f][0] = fan[(i + l - 1) % l] << 2 | 2;
+    across_[f][2] = fan[(i + 1) % l] << 2 | 0;
+    across_[f][1] = outside[i];
+    if (outside[i] != kAcrossNone) across_[outside[i] >> 2][outside[i] & 3] = f << 2 | 1;
+  }
 
   if (!gather_.gather(*this, domain_, v, ring, coarse, k_, stencil_, ids_) ||
       op_.assemble(stencil_, LocalOperator::Use::synthesis) != AssembleStatus::ok)

@@ -195,21 +195,16 @@ bool walk_pi(const Refiner& r, uint32_t seed, std::vector<uint32_t>& pi, Step st
     int nc = 0;
     for (int j = 0; j < count; ++j) {
       const int e = (first + j) % 3;
-      const int g = r.face_across(it.f, e);
+      const Refiner::Across across = r.across(it.f, e);
+      const int g = across.face;
       if (g < 0) continue;
       const int kind = it.entry < 0 ? 0 : 1 + j;
       if (!step(uint32_t(g), pi.size(), kind)) continue;
       if (std::find(pi.begin(), pi.end(), uint32_t(g)) != pi.end()) return false;
       if (pi.size() >= kMaxPiTriangles) return false;
       pi.push_back(uint32_t(g));
-      // The entry edge of g is the one from it.f's edge e reversed.
-      const Triangle& tg = r.face(uint32_t(g));
-      const uint32_t a = r.face(it.f)[e], b = r.face(it.f)[(e + 1) % 3];
-      int entry = -1;
-      for (int q = 0; q < 3; ++q)
-        if (tg[q] == b && tg[(q + 1) % 3] == a) entry = q;
       children[nc] = uint32_t(g);
-      children_entry[nc++] = entry;
+      children_entry[nc++] = across.edge;  // g is entered by its edge that is it.f's edge e
     }
     for (int c = nc - 1; c >= 0; --c) stack[top++] = {children[c], children_entry[c]};
   }

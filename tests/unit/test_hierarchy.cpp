@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
+#include <numeric>
 
 #include "lodglobe/error_metric.hpp"
 #include "lodglobe/hierarchy.hpp"
@@ -29,8 +31,27 @@ double range_of(const std::vector<double>& v) {
   return *std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end());
 }
 
-// Applies every record of h to its base mesh, validating the mesh after each insertion; returns
-// the final values by original id.
+// The refiner's face-across answers against a search of every face for the reversed edge: the
+// number of edges where they differ.
+size_t across_mismatches(const Refiner& r) {
+  std::map<std::pair<uint32_t, uint32_t>, std::pair<int, int>> half_edges;
+  for (uint32_t f = 0; f < r.face_slots(); ++f)
+    if (r.face_alive(f))
+      for (int e = 0; e < 3; ++e) half_edges[{r.face(f)[size_t(e)], r.face(f)[size_t(e + 1) % 3]}] = {int(f), e};
+  size_t bad = 0;
+  for (uint32_t f = 0; f < r.face_slots(); ++f)
+    if (r.face_alive(f))
+      for (int e = 0; e < 3; ++e) {
+        const auto it = half_edges.find({r.face(f)[size_t(e + 1) % 3], r.face(f)[size_t(e)]});
+        const auto expected = it == half_edges.end() ? std::pair<int, int>{-1, -1} : it->second;
+        const Refiner::Across got = r.across(f, e);
+        if (got.face != expected.first || got.edge != expected.second) ++bad;
+      }
+  return bad;
+}
+
+// Applies every record of h to its base mesh, validating the mesh (and the refiner's adjacency)
+// after each insertion; returns the final values by original id.
 std::vector<double> refine_all_checked(const Hierarchy& h, size_t check_every) {
   Refiner r = base_refiner(h);
   REQUIRE(validate_mesh(r.mesh()) == "");
@@ -41,6 +62,7 @@ std::vector<double> refine_all_checked(const Hierarchy& h, size_t check_every) {
       const std::string err = validate_mesh(r.mesh());
       INFO("after re-inserting record " << rec);
       REQUIRE(err == "");
+      REQUIRE(across_mismatches(r) == 0);
     }
   }
   std::vector<double> out(h.n());
@@ -105,6 +127,49 @@ TEST_CASE("reconstruction at N has N vertices and approximates better than sub-s
   }
   CHECK_THROWS_AS(reconstruct(h, 199), InputError);
   CHECK_THROWS_AS(reconstruct(h, mesh.vertex_count() + 1), InputError);
+}
+
+TEST_CASE("a record whose coarse triangles do not tile its ring is refused and changes nothing") {
+  const ScalarMesh mesh = test_sphere(3);
+  BuildOptions opt;
+  opt.base_vertices = 100;
+  const Hierarchy h = build_hierarchy(mesh, opt);
+  Refiner r = base_refiner(h);
+  refine_forward(r, h, 300);
+  // The next record's ring in another order, with its coarse triangles renumbered so that they
+  // still name the same faces of the mesh: every triangle is found, but the ring is not their
+  // boundary, and inserting the fan would tear the mesh.
+  const size_t rec = h.removal_count() - 1 - (r.vertex_count() - h.m());
+  const auto ring = h.ring_of(rec);
+  const auto coarse = h.coarse_of(rec);
+  REQUIRE(ring.size() >= 4);
+  std::vector<size_t> order(ring.size());
+  std::iota(order.begin(), order.end(), size_t(0));
+  std::swap(order[1], order[2]);  // not a rotation: ring[0] is followed by ring[2]
+  std::vector<uint32_t> bad_ring(ring.size());
+  std::vector<uint8_t> position_of(ring.size());
+  for (size_t i = 0; i < ring.size(); ++i) {
+    bad_ring[i] = ring[order[i]];
+    position_of[order[i]] = uint8_t(i);
+  }
+  std::vector<RingTriangle> bad_coarse;
+  for (const RingTriangle& t : coarse) bad_coarse.push_back({position_of[t[0]], position_of[t[1]], position_of[t[2]]});
+  const ScalarMesh before = r.mesh();
+  const uint32_t v = h.removed[rec];
+  try {
+    r.insert(v, h.positions[v], bad_ring, bad_coarse, h.detail[rec]);
+    FAIL("the record was accepted");
+  } catch (const RefineError& e) {
+    CHECK(std::string(e.what()).find("do not tile its ring") != std::string::npos);
+  }
+  const ScalarMesh after = r.mesh();
+  CHECK(after.triangles == before.triangles);
+  CHECK(after.values == before.values);
+  CHECK(across_mismatches(r) == 0);
+  // The record as it is still goes in.
+  refine_forward(r, h, r.vertex_count() + 1);
+  CHECK(validate_mesh(r.mesh()) == "");
+  CHECK(across_mismatches(r) == 0);
 }
 
 TEST_CASE("locked vertices: strict never removes them, tiered removes them last") {

@@ -59,7 +59,17 @@ class Refiner {
   // The face slots around a present vertex (in no particular order).
   std::span<const uint32_t> faces_of(uint32_t v) const { return vfaces_.of(v); }
   // The face on the other side of edge e (corners e, e+1) of face f, or -1 on a boundary.
-  int face_across(uint32_t f, int e) const;
+  int face_across(uint32_t f, int e) const { return across(f, e).face; }
+  // The same with the edge's index in that face (its corners e+1, e of f in that order).
+  struct Across {
+    int face;  // -1 on a boundary
+    int edge;
+  };
+  Across across(uint32_t f, int e) const {
+    uint32_t a = across_[f][size_t(e)];
+    if (a == kAcrossUnknown) a = resolve_across(f, e);
+    return a == kAcrossNone ? Across{-1, -1} : Across{int(a >> 2), int(a & 3)};
+  }
   void set_value(uint32_t v, double x) { values_[v] = x; }  // v must be present
   size_t capacity() const { return capacity_; }
 
@@ -90,6 +100,8 @@ class Refiner {
 
  private:
   uint32_t add_face(const Triangle& t);
+  // Finds the face across edge e of f in b's face list and remembers it on both sides.
+  uint32_t resolve_across(uint32_t f, int e) const;
   void ensure_storage(uint32_t v);
   void remove_face(uint32_t f);
 
@@ -104,6 +116,13 @@ class Refiner {
   std::vector<uint32_t> free_faces_;
   std::vector<uint8_t> face_alive_;
   VertexFaces vfaces_;
+  // The face across each edge of each slot, as (face << 2 | its edge), kAcrossNone on a boundary,
+  // or kAcrossUnknown until first asked (a mesh restored from a snapshot starts so: working out
+  // its 4 M half-edges up front would add a third to a cold /mesh request). An insertion sets its
+  // fan's entries and those of the faces around it, so each is found by a search at most once
+  // instead of at every step of every walk (a tenth of decoding).
+  static constexpr uint32_t kAcrossNone = UINT32_MAX, kAcrossUnknown = UINT32_MAX - 1;
+  mutable std::vector<std::array<uint32_t, 3>> across_;
 
   StencilGatherer gather_;
   LocalStencil stencil_;
