@@ -56,10 +56,16 @@ function clampTarget(target) {
   return n;
 }
 
+// The next slice runs as a task of its own, after whatever messages arrived meanwhile. Posted to a
+// MessageChannel rather than setTimeout(0): the browser clamps nested timeouts to 4 ms, which idled
+// the worker 4 ms after every 30 ms slice.
+const pumpChannel = new MessageChannel();
+pumpChannel.port1.onmessage = () => pump();
+
 function schedulePump() {
   if (s.pumpScheduled) return;
   s.pumpScheduled = true;
-  setTimeout(pump, 0);
+  pumpChannel.port2.postMessage(null);
 }
 
 // One slice of decoding: records up to the target, then the final corrections when the target is n.
