@@ -4,6 +4,7 @@ add_executable(lodglobe_unit_tests
   unit/test_local_analysis.cpp
   unit/test_retriangulate.cpp
   unit/test_hierarchy.cpp
+  unit/test_mesh_check.cpp
   unit/test_icosphere.cpp
   unit/test_grid.cpp
   unit/test_planar.cpp

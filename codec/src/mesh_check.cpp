@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
+#include <vector>
 
 #include "lodglobe/retriangulate.hpp"
 
@@ -13,9 +13,8 @@ std::string validate_mesh(const ScalarMesh& m, bool allow_unused) {
   if (m.values.size() != n) return "values: " + std::to_string(m.values.size()) + " for " + std::to_string(n) + " vertices";
   for (size_t v = 0; v < n; ++v)
     if (!std::isfinite(m.values[v])) return "vertex " + std::to_string(v) + ": value is not finite";
-  std::unordered_map<uint64_t, int> directed;
-  directed.reserve(m.triangles.size() * 3);
-  std::vector<uint32_t> degree(n, 0);
+  // Each triangle on its own, counting every vertex's corners.
+  std::vector<size_t> first(n + 1, 0);
   for (size_t f = 0; f < m.triangles.size(); ++f) {
     const Triangle& t = m.triangles[f];
     for (uint32_t v : t)
@@ -23,58 +22,72 @@ std::string validate_mesh(const ScalarMesh& m, bool allow_unused) {
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) return "triangle " + std::to_string(f) + ": repeated corner";
     if (triangle_orientation(m.domain, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]) <= 0)
       return "triangle " + std::to_string(f) + ": folded or degenerate";
-    for (int e = 0; e < 3; ++e) {
-      const uint64_t key = (uint64_t(t[e]) << 32) | t[(e + 1) % 3];
-      if (++directed[key] > 1)
-        return "edge " + std::to_string(t[e]) + "-" + std::to_string(t[(e + 1) % 3]) + ": used twice in one direction";
-      ++degree[t[e]];
-    }
+    for (uint32_t v : t) ++first[v + 1];
   }
+  // The corners around each vertex, in one array (a vertex's corners are first[v] .. first[v+1]),
+  // each as the corner's next two vertices counter-clockwise, sorted by the first of them: corner
+  // (v, a, b) stands for the directed edge v -> a, and b is the next neighbour of v after a. Lookups
+  // are binary searches in a vertex's few corners: a hash map of every directed edge took a second
+  // for a level-7 icosphere, a sixteenth of building its hierarchy.
+  for (size_t v = 0; v < n; ++v) first[v + 1] += first[v];
+  struct Corner {
+    uint32_t a, b;
+  };
+  std::vector<Corner> corners(first[n]);
+  {
+    std::vector<size_t> fill(first.begin(), first.end() - 1);
+    for (const Triangle& t : m.triangles)
+      for (int r = 0; r < 3; ++r) corners[fill[t[r]]++] = Corner{t[(r + 1) % 3], t[(r + 2) % 3]};
+  }
+  auto by_a = [](const Corner& x, const Corner& y) { return x.a < y.a; };
+  for (size_t v = 0; v < n; ++v) std::sort(corners.begin() + long(first[v]), corners.begin() + long(first[v + 1]), by_a);
+  // The corner of v whose edge goes to a, or nullptr.
+  auto corner = [&](uint32_t v, uint32_t a) -> const Corner* {
+    const auto lo = corners.begin() + long(first[v]), hi = corners.begin() + long(first[v + 1]);
+    const auto it = std::lower_bound(lo, hi, Corner{a, 0}, by_a);
+    return it != hi && it->a == a ? &*it : nullptr;
+  };
+
   size_t edges = 0, boundary = 0;
-  for (const auto& [key, count] : directed) {
-    const uint64_t rev = (key << 32) | (key >> 32);
-    const bool has_rev = directed.count(rev) != 0;
-    if (!has_rev) ++boundary;
-    if (!has_rev || key < rev) ++edges;
-  }
-  // One fan per vertex: around a vertex, the number of boundary gaps is at most one and the
-  // triangles are connected. Counted through "next" links of the corners.
-  std::unordered_map<uint64_t, uint32_t> next_of;  // (v, a) -> b for corner (v, a, b)
-  next_of.reserve(m.triangles.size() * 3);
-  for (const Triangle& t : m.triangles)
-    for (int r = 0; r < 3; ++r) next_of[(uint64_t(t[r]) << 32) | t[(r + 1) % 3]] = t[(r + 2) % 3];
-  std::vector<uint32_t> seen(n, 0);
-  for (const Triangle& t : m.triangles)
-    for (int r = 0; r < 3; ++r) {
-      const uint32_t v = t[r];
-      if (seen[v]) continue;
-      seen[v] = 1;
-      // Walk backwards (clockwise) to a boundary gap or all the way round, then count the corners
-      // forwards: a single fan visits all of v's triangles. The predecessor of a around v is p with
-      // triangle (v, p, a), i.e. the corner (a, v, p).
-      const uint32_t first = t[(r + 1) % 3];
-      uint32_t start = first;
-      for (uint32_t steps = 0; steps < degree[v]; ++steps) {
-        auto it = next_of.find((uint64_t(start) << 32) | v);
-        if (it == next_of.end()) break;
-        start = it->second;
-        if (start == first) break;
-      }
-      uint32_t cur = start, count = 0;
-      for (;;) {
-        auto it = next_of.find((uint64_t(v) << 32) | cur);
-        if (it == next_of.end()) break;
-        ++count;
-        cur = it->second;
-        if (cur == start || count > degree[v]) break;
-      }
-      if (count != degree[v]) return "vertex " + std::to_string(v) + ": its triangles do not form one fan";
+  for (uint32_t v = 0; v < n; ++v)
+    for (size_t i = first[v]; i < first[v + 1]; ++i) {
+      const uint32_t a = corners[i].a;
+      if (i + 1 < first[v + 1] && corners[i + 1].a == a)
+        return "edge " + std::to_string(v) + "-" + std::to_string(a) + ": used twice in one direction";
+      const bool has_reverse = corner(a, v) != nullptr;
+      if (!has_reverse) ++boundary;
+      if (!has_reverse || v < a) ++edges;
     }
-  if (!allow_unused)
-    for (size_t v = 0; v < n; ++v)
-      if (degree[v] == 0) return "vertex " + std::to_string(v) + ": not used by any triangle";
+  // One fan per vertex: walk backwards (clockwise) from one of its neighbours to a boundary gap or
+  // all the way round, then count the corners forwards: a single fan visits all of v's triangles.
+  // The neighbour before `a` around v is p with triangle (v, p, a), i.e. a's corner (a, v, p).
+  for (uint32_t v = 0; v < n; ++v) {
+    const size_t degree = first[v + 1] - first[v];
+    if (degree == 0) continue;
+    const uint32_t from = corners[first[v]].a;
+    uint32_t start = from;
+    for (size_t steps = 0; steps < degree; ++steps) {
+      const Corner* back = corner(start, v);
+      if (!back) break;
+      start = back->b;
+      if (start == from) break;
+    }
+    uint32_t cur = start;
+    size_t count = 0;
+    for (;;) {
+      const Corner* c = corner(v, cur);
+      if (!c) break;
+      ++count;
+      cur = c->b;
+      if (cur == start || count > degree) break;
+    }
+    if (count != degree) return "vertex " + std::to_string(v) + ": its triangles do not form one fan";
+  }
   size_t used = 0;
-  for (size_t v = 0; v < n; ++v) used += degree[v] ? 1 : 0;
+  for (size_t v = 0; v < n; ++v) {
+    if (first[v + 1] > first[v]) ++used;
+    else if (!allow_unused) return "vertex " + std::to_string(v) + ": not used by any triangle";
+  }
   const long euler = long(used) - long(edges) + long(m.triangles.size());
   if (m.domain == Domain::sphere) {
     if (boundary) return "sphere mesh has " + std::to_string(boundary) + " boundary edges";
