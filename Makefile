@@ -60,8 +60,8 @@ test-asan: configure-asan
 # The paper's sphere data set, coastlines kept (tiered) down to a base a streaming client can take
 # at once. The exact-L2 cost with lazy refresh, for half the error of the paper's cost at every
 # count above the coastline's 29k vertices and a 14 % smaller stream (codec/README.md, "Which cost to
-# use"); K = 1, whose errors measured those of K = 2 within -0.8 / +3.5 %, for a build in 1.5 minutes
-# instead of 3.7 and a stream the browser decodes 1.7 times as fast (codec/README.md, "Choosing K").
+# use"); K = 1, whose errors measured those of K = 2 within -0.8 / +3.5 %, for a build a third as long as
+# K = 2's (about a minute) and a stream the browser decodes 1.7 times as fast (codec/README.md, "Choosing K").
 # Rebuilt only when missing or unreadable (e.g. an older format): delete it to rebuild.
 .PHONY: demo-data
 demo-data: build

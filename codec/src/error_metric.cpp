@@ -92,9 +92,15 @@ std::vector<QuadPoint> dunavant6() {
   return q;
 }
 
+// The interior 3-point rule of degree 2: (2/3, 1/6, 1/6) and its permutations, weight 1/3 each.
+std::vector<QuadPoint> interior3() {
+  const double a = 2.0 / 3.0, b = 1.0 / 6.0, w = 1.0 / 3.0;
+  return {{a, b, b, w}, {b, a, b, w}, {b, b, a, w}};
+}
+
 // The rule on the 4^levels pieces of the reference triangle, expressed in the parent's barycentric
 // coordinates; points of one piece stay together (coherent for the walk).
-std::vector<QuadPoint> subdivided_rule(int levels) {
+std::vector<QuadPoint> subdivided_rule(int levels, ErrorOptions::Rule rule) {
   using B = std::array<double, 3>;
   std::vector<std::array<B, 3>> pieces{{B{1, 0, 0}, B{0, 1, 0}, B{0, 0, 1}}};
   auto mid = [](const B& x, const B& y) { return B{0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])}; };
@@ -109,7 +115,7 @@ std::vector<QuadPoint> subdivided_rule(int levels) {
     }
     pieces = std::move(next);
   }
-  const std::vector<QuadPoint> base = dunavant6();
+  const std::vector<QuadPoint> base = rule == ErrorOptions::Rule::degree2 ? interior3() : dunavant6();
   const double scale = 1.0 / double(pieces.size());
   std::vector<QuadPoint> out;
   out.reserve(pieces.size() * base.size());
@@ -298,7 +304,7 @@ L2ErrorMeter::L2ErrorMeter(const ScalarMesh& reference, ErrorOptions options)
   check_mesh(reference, "reference", reference.values.size());
   if (options_.subdivision < 0 || options_.subdivision > 5)
     throw InputError("error metric: subdivision " + std::to_string(options_.subdivision) + " is outside 0..5");
-  for (const QuadPoint& q : subdivided_rule(options_.subdivision)) rule_.push_back({q.l0, q.l1, q.l2, q.w});
+  for (const QuadPoint& q : subdivided_rule(options_.subdivision, options_.rule)) rule_.push_back({q.l0, q.l1, q.l2, q.w});
   reference_norm_ = l2_norm(reference);
   if (!(reference_norm_ > 0)) throw InputError("error metric: the reference field is zero; the relative error is undefined");
   for (const Triangle& t : reference.triangles)

@@ -63,7 +63,10 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
   std::unique_ptr<L2ErrorMeter> meter;
   std::future<std::pair<uint64_t, double>> pending;
   if (options.curve_points > 1 && h.n() > h.m()) {
-    meter = std::make_unique<L2ErrorMeter>(input);
+    // The degree-2 rule on the split pieces: 12 quadrature points per input triangle instead of 48,
+    // with the same pieces (where the error left is) as bench_rd's meter (error_metric.hpp); the
+    // curve took two thirds of writing a level-8 file.
+    meter = std::make_unique<L2ErrorMeter>(input, ErrorOptions{.subdivision = 1, .rule = ErrorOptions::Rule::degree2});
     const double a = std::log(double(h.m())), b = std::log(double(h.n()));
     for (int i = 0; i < options.curve_points; ++i) {
       const uint64_t c = uint64_t(std::llround(std::exp(a + (b - a) * i / (options.curve_points - 1))));

@@ -3,9 +3,12 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <algorithm>
 #include <functional>
 
 #include "lodglobe/error_metric.hpp"
+#include "lodglobe/hierarchy.hpp"
+#include "lodglobe/refiner.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/planar.hpp"
 #include "../support/scanline_integral.hpp"
@@ -104,6 +107,34 @@ TEST_CASE("error metric: against an exact integrator when approximation edges cr
     // h/H ~ 1/4 here, coarser than in the benchmarks (1/10 and below); measured: 2.8e-5, 2.4e-5,
     // 1.2e-6, 1.1e-7 for subdivision 0..3 (the first split gains little: signs cancel unevenly).
     CHECK(rel_dev <= bound[sub]);
+    // The degree-2 rule: exact where no kink is (e^2 quadratic), so it errs where the degree-6 rule
+    // does, on the kinked pieces, several times more: measured 8.5e-4, 1.4e-4, 1.5e-5, 1.7e-6.
+    const double got2 = relative_l2_error(ref, approx, ErrorOptions{sub, ErrorOptions::Rule::degree2});
+    const double rel_dev2 = std::abs(got2 - exact) / exact;
+    INFO("degree 2: " << got2 << ", relative deviation " << rel_dev2);
+    CHECK(rel_dev2 <= 4 * bound[sub]);
+  }
+}
+
+TEST_CASE("error metric: on the sphere the degree-2 rule measures a hierarchy as the degree-6 rule does") {
+  // The lod writer's error curve uses the degree-2 rule at one split (a quarter of the default's
+  // points). Against the degree-6 rule split three times, on a hierarchy's approximations from 5 %
+  // of the vertices to 95 % (where nearly every input triangle is crossed): measured 4.8e-5 to
+  // 7.4e-4 relative here, the default rule 1.3e-5 to 9.0e-4 (and on level 5 and 6 hierarchies
+  // within 1.6e-4 and 5.3e-4; the degree-6 rule without splitting is off by up to 1.2e-2 there).
+  const ScalarMesh m = testing::icosphere_with(4, [](const Vec3& p) {
+    return 3000 * std::sin(7 * p[0]) * std::cos(5 * p[1]) + 1500 * p[2] + 400 * std::sin(23 * p[0] * p[1]);
+  });
+  BuildOptions opt;
+  opt.base_vertices = 100;
+  const Hierarchy h = build_hierarchy(m, opt);
+  const L2ErrorMeter fine(m, ErrorOptions{3}), cheap(m, ErrorOptions{1, ErrorOptions::Rule::degree2}), plain(m, ErrorOptions{1});
+  for (double fraction : {0.05, 0.3, 0.6, 0.95}) {
+    const ScalarMesh a = reconstruct(h, std::max(h.m(), size_t(fraction * double(m.vertex_count()))));
+    const double e = fine.relative_error(a);
+    INFO("at " << a.vertex_count() << " vertices: " << e << ", degree 2 " << cheap.relative_error(a) << ", degree 6 " << plain.relative_error(a));
+    CHECK(std::abs(cheap.relative_error(a) - e) <= 1e-3 * e);
+    CHECK(std::abs(plain.relative_error(a) - e) <= 1e-3 * e);
   }
 }
 

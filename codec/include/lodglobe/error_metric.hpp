@@ -23,9 +23,17 @@
 namespace lodglobe {
 
 struct ErrorOptions {
-  // Each reference triangle is split into 4^subdivision pieces before the Gauss rule is applied
-  // (0..5). 1 is the default; tests use more to show convergence.
+  // Each reference triangle is split into 4^subdivision pieces before the rule is applied (0..5).
+  // 1 is the default; tests use more to show convergence.
   int subdivision = 1;
+  // The rule on each piece: Dunavant's 12 points of degree 6, or 3 interior points of degree 2.
+  // Where no approximation edge crosses a piece, e^2 is quadratic in the plane and nearly so on the
+  // sphere, and both are exact; on the crossed pieces (the kinks of F_approx) the degree-2 rule errs
+  // more: in the plane with h/H ~ 1/4, 1.4e-4 relative against 2.4e-5 at one split; on a sphere
+  // hierarchy's approximations both stay within 1e-3 of a three-times-split degree-6 measurement
+  // (test_error_metric.cpp). At a quarter of the points, for error curves that are drawn.
+  enum class Rule { degree6, degree2 };
+  Rule rule = Rule::degree6;
 };
 
 struct ErrorStats {
