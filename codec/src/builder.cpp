@@ -165,6 +165,13 @@ struct Scratch {
 // build: a thread per removal (start_task) would cost more than the ~20 analyses it shares.
 class RefreshPool {
  public:
+  // Fewer analyses than this after a removal are done by the caller alone: handing them out and
+  // waiting for the helpers costs more than they save. With lazy refresh a removal re-costs its
+  // stencil, about 7 vertices at K = 1 and 19 at K = 2. Measured on ETOPO5 with the l2 cost on this
+  // 2-core VM: sharing 7 small K = 1 analyses was slower than one thread (level 7: 11.5 and 10.7 s
+  // against 11.0 and 10.4 s), sharing K = 2's 1.75 times faster (level 6: 9.5 s against 16.7 s).
+  static constexpr size_t kMinSharedRefreshes = 12;
+
   // Starts up to `helpers` threads (fewer when the system refuses one: the work is then shared
   // among those that started, or done by the caller alone).
   explicit RefreshPool(int helpers) {
@@ -516,7 +523,7 @@ class Builder {
       if (lazy && i >= changed_.size() && heap_.contains(u)) stale_[u] = 1;
       else eager_.push_back(u);
     }
-    if (pool_ && eager_.size() >= 4) {
+    if (pool_ && eager_.size() >= RefreshPool::kMinSharedRefreshes) {
       // The analyses on the helpers too, then the heap updated in frontier order as refresh()
       // would have, one vertex after another.
       results_.resize(eager_.size());
