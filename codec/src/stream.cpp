@@ -723,11 +723,18 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
     out.stream_to_original[m + r] = orig;
   }
 
-  // The decoder as a client will run it, and the exact hierarchy beside it.
+  // The decoder as a client will run it, and the exact hierarchy's values beside it (by stream
+  // id). The exact hierarchy has the decoder's mesh at every step, so each record's exact values
+  // come from the decoder's own local operator, synthesised from the exact coarse values and the
+  // builder's detail: the same values as a second refiner would give (the operator does not
+  // depend on how the stencil is numbered, up to rounding), without gathering and assembling
+  // every local problem twice (that was half of writing the records).
   StreamDecoder decoder(p);
   decoder.set_base(out.base.positions, qdecoded, out.base.triangles);
   Refiner& dec = const_cast<Refiner&>(decoder.refiner());
-  Refiner exact = base_refiner(h);
+  std::vector<double> exact(n);
+  for (uint32_t s = 0; s < m; ++s) exact[s] = h.base_values[out.base.decoded_order[s]];
+  std::vector<double> exact_coarse;
 
   size_t next_checkpoint = 0;
   auto checkpoint = [&] {
@@ -898,12 +905,14 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
     }
     // Detail, closed loop: fit the decoder's synthesis to the exact values at this level.
     before = after;
-    exact.insert(orig, pos, ring_orig, h.coarse_of(rec), h.detail[rec]);
     dec.prepare_insert(v, pos, ring, coarse);
     if (locator) locator->add_vertex(v, lattice_point);
     const auto ids = dec.stencil_ids();
+    exact_coarse.resize(ids.size() - 1);
+    for (size_t i = 1; i < ids.size(); ++i) exact_coarse[i - 1] = exact[ids[i]];
     target.resize(ids.size());
-    for (size_t i = 0; i < ids.size(); ++i) target[i] = exact.value(out.stream_to_original[ids[i]]);
+    dec.local_operator().synthesise(exact_coarse.data(), h.detail[rec], target.data());
+    for (size_t i = 0; i < ids.size(); ++i) exact[ids[i]] = target[i];
     const double delta = dec.local_operator().fit_value_delta(dec.coarse_values().data(), target.data());
     const double e = std::round(delta / p.value_step);
     if (!(std::abs(e) < 1e9)) throw std::logic_error("encode_stream: a detail does not fit the integer range");
