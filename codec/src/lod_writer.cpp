@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <future>
 #include <limits>
 
@@ -61,7 +62,7 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
   // The error curve: relative L2 error of what the decoder holds, at log-spaced vertex counts.
   std::vector<std::pair<uint64_t, double>> curve;
   std::unique_ptr<L2ErrorMeter> meter;
-  std::future<std::pair<uint64_t, double>> pending;
+  std::deque<std::future<std::pair<uint64_t, double>>> pending;  // measurements in flight, oldest first
   if (options.curve_points > 1 && h.n() > h.m()) {
     // The degree-2 rule on the split pieces: 12 quadrature points per input triangle instead of 48,
     // with the same pieces (where the error left is) as bench_rd's meter (error_metric.hpp); the
@@ -75,16 +76,21 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
     std::sort(so.checkpoints.begin(), so.checkpoints.end());
     so.checkpoints.erase(std::unique(so.checkpoints.begin(), so.checkpoints.end()), so.checkpoints.end());
     // Each point integrates over the whole input (the costliest part of writing at level 8), so it
-    // runs on a second thread while the encoder goes on: one measurement in flight at a time.
+    // runs on threads of its own while the encoder goes on. Two in flight: the log-spaced points
+    // come close together early, where the encoder, fast on the coarse mesh, waited for each.
+    constexpr size_t kInFlight = 2;
     so.on_checkpoint = [&](uint64_t vertices, const Refiner& dec) {
-      if (pending.valid()) curve.push_back(pending.get());
-      pending = std::async(std::launch::async, [&meter, vertices, mesh = dec.mesh()] {
+      if (pending.size() >= kInFlight) {
+        curve.push_back(pending.front().get());
+        pending.pop_front();
+      }
+      pending.push_back(std::async(std::launch::async, [&meter, vertices, mesh = dec.mesh()] {
         return std::pair<uint64_t, double>(vertices, meter->relative_error(mesh));
-      });
+      }));
       if (options.stream.on_checkpoint) options.stream.on_checkpoint(vertices, dec);
     };
     so.on_final = [&](const Refiner& dec) {
-      if (pending.valid()) curve.push_back(pending.get());
+      for (; !pending.empty(); pending.pop_front()) curve.push_back(pending.front().get());
       curve.emplace_back(h.n(), meter->relative_error(dec.mesh()));
       if (options.stream.on_final) options.stream.on_final(dec);
     };
