@@ -141,12 +141,11 @@ void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t
       // The face slot holds the triangle in some rotation: find the edge that starts at ring[i].
       int fe = 0;
       while (faces_[slots[c]][size_t(fe)] != ring[i]) ++fe;
-      const Across g = across(slots[c], fe);
-      const uint32_t packed = g.face < 0 ? kAcrossNone : uint32_t(g.face) << 2 | uint32_t(g.edge);
+      const uint32_t g = packed_across(slots[c], fe);
       if (outside[i] != kAcrossUnknown ||
-          (g.face >= 0 && std::find(slots.begin(), slots.begin() + coarse.size(), uint32_t(g.face)) != slots.begin() + coarse.size()))
+          (g != kAcrossNone && std::find(slots.begin(), slots.begin() + coarse.size(), g >> 2) != slots.begin() + coarse.size()))
         throw RefineError("record for vertex " + std::to_string(v) + " has coarse triangles that do not tile its ring");
-      outside[i] = packed;
+      outside[i] = g;
     }
   for (size_t i = 0; i < l; ++i)
     if (outside[i] == kAcrossUnknown)

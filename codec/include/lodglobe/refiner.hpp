@@ -66,8 +66,7 @@ class Refiner {
     int edge;
   };
   Across across(uint32_t f, int e) const {
-    uint32_t a = across_[f][size_t(e)];
-    if (a == kAcrossUnknown) a = resolve_across(f, e);
+    const uint32_t a = packed_across(f, e);
     return a == kAcrossNone ? Across{-1, -1} : Across{int(a >> 2), int(a & 3)};
   }
   void set_value(uint32_t v, double x) { values_[v] = x; }  // v must be present
@@ -100,6 +99,11 @@ class Refiner {
 
  private:
   uint32_t add_face(const Triangle& t);
+  // across_[f][e], found first if unknown.
+  uint32_t packed_across(uint32_t f, int e) const {
+    const uint32_t a = across_[f][size_t(e)];
+    return a == kAcrossUnknown ? resolve_across(f, e) : a;
+  }
   // Finds the face across edge e of f in b's face list and remembers it on both sides.
   uint32_t resolve_across(uint32_t f, int e) const;
   void ensure_storage(uint32_t v);
