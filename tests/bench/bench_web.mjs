@@ -91,22 +91,58 @@ console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixe
 // The first render again on fresh page loads (the stream stops at the base: ?target=v:m), because
 // one load's figure moves by a few hundred ms with this machine's load: the median of --loads.
 // The refined page is closed first: its 655k-vertex globe would share the CPU with every load.
+// Beside each load, alternating, the floor: a page of a few lines that only creates a WebGL2
+// context on a canvas of the view's size and, in its first animation frame, draws 8,000 triangles
+// (the base's face count) with a trivial shader; its time is taken where the client's is, when the
+// draw call returns. No page that draws with WebGL here can show anything sooner.
 await page.close();
-const loads = [];
+const FLOOR_HTML = `<!doctype html><body style="margin:0;background:#0b0f17"><canvas id="c" style="width:980px;height:800px"></canvas><script>
+const c = document.getElementById('c'); c.width = 980; c.height = 800;
+const gl = c.getContext('webgl2');
+const shader = (type, src) => { const s = gl.createShader(type); gl.shaderSource(s, '#version 300 es\\n' + src); gl.compileShader(s); return s; };
+const prog = gl.createProgram();
+gl.attachShader(prog, shader(gl.VERTEX_SHADER, 'in vec2 p; in float v; out float w; void main() { w = v; gl_Position = vec4(p, 0.0, 1.0); }'));
+gl.attachShader(prog, shader(gl.FRAGMENT_SHADER, 'precision highp float; in float w; out vec4 o; void main() { o = vec4(w, 0.5, 1.0 - w, 1.0); }'));
+gl.bindAttribLocation(prog, 0, 'p'); gl.bindAttribLocation(prog, 1, 'v'); gl.linkProgram(prog);
+const rings = 40, segs = 100, data = [];
+const at = (r, a) => [0.75 * r * Math.cos(a) * 800 / 980, 0.75 * r * Math.sin(a), r];
+for (let i = 0; i < rings; i++) for (let j = 0; j < segs; j++) {
+  const a0 = 2 * Math.PI * j / segs, a1 = 2 * Math.PI * (j + 1) / segs, r0 = i / rings, r1 = (i + 1) / rings;
+  data.push(...at(r0, a0), ...at(r1, a0), ...at(r1, a1), ...at(r0, a0), ...at(r1, a1), ...at(r0, a1));
+}
+const buf = gl.createBuffer(); gl.bindBuffer(gl.ARRAY_BUFFER, buf); gl.bufferData(gl.ARRAY_BUFFER, new Float32Array(data), gl.STATIC_DRAW);
+gl.enableVertexAttribArray(0); gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 12, 0);
+gl.enableVertexAttribArray(1); gl.vertexAttribPointer(1, 1, gl.FLOAT, false, 12, 8);
+requestAnimationFrame(() => {
+  gl.clearColor(0.04, 0.06, 0.09, 1); gl.clear(gl.COLOR_BUFFER_BIT); gl.useProgram(prog);
+  gl.drawArrays(gl.TRIANGLES, 0, data.length / 3);
+  window.floorMs = performance.now();
+});
+</script>`;
+const floorUrl = `${server.url}/__bench_web_floor.html`;
+const loads = [], floors = [];
 for (let i = 0; i < Number(args.loads ?? 7); ++i) {
   const p = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   await p.goto(`${server.url}/?dataset=${id}&target=v:${info.m}`);
   const s = await waitFor('the base mesh', async () => { const x = await p.evaluate(() => window.lodglobe.state()); return x.timings.baseShownMs && x; }, 60000, 20);
   loads.push(s.timings.baseShownMs);
   await p.close();
+  const f = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  await f.route(floorUrl, (route) => route.fulfill({ contentType: 'text/html', body: FLOOR_HTML }));  // never reaches the server
+  await f.goto(floorUrl);
+  floors.push(await waitFor('the floor page\'s frame', () => f.evaluate(() => window.floorMs), 60000, 20));
+  await f.close();
 }
 const byTime = [...loads].sort((a, b) => a - b);
 fig.base_shown_loads = loads.length;
 fig.base_shown_median_ms = byTime[byTime.length >> 1] ?? 0;
 fig.base_shown_min_ms = byTime[0] ?? 0;
 fig.base_shown_max_ms = byTime[byTime.length - 1] ?? 0;
+const floorSorted = [...floors].sort((a, b) => a - b);
+fig.floor_median_ms = floorSorted[floorSorted.length >> 1] ?? 0;
 if (loads.length) {
   console.log(`  navigation → base mesh drawn, ${loads.length} more page loads: median ${fig.base_shown_median_ms.toFixed(0)} ms, min ${fig.base_shown_min_ms.toFixed(0)}, max ${fig.base_shown_max_ms.toFixed(0)} (${loads.map((x) => x.toFixed(0)).join(' ')})`);
+  console.log(`  the floor, loaded after each: a bare WebGL2 page's first frame of 8,000 triangles: median ${fig.floor_median_ms.toFixed(0)} ms, min ${floorSorted[0].toFixed(0)}, max ${floorSorted.at(-1).toFixed(0)} (${floors.map((x) => x.toFixed(0)).join(' ')}); target for the client: 300 ms`);
 }
 const csv = path.join(out, 'bench_web.csv');
 fs.writeFileSync(csv, `${Object.keys(fig).join(',')}\n${Object.values(fig).map((v) => (typeof v === 'number' ? +v.toFixed(3) : v)).join(',')}\n`);

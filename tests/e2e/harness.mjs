@@ -60,8 +60,17 @@ export function startServer({ lodglobe, data, web, port = 0, log }) {
   });
 }
 
+// Chromium 156's headless mode is the whole browser with its window hidden, and every new page
+// (a new window here) loaded the omnibox's WebUI popup (chrome://omnibox-popup.top-chrome) in a
+// renderer of its own: in a trace of one page load it took 1.0 s of CPU on this 2-core machine,
+// during the very second the page starts, and the base mesh was drawn 1,194 ms after navigation
+// instead of 720 (median of 8 loads each, alternating). A browser a person uses loads that popup
+// with its window, once; so the tests and benchmarks turn it off.
+const CHROMIUM_ARGS = ['--no-sandbox',
+  '--disable-features=WebUIOmniboxPopup,WebUIOmniboxAimPopup,WebUIOmniboxFullPopup,PreloadTopChromeWebUI'];
+
 export async function launchBrowser(executablePath) {
-  return chromium.launch({ executablePath, headless: true, args: ['--no-sandbox'] });
+  return chromium.launch({ executablePath, headless: true, args: CHROMIUM_ARGS });
 }
 
 // Polls fn (async) until it returns a truthy value or the time runs out.

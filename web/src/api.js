@@ -19,10 +19,18 @@ export function wsBase(from = document.baseURI) {
   return u.href.replace(/\/$/, '');
 }
 
+// boot.js asks for the first answers before the modules have loaded; each is taken once.
+function takeEarly(path) {
+  const fetches = globalThis.lodglobeBoot?.fetches;
+  const early = fetches?.get(path);
+  fetches?.delete(path);
+  return early;
+}
+
 async function getJson(path) {
   let response;
   try {
-    response = await fetch(`${apiBase()}${path}`);
+    response = await (takeEarly(path) ?? fetch(`${apiBase()}${path}`));
   } catch (e) {
     throw new ApiError('unreachable', `The lodglobe server at ${new URL(apiBase()).host} cannot be reached (${e.message}).`);
   }

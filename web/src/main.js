@@ -267,7 +267,7 @@ async function start() {
   const bounds = app.sphere ? null : planeBounds(stream);
   app.liftPerUnit = liftPerUnit(meta, app.sphere, bounds);
   app.view = await viewCreated;
-  app.view.allocate({ n: app.detail.n, sphere: app.sphere, bounds, valueRange: [meta.values?.min, meta.values?.max] });
+  app.view.allocate({ n: app.detail.n, m: app.detail.m, sphere: app.sphere, bounds, valueRange: [meta.values?.min, meta.values?.max] });
   app.marks.viewAllocatedMs = performance.now();
   if (url.cam) app.view.controls.state = url.cam.split(',').map(Number);
   app.view.setWireframe($('wireframe').checked);

@@ -4,10 +4,8 @@
 //   topography  break at 0, so the coastline is exactly where the colour jumps from sea to land;
 //   sequential  a perceptual map (viridis' stops) over the whole range (no low part);
 //   diverging   blue-white-red around 0 (or the middle of the range when it does not contain 0).
-// The same stops feed the fragment shader (uniform arrays) and the legend (a CSS gradient).
+// The same stops feed the fragment shader (a ramp texture) and the legend (a CSS gradient).
 const hex = (h) => [1, 3, 5].map((i) => parseInt(h.slice(i, i + 2), 16) / 255);
-
-export const MAX_STOPS = 10;
 
 export const COLORMAPS = {
   topography: {
@@ -30,22 +28,43 @@ export const COLORMAPS = {
   },
 };
 
-// The uniform values for one map over [min, max].
+// The colour of a ramp (stops evenly spaced over [0, 1]) at t: linear between neighbouring stops.
+export function rampAt(stops, t) {
+  if (stops.length === 1) return [...stops[0]];
+  const x = Math.min(Math.max(t, 0), 1) * (stops.length - 1);
+  const i = Math.min(Math.floor(x), stops.length - 2), f = x - i;
+  return stops[i].map((c, k) => c + (stops[i + 1][k] - c) * f);
+}
+
+// The map as a 2W × 1 RGBA8 texture for the fragment shader: texels [0, W) hold the low ramp from
+// its first stop to its last, texels [W, 2W) the high ramp. A texture lookup instead of evaluating
+// the stops in the shader (uniform arrays indexed per fragment): on SwiftShader, the software
+// rasterizer of a machine without a GPU, a probe drawing 8,000 triangles with each shader took
+// 67-93 ms per draw instead of 111-143, and 211-314 ms instead of 264-380 for the first.
+export const RAMP_TEXELS = 256;
+
+export function colormapRamp(name) {
+  const map = COLORMAPS[name] ?? COLORMAPS.topography;
+  const W = RAMP_TEXELS, out = new Uint8Array(8 * W);
+  const fill = (stops, first) => {
+    for (let i = 0; i < W; i++) {
+      const c = rampAt(stops, i / (W - 1));
+      for (let k = 0; k < 3; k++) out[4 * (first + i) + k] = Math.round(255 * c[k]);
+      out[4 * (first + i) + 3] = 255;
+    }
+  };
+  if (map.low.length) fill(map.low, 0);
+  fill(map.high, W);
+  return out;
+}
+
+// The uniform values for one map over [min, max] (the ramp texture's data comes from colormapRamp).
 export function colormapUniforms(name, min, max) {
   const map = COLORMAPS[name] ?? COLORMAPS.topography;
-  const pad = (stops) => {
-    const out = new Float32Array(3 * MAX_STOPS);
-    stops.forEach((c, i) => out.set(c, 3 * i));
-    return out;
-  };
   let breakValue = map.breakAt(min, max);
   // A topography map on data without sea (or land) keeps its break at 0 and shows one ramp only.
   breakValue = Math.min(Math.max(breakValue, min), max);
-  return {
-    lowStops: pad(map.low), lowCount: map.low.length,
-    highStops: pad(map.high), highCount: map.high.length,
-    rangeMin: min, rangeMax: max, breakValue,
-  };
+  return { hasLow: map.low.length > 1, rangeMin: min, rangeMax: max, breakValue };
 }
 
 // CSS gradient (left = min, right = max) for the legend, with the break at its place.
@@ -61,26 +80,22 @@ export function colormapGradient(name, min, max) {
   return `linear-gradient(to right, ${parts.join(', ')})`;
 }
 
-// GLSL for the fragment shader: value → colour with the uniforms above.
+// GLSL for the fragment shader: value → colour with the uniforms above. The ramp's t in [0, 1]
+// maps onto texel centres (low: 0 .. W-1, high: W .. 2W-1), so linear filtering interpolates
+// between neighbouring texels of one ramp only and the colour still jumps exactly at the break
+// (the coastline, for topography) inside a triangle.
 export const COLORMAP_GLSL = /* glsl */ `
-uniform vec3 lowStops[${MAX_STOPS}];
-uniform vec3 highStops[${MAX_STOPS}];
-uniform int lowCount;
-uniform int highCount;
+uniform sampler2D ramp;
+uniform bool hasLow;
 uniform float rangeMin;
 uniform float rangeMax;
 uniform float breakValue;
 
-vec3 rampColour(vec3 stops[${MAX_STOPS}], int count, float t) {
-  float x = clamp(t, 0.0, 1.0) * float(count - 1);
-  int i = int(min(floor(x), float(count - 2)));
-  // Dynamic indexing of uniform arrays is allowed in GLSL ES 3.00 (WebGL2).
-  return mix(stops[i], stops[i + 1], x - float(i));
-}
-
 vec3 valueColour(float v) {
-  if (v < breakValue && lowCount > 1)
-    return rampColour(lowStops, lowCount, (v - rangeMin) / max(breakValue - rangeMin, 1e-30));
-  return rampColour(highStops, highCount, (v - breakValue) / max(rangeMax - breakValue, 1e-30));
+  const float W = ${RAMP_TEXELS}.0;
+  bool low = hasLow && v < breakValue;
+  float t = low ? (v - rangeMin) / max(breakValue - rangeMin, 1e-30) : (v - breakValue) / max(rangeMax - breakValue, 1e-30);
+  float texel = clamp(t, 0.0, 1.0) * (W - 1.0) + (low ? 0.0 : W);
+  return texture(ramp, vec2((texel + 0.5) / (2.0 * W), 0.5)).rgb;
 }
 `;

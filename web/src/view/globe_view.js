@@ -9,16 +9,23 @@ import { createSurfaceMaterial, setColormap } from './surface_material.js';
 import { GlobeControls, FlatControls } from './camera_controls.js';
 
 const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first, so few are needed
-const FIRST_CAPACITY = 65536;  // vertices the buffers first hold: the base and the first records
+// Vertices the buffers first hold: the base and the first records (4 × the base's m, at least
+// 8,192). The first draw uploads the buffers whole; at 65,536 (3 MB with the face slots) that
+// upload came before the base's first frame, for a base of 4,000 vertices.
+const firstCapacity = (n, m) => Math.min(n, Math.max(8192, 4 * (m ?? 16384)));
 
 export class GlobeView {
   constructor(container, onCameraChange) {
     this.container = container;
-    this.renderer = new THREE.WebGLRenderer({ antialias: new URLSearchParams(location.search).get('aa') === '1' });
+    // boot.js's context (made while the modules loaded) when there is one; three's otherwise.
+    const boot = globalThis.lodglobeBoot, early = boot?.gl ? { canvas: boot.canvas, context: boot.gl } : {};
+    if (boot) boot.canvas = boot.gl = null;  // one view owns it
+    this.renderer = new THREE.WebGLRenderer({ antialias: new URLSearchParams(location.search).get('aa') === '1', ...early });
     this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
     this.renderer.setClearColor(0x0b0f17);
     container.appendChild(this.renderer.domElement);
     this.canvas = this.renderer.domElement;
+    this.canvas.style.visibility = 'hidden';  // until its first frame (the page's colour meanwhile)
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
     this.onCameraChange = onCameraChange;
@@ -46,7 +53,11 @@ export class GlobeView {
       // a draw of a million triangles takes the CPU the decoder needs, and a refinement that is
       // drawn ten times a second looks the same as one drawn sixty times.
       const dataDue = this.dataDirty && t - this.lastDataRender >= Math.max(100, 4 * this.renderCost);
-      if (!this.compiling && (this.dirty || dataDue)) {
+      // Nothing is drawn before the base mesh: on a software rasterizer every frame the page
+      // shows costs a read-back of the whole canvas (127 ms in a trace of a level-8 start), and an
+      // empty frame drawn while the base was on its way held the base's own frame back by that.
+      const waiting = this.framesRendered === 0 && this.slots === 0;
+      if (!this.compiling && !waiting && (this.dirty || dataDue)) {
         this.render();
         renderedAt = t;
         if (dataDue || this.dataDirty) this.lastDataRender = t;
@@ -76,8 +87,8 @@ export class GlobeView {
 
   get gl() { return this.renderer.getContext(); }
 
-  // Sets up the view for a data set of n vertices; `sphere` picks the globe or the flat view.
-  allocate({ n, sphere, bounds, valueRange }) {
+  // Sets up the view for a data set of n vertices (m in its base); `sphere` picks the globe or the flat view.
+  allocate({ n, m, sphere, bounds, valueRange }) {
     if (this.mesh) {
       this.scene.remove(this.mesh, this.wire);
       this.mesh.geometry.dispose();
@@ -93,7 +104,7 @@ export class GlobeView {
     const r = sphere ? 2 : Math.hypot(bounds.maxX - bounds.minX, bounds.maxY - bounds.minY);
     this.boundingSphere = new THREE.Sphere(new THREE.Vector3(sphere ? 0 : (bounds.minX + bounds.maxX) / 2,
       sphere ? 0 : (bounds.minY + bounds.maxY) / 2, 0), r);
-    const first = Math.min(n, FIRST_CAPACITY);
+    const first = firstCapacity(n, m);
     const g = this.reserve(first, 2 * first + SLOT_SLACK);
     for (const m of [this.material, this.wireMaterial]) m.uniforms.sphere.value = sphere;
     this.mesh = new THREE.Mesh(g, this.material);
@@ -239,6 +250,7 @@ export class GlobeView {
       this.renderer.render(this.scene, this.camera);
     }
     this.renderer.setScissorTest(false);
+    if (this.framesRendered === 0) this.canvas.style.visibility = '';
     this.framesRendered += 1;
     // The first draws' start and duration (ms since navigation): where start-up time goes.
     if (this.firstRenders.length < 8) this.firstRenders.push([Math.round(started), Math.round(performance.now() - started)]);

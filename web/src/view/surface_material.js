@@ -4,7 +4,7 @@
 // z on the plane), and facet shading from screen-space derivatives (the stream carries no normals,
 // and a lifted surface needs real ones to show its relief).
 import * as THREE from 'three';
-import { COLORMAP_GLSL, colormapUniforms } from './colormaps.js';
+import { COLORMAP_GLSL, RAMP_TEXELS, colormapRamp, colormapUniforms } from './colormaps.js';
 
 const vertexShader = /* glsl */ `
 in float value;
@@ -54,6 +54,11 @@ export function createSurfaceMaterial({ sphere, wireframe = false }) {
     sphere: { value: sphere },
     wireframe: { value: wireframe },
   };
+  const ramp = new THREE.DataTexture(colormapRamp('topography'), 2 * RAMP_TEXELS, 1, THREE.RGBAFormat, THREE.UnsignedByteType);
+  ramp.magFilter = ramp.minFilter = THREE.LinearFilter;  // no mipmaps: one texel row, sampled at its own scale
+  ramp.generateMipmaps = false;
+  ramp.needsUpdate = true;
+  uniforms.ramp = { value: ramp };
   const cm = colormapUniforms('topography', -1, 1);
   for (const [k, v] of Object.entries(cm)) uniforms[k] = { value: v };
   return new THREE.ShaderMaterial({
@@ -75,4 +80,7 @@ export function createSurfaceMaterial({ sphere, wireframe = false }) {
 export function setColormap(material, name, min, max) {
   const cm = colormapUniforms(name, min, max);
   for (const [k, v] of Object.entries(cm)) material.uniforms[k].value = v;
+  const ramp = material.uniforms.ramp.value;
+  ramp.image.data.set(colormapRamp(name));
+  ramp.needsUpdate = true;
 }
