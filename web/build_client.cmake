@@ -36,7 +36,7 @@ endforeach()
 # What the bundles hold is not loaded on its own any more.
 file(REMOVE ${DIST}/view/colormaps.js ${DIST}/api.js ${DIST}/url_state.js ${DIST}/stream_client.js ${DIST}/error_curve.js
      ${DIST}/worker/refiner_module.js ${DIST}/worker/draco_base.js ${DIST}/worker/stream_connection.js
-     ${DIST}/worker/update_runs.js)
+     ${DIST}/worker/update_runs.js ${DIST}/worker/wasm_loader.js)
 file(REMOVE_RECURSE ${DIST}/ui)
 file(COPY ${NPM}/three/LICENSE DESTINATION ${DIST}/vendor/three)
 # draco3d ships its decoder as a UMD script that runs in node, browsers and workers; a module

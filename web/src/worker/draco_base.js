@@ -3,14 +3,15 @@
 // vertices, so they go to lg_set_base untouched.
 // draco_decoder.mjs is draco3d's draco_decoder_nodejs.js with an ES export appended by the client
 // build (web/CMakeLists.txt): the file runs in browsers and workers as well as node.
-import createDracoModule from '../vendor/draco/draco_decoder.mjs';
+import { loadEmscripten } from './wasm_loader.js';
 
 let dracoPromise = null;
 export function loadDraco() { return draco(); }
 function draco() {
-  dracoPromise ??= createDracoModule({
-    locateFile: (file) => new URL(`../vendor/draco/${file}`, import.meta.url).href,
-  });
+  dracoPromise ??= loadEmscripten(() => import('../vendor/draco/draco_decoder.mjs'),
+    new URL('../vendor/draco/draco_decoder.wasm', import.meta.url), {
+      locateFile: (file) => new URL(`../vendor/draco/${file}`, import.meta.url).href,
+    });
   return dracoPromise;
 }
 

@@ -1,11 +1,11 @@
 // The stream decoder (codec/ compiled to WebAssembly, web/wasm/refiner_api.cpp) behind a small JS
 // class: copies arrays in and out of the module's heap and turns status codes into exceptions.
 // Heap views are made afresh after every call because ALLOW_MEMORY_GROWTH may replace the buffer.
-import createRefinerModule from '../refiner.mjs';
+import { loadEmscripten } from './wasm_loader.js';
 
 export class WasmRefiner {
   static async load() {
-    const mod = await createRefinerModule({
+    const mod = await loadEmscripten(() => import('../refiner.mjs'), new URL('../refiner.wasm', import.meta.url), {
       locateFile: (file) => new URL(`../${file}`, import.meta.url).href,
     });
     return new WasmRefiner(mod);
