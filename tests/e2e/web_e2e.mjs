@@ -220,6 +220,20 @@ await checks.step('unreachable server', async () => {
   await p2.close();
 });
 
+await checks.step('missing WebAssembly decoder', async () => {
+  // The worker fetches and compiles refiner.wasm beside its glue script (worker/wasm_loader.js): a
+  // failed download must end in a message, not in a page that waits for ever.
+  const p3 = await context.newPage();
+  await p3.route('**/refiner.wasm', (route) => route.fulfill({ status: 404, contentType: 'application/json', body: '{"error":"not found"}' }));
+  await p3.goto(`${base}/?dataset=tiny`);
+  const msg = await waitFor('the message', async () => {
+    const st = await p3.evaluate(() => window.lodglobe.state());
+    return st.messages.find((x) => x.key === 'fatal');
+  }, 20000);
+  checks.ok(/WebAssembly decoder did not load/.test(msg.text) && /refiner\.wasm/.test(msg.text), 'a missing refiner.wasm is reported', msg.text);
+  await p3.close();
+});
+
 checks.ok(pageErrors.length === 0, 'no errors in the page', pageErrors.slice(0, 5).join(' | '));
 await browser.close();
 await server.stop();
