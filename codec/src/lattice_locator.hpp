@@ -67,22 +67,38 @@ class LatticeLocator {
       epoch_ = 1;
     }
     if (from >= seen_.size()) return;
-    frontier_.assign(1, from);
-    seen_[from] = epoch_;
+    // Everything the loop touches is in locals: seen_ holds bytes, and a byte store may alias any
+    // object, so through the members the compiler reloaded the vectors' pointers (and next_'s end
+    // and capacity for push_back) after every mark. Each point has at most 6 neighbours, so a ring
+    // has at most 6 times the points of the one before: the buffers are sized for that first.
+    uint8_t* const seen = seen_.data();
+    const uint8_t epoch = epoch_;
+    const std::span<const std::array<uint32_t, 6>> neighbours = points_->all_neighbours();
+    const std::span<const uint8_t> present = presence_.present_flags();
+    if (frontier_.size() < 1) frontier_.resize(64);
+    frontier_[0] = from;
+    size_t count = 1;
+    seen[from] = epoch;
     for (int d = 1; d <= kNearRings; ++d) {
-      next_.clear();
-      absent_.clear();
-      for (uint32_t u : frontier_)
-        for (uint32_t w : points_->neighbours(u)) {
-          if (w == UINT32_MAX || seen_[w] == epoch_) continue;
-          seen_[w] = epoch_;
-          next_.push_back(w);
-          if (!presence_.present(w)) absent_.push_back(w);
+      if (next_.size() < 6 * count) next_.resize(6 * count);
+      if (absent_.size() < 6 * count) absent_.resize(6 * count);
+      uint32_t* const next = next_.data();
+      uint32_t* const absent = absent_.data();
+      const uint32_t* const frontier = frontier_.data();
+      size_t n_next = 0, n_absent = 0;
+      for (size_t i = 0; i < count; ++i)
+        for (uint32_t w : neighbours[frontier[i]]) {
+          if (w == UINT32_MAX || seen[w] == epoch) continue;
+          seen[w] = epoch;
+          next[n_next++] = w;
+          if (!present[w]) absent[n_absent++] = w;
         }
-      if (f(absent_, d)) return;
+      if (f(std::span<const uint32_t>(absent, n_absent), d)) return;
       frontier_.swap(next_);
+      count = n_next;
     }
   }
+
 
  private:
   const LatticePoint& at(uint32_t v) const { return points_->point(lattice_of_[v]); }

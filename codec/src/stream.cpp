@@ -510,7 +510,7 @@ size_t StreamDecoder::step(size_t max_records) {
       if (absent == 0) fail("every lattice point is already present");
       uint32_t x = UINT32_MAX;
       if (c.dec.bit(c.models.near_any)) {
-        lat.for_each_ring(lat.lattice_of(v - 1), [&](const std::vector<uint32_t>& ring_absent, int d) {
+        lat.for_each_ring(lat.lattice_of(v - 1), [&](std::span<const uint32_t> ring_absent, int d) {
           if (ring_absent.empty() || (d < LatticeLocator::kNearRings && !c.dec.bit(c.models.near_ring[d - 1])))
             return false;
           x = ring_absent[rc::decode_uniform(c.dec, uint32_t(ring_absent.size()))];
@@ -816,7 +816,7 @@ EncodedStream encode_stream(const Hierarchy& h, const PositionGrid& grid, const 
       int near_d = 0;
       uint32_t index = 0, count = 0;
       nonempty_rings.clear();
-      locator->for_each_ring(locator->lattice_of(v - 1), [&](const std::vector<uint32_t>& ring_absent, int d) {
+      locator->for_each_ring(locator->lattice_of(v - 1), [&](std::span<const uint32_t> ring_absent, int d) {
         const auto it = std::find(ring_absent.begin(), ring_absent.end(), lattice_point);
         if (it == ring_absent.end()) {
           if (!ring_absent.empty()) nonempty_rings.push_back(d);

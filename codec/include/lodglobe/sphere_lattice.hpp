@@ -49,6 +49,7 @@ class LatticePoints {
   // The point's neighbours in the level-L icosphere, ascending (5 or 6; unused slots hold
   // UINT32_MAX).
   const std::array<uint32_t, 6>& neighbours(uint32_t id) const { return neighbours_[id]; }
+  std::span<const std::array<uint32_t, 6>> all_neighbours() const { return neighbours_; }  // by id
 
  private:
   int level_;
@@ -71,6 +72,7 @@ class LatticePresence {
   explicit LatticePresence(uint32_t size);
   uint32_t size() const { return size_; }
   bool present(uint32_t id) const { return present_[id] != 0; }
+  std::span<const uint8_t> present_flags() const { return present_; }  // by id: nonzero = present
   uint32_t absent_count() const { return absent_; }
   void set_present(uint32_t id);         // id must be absent
   // Many at once, in O(size): the tree is rebuilt. Returns false (and changes nothing) when an id
