@@ -62,13 +62,21 @@ test-asan: configure-asan
 # count above the coastline's 29k vertices and a 14 % smaller stream (codec/README.md, "Which cost to
 # use"); K = 1, whose errors measured those of K = 2 within -0.8 / +3.5 %, for a build a third as long as
 # K = 2's (about a minute) and a stream the browser decodes 1.7 times as fast (codec/README.md, "Choosing K").
-# Rebuilt only when missing or unreadable (e.g. an older format): delete it to rebuild.
+# Rebuilt when missing, unreadable (e.g. an older format) or made with other options than these:
+# the options of the build that made it are kept beside it in $(DEMO_LOD).args (the server loads
+# only .lod files), so a file from an older demo is replaced instead of being served for ever.
+DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --locks tiered --base-vertices 4000 \
+  --max-error 0.5 --cost l2 --cost-refresh lazy --k 1
 .PHONY: demo-data
 demo-data: build
 	@mkdir -p $(dir $(DEMO_LOD))
-	@$(BUILD)/server/lodglobe info $(DEMO_LOD) >/dev/null 2>&1 || \
-	$(BUILD)/server/lodglobe build --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 \
-	  --locks tiered --base-vertices 4000 --max-error 0.5 --cost l2 --cost-refresh lazy --k 1 --out $(DEMO_LOD)
+	@if $(BUILD)/server/lodglobe info $(DEMO_LOD) >/dev/null 2>&1 && [ "$$(cat $(DEMO_LOD).args 2>/dev/null)" = "$(strip $(DEMO_ARGS))" ]; then \
+	  echo "demo-data: $(DEMO_LOD) is up to date (made with: $(strip $(DEMO_ARGS)))"; \
+	else \
+	  rm -f $(DEMO_LOD).args && \
+	  $(BUILD)/server/lodglobe build $(DEMO_ARGS) --out $(DEMO_LOD) && \
+	  echo "$(strip $(DEMO_ARGS))" > $(DEMO_LOD).args; \
+	fi
 
 DEMO_LISTEN ?= 127.0.0.1:8080
 # The browser globe, when it has been built (web/); the API is served either way. Looked up when the
