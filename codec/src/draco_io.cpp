@@ -129,7 +129,10 @@ void validate_payload(const detail::DracoPayload& p, const DracoEncodeOptions& o
   if (n > size_t{std::numeric_limits<int32_t>::max()}) throw InputError("Draco: too many vertices (" + std::to_string(n) + ")");
   if (p.int_values.empty() ? p.values.size() != n : p.int_values.size() != n)
     throw std::invalid_argument("encode_draco: values and positions differ in size");
-  if (!p.colors.empty() && p.colors.size() != n) throw std::invalid_argument("encode_draco: colors and positions differ in size");
+  if (!p.texcoords.empty() && p.texcoords.size() != n) throw std::invalid_argument("encode_draco: texcoords and positions differ in size");
+  for (size_t i = 0; i < p.texcoords.size(); ++i)
+    if (!std::isfinite(p.texcoords[i][0]) || !std::isfinite(p.texcoords[i][1]))
+      throw std::invalid_argument("encode_draco: texcoord " + std::to_string(i) + " is not finite");
   for (size_t i = 0; i < n; ++i)
     for (float x : p.positions[i])
       if (!std::isfinite(x)) throw std::invalid_argument("encode_draco: position " + std::to_string(i) + " is not finite (or does not fit a float)");
@@ -303,7 +306,7 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   const bool ints = !p.int_values.empty();
   const int val_id = ints ? add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_INT32, false, p.int_values.data(), 4)
                           : add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_FLOAT32, false, p.values.data(), 4);
-  const int col_id = p.colors.empty() ? -1 : add_attribute(dm, draco::GeometryAttribute::COLOR, 4, draco::DT_UINT16, true, p.colors.data(), 8);
+  const int tex_id = p.texcoords.empty() ? -1 : add_attribute(dm, draco::GeometryAttribute::TEX_COORD, 2, draco::DT_FLOAT32, false, p.texcoords.data(), 8);
   dm.SetNumFaces(p.triangles.size());
   for (size_t t = 0; t < p.triangles.size(); ++t) {
     const Triangle& tr = p.triangles[t];
@@ -333,7 +336,8 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   }
   const bool values_quantized = !ints && o.value_bits > 0;
   if (values_quantized) enc.SetAttributeQuantization(draco::GeometryAttribute::GENERIC, o.value_bits);
-  int symbol_bits = std::max(o.position_bits, values_quantized ? o.value_bits : 0);
+  if (tex_id >= 0) enc.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, p.texcoord_bits);
+  int symbol_bits = std::max({o.position_bits, values_quantized ? o.value_bits : 0, tex_id >= 0 ? p.texcoord_bits : 0});
   if (ints) {
     const auto [lo, hi] = std::minmax_element(p.int_values.begin(), p.int_values.end());
     // + 1: prediction residuals reach +-span, zigzag-coded up to twice it.
@@ -355,7 +359,7 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   if (points > 0) {
     out.position_id = static_cast<int>(dm.attribute(pos_id)->unique_id());
     out.value_id = static_cast<int>(dm.attribute(val_id)->unique_id());
-    out.color_id = col_id < 0 ? -1 : static_cast<int>(dm.attribute(col_id)->unique_id());
+    out.texcoord_id = tex_id < 0 ? -1 : static_cast<int>(dm.attribute(tex_id)->unique_id());
     out.decoded_points = static_cast<uint32_t>(points);  // a split vertex keeps its position: same bounds
     out.decoded_faces = static_cast<uint32_t>(p.triangles.size());
     out.position_min.fill(std::numeric_limits<float>::infinity());
@@ -388,11 +392,11 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   const std::unique_ptr<draco::Mesh> back = std::move(decoded).value();
   const draco::PointAttribute* pos = back->GetNamedAttribute(draco::GeometryAttribute::POSITION);
   const draco::PointAttribute* val = back->GetNamedAttribute(draco::GeometryAttribute::GENERIC);
-  const draco::PointAttribute* col = back->GetNamedAttribute(draco::GeometryAttribute::COLOR);
-  if (!pos || !val || (!p.colors.empty() && !col)) throw std::runtime_error("Draco dropped an attribute it encoded");
+  const draco::PointAttribute* tex = back->GetNamedAttribute(draco::GeometryAttribute::TEX_COORD);
+  if (!pos || !val || (!p.texcoords.empty() && !tex)) throw std::runtime_error("Draco dropped an attribute it encoded");
   out.position_id = static_cast<int>(pos->unique_id());
   out.value_id = static_cast<int>(val->unique_id());
-  out.color_id = col ? static_cast<int>(col->unique_id()) : -1;
+  out.texcoord_id = tex ? static_cast<int>(tex->unique_id()) : -1;
   out.decoded_points = back->num_points();
   out.decoded_faces = back->num_faces();
 

@@ -18,7 +18,8 @@ struct DracoPayload {
   std::span<const Triangle> triangles;
   std::span<const float> values;                  // the value attribute, when int_values is empty
   std::span<const int32_t> int_values;            // the value attribute as INT32 when not empty
-  std::span<const std::array<uint16_t, 4>> colors;  // optional normalized RGBA COLOR attribute
+  std::span<const std::array<float, 2>> texcoords;  // optional TEX_COORD attribute (glb: the colour ramp's)
+  int texcoord_bits = 12;  // its quantization: u to 1/4095 of the value range, 4 steps per texel of the glb's ramp
   bool lodglobe_metadata = true;                  // domain, radius, value name and units
   Domain domain = Domain::sphere;
   double radius = 1;
@@ -27,7 +28,7 @@ struct DracoPayload {
 struct DracoEncoded {
   std::vector<uint8_t> bytes;
   // Draco's unique attribute ids (what KHR_draco_mesh_compression's "attributes" refer to); -1: none.
-  int position_id = -1, value_id = -1, color_id = -1;
+  int position_id = -1, value_id = -1, texcoord_id = -1;
   uint32_t decoded_points = 0, decoded_faces = 0;
   std::array<float, 3> position_min{}, position_max{};  // of the decoded positions
   std::vector<uint32_t> decoded_order;                 // filled when asked for

@@ -40,9 +40,56 @@ std::array<double, 3> ramp(const Stop (&stops)[N], double t) {
   return {a.r + u * (b.r - a.r), a.g + u * (b.g - a.g), a.b + u * (b.b - a.b)};
 }
 
-double srgb_to_linear(double c255) {
-  const double c = c255 / 255;
-  return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+// The colour map as a texture: kRampTexels sRGB texels over [vmin, vmax], sampled with TEXCOORD_0
+// u = (value - vmin) / (vmax - vmin). A texture instead of per-vertex colours: the colour is looked
+// up per fragment, so the coastline's jump at 0 stays within one texel (range / 1024) inside a
+// triangle instead of blending sea into land across it, and Draco codes one quantized coordinate
+// per vertex (12 bits) instead of four 16-bit channels: ETOPO5 level 8 at 99,975 vertices, 1.45 MB
+// with vertex colours, 0.89 MB with the texture, and 8-9 ms less to encode (bench_mesh_steps).
+constexpr int kRampTexels = 1024;
+
+uint32_t crc32_png(const uint8_t* p, size_t n, uint32_t crc = 0xFFFFFFFFu) {
+  // PNG's CRC (ISO 3309, reflected polynomial 0xEDB88320), bit by bit: the image is 3 kB.
+  for (size_t i = 0; i < n; ++i) {
+    crc ^= p[i];
+    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+  }
+  return crc;
+}
+
+void put_be32(std::vector<uint8_t>& out, uint32_t v) {
+  for (int k = 3; k >= 0; --k) out.push_back(static_cast<uint8_t>(v >> (8 * k)));
+}
+
+void png_chunk(std::vector<uint8_t>& out, const char type[4], const std::vector<uint8_t>& data) {
+  put_be32(out, static_cast<uint32_t>(data.size()));
+  const size_t at = out.size();
+  out.insert(out.end(), type, type + 4);
+  out.insert(out.end(), data.begin(), data.end());
+  put_be32(out, ~crc32_png(out.data() + at, out.size() - at));
+}
+
+// A one-row 8-bit RGB PNG. Its zlib stream holds one stored (uncompressed) deflate block: the row
+// is 3 kB, and a ramp barely compresses anyway.
+std::vector<uint8_t> png_rgb_row(const std::vector<std::array<uint8_t, 3>>& row) {
+  std::vector<uint8_t> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  std::vector<uint8_t> ihdr;
+  put_be32(ihdr, static_cast<uint32_t>(row.size()));
+  put_be32(ihdr, 1);
+  for (uint8_t b : {8, 2, 0, 0, 0}) ihdr.push_back(b);  // 8 bits, truecolour, deflate, no filter, no interlace
+  png_chunk(out, "IHDR", ihdr);
+  std::vector<uint8_t> raw = {0};  // the row's filter type: none
+  for (const auto& c : row) raw.insert(raw.end(), c.begin(), c.end());
+  std::vector<uint8_t> z = {0x78, 0x01, 0x01};  // zlib header (deflate, 32 KiB window), final stored block
+  const uint16_t len = static_cast<uint16_t>(raw.size());
+  for (uint16_t v : {len, static_cast<uint16_t>(~len)}) z.push_back(static_cast<uint8_t>(v)), z.push_back(static_cast<uint8_t>(v >> 8));
+  z.insert(z.end(), raw.begin(), raw.end());
+  uint32_t a = 1, b = 0;  // Adler-32 of the uncompressed data
+  for (uint8_t x : raw) a = (a + x) % 65521, b = (b + a) % 65521;
+  put_be32(z, b << 16 | a);
+  png_chunk(out, "IDAT", z);
+  png_chunk(out, "IEND", {});
+  return out;
 }
 
 void put_u32(std::vector<uint8_t>& out, uint32_t v) {
@@ -155,11 +202,8 @@ GlbSplit split_for_glb(const std::vector<std::array<float, 3>>& pos, std::span<c
 
 }  // namespace
 
-std::array<uint16_t, 4> topo_color(double value, double vmin, double vmax) {
-  const std::array<double, 3> srgb = value <= 0 ? ramp(kSea, vmin < 0 ? value / vmin : 0.0) : ramp(kLand, value / vmax);
-  std::array<uint16_t, 4> out{0, 0, 0, 65535};
-  for (int c = 0; c < 3; ++c) out[c] = static_cast<uint16_t>(std::lround(srgb_to_linear(srgb[c]) * 65535));
-  return out;
+std::array<double, 3> topo_srgb(double value, double vmin, double vmax) {
+  return value <= 0 ? ramp(kSea, vmin < 0 ? value / vmin : 0.0) : ramp(kLand, value / vmax);
 }
 
 std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o, bool draco) {
@@ -187,6 +231,12 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   }
   const auto [lo, hi] = std::minmax_element(m.values.begin(), m.values.end());
   const double vmin = *lo, vmax = *hi;
+  // TEXCOORD_0: u runs over the values' range (v is the texture's one row); a constant field sits
+  // in the middle of the ramp.
+  const double span = vmax - vmin;
+  auto texcoord = [&](size_t i) {
+    return std::array<float, 2>{span > 0 ? static_cast<float>((m.values[i] - vmin) / span) : 0.5f, 0.5f};
+  };
   // The positions' box: the raw POSITION accessor's bounds, and the Draco grid.
   std::array<float, 3> pmin, pmax;
   pmin.fill(std::numeric_limits<float>::infinity());
@@ -209,16 +259,16 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     std::array<float, 3> min, max;
   };
   std::vector<View> views;
-  std::vector<Accessor> acc;  // POSITION, COLOR_0, _VALUE, indices, in this order
+  std::vector<Accessor> acc;  // POSITION, TEXCOORD_0, _VALUE, indices, in this order
   std::vector<uint8_t> bin;
   struct DracoIds {
-    int position, color, value;  // Draco's unique attribute ids, per primitive
+    int position, texcoord, value;  // Draco's unique attribute ids, per primitive
   };
   std::vector<DracoIds> draco_ids;
 
   if (!draco) {
-    std::vector<std::array<uint16_t, 4>> col(n);
-    for (size_t i = 0; i < n; ++i) col[i] = topo_color(m.values[i], vmin, vmax);
+    std::vector<std::array<float, 2>> tex(n);
+    for (size_t i = 0; i < n; ++i) tex[i] = texcoord(i);
     auto view = [&](size_t offset, int target) {
       views.push_back({offset, bin.size() - offset, target});
       return static_cast<int>(views.size() - 1);
@@ -228,8 +278,8 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     append_le(bin, &pos[0][0], 3 * n);
     acc.push_back({view(at, kArrayBuffer), kFloat, false, n, "VEC3", true, pmin, pmax});
     at = bin.size();
-    append_le(bin, &col[0][0], 4 * n);
-    acc.push_back({view(at, kArrayBuffer), kUnsignedShort, true, n, "VEC4", false, {}, {}});
+    append_le(bin, &tex[0][0], 2 * n);
+    acc.push_back({view(at, kArrayBuffer), kFloat, false, n, "VEC2", false, {}, {}});
     at = bin.size();
     append_le(bin, val.data(), n);
     acc.push_back({view(at, kArrayBuffer), kFloat, false, n, "SCALAR", false, {}, {}});
@@ -263,28 +313,27 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     const GlbSplit split = split_for_glb(pos, m.triangles);
     std::vector<DracoEncoded> enc(split.parts());
     auto encode_part = [&](size_t i) {
-      // Everything per vertex happens here, in the part's own thread (the colour map's pow() for a
-      // 100k-vertex mesh alone took 15 ms).
+      // Everything per vertex happens here, in the part's own thread.
       // One part is the whole mesh as it is; a part of several gets its own vertices.
       const bool whole = split.parts() == 1;
       const GlbPart part = whole ? GlbPart{} : split.part(i, n, m.triangles);
       std::vector<std::array<float, 3>> ppos;
       std::vector<float> pval;
-      std::vector<std::array<uint16_t, 4>> pcol(whole ? n : part.vertices.size());
+      std::vector<std::array<float, 2>> ptex(whole ? n : part.vertices.size());
       if (whole) {
-        for (size_t v = 0; v < n; ++v) pcol[v] = topo_color(m.values[v], vmin, vmax);
+        for (size_t v = 0; v < n; ++v) ptex[v] = texcoord(v);
       } else {
         ppos.reserve(part.vertices.size()), pval.reserve(part.vertices.size());
         for (size_t j = 0; j < part.vertices.size(); ++j) {
           const uint32_t v = part.vertices[j];
-          ppos.push_back(pos[v]), pval.push_back(val[v]), pcol[j] = topo_color(m.values[v], vmin, vmax);
+          ppos.push_back(pos[v]), pval.push_back(val[v]), ptex[j] = texcoord(v);
         }
       }
       DracoPayload p;
       p.positions = whole ? std::span<const std::array<float, 3>>(pos) : std::span<const std::array<float, 3>>(ppos);
       p.triangles = whole ? m.triangles : std::span<const Triangle>(part.triangles);
       p.values = whole ? std::span<const float>(val) : std::span<const float>(pval);
-      p.colors = pcol;
+      p.texcoords = ptex;
       p.lodglobe_metadata = false;  // glTF carries it in extras
       enc[i] = encode_draco_payload(p, d, false, true);
     };
@@ -302,11 +351,27 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
       // The accessors describe what the decoder returns, without views.
       const size_t count = e.decoded_points;
       acc.push_back({-1, kFloat, false, count, "VEC3", true, e.position_min, e.position_max});
-      acc.push_back({-1, kUnsignedShort, true, count, "VEC4", false, {}, {}});
+      acc.push_back({-1, kFloat, false, count, "VEC2", false, {}, {}});
       acc.push_back({-1, kFloat, false, count, "SCALAR", false, {}, {}});
       acc.push_back({-1, count <= 65535 ? kUnsignedShort : kUnsignedInt, false, 3 * size_t{e.decoded_faces}, "SCALAR", false, {}, {}});
-      draco_ids.push_back({e.position_id, e.color_id, e.value_id});
+      draco_ids.push_back({e.position_id, e.texcoord_id, e.value_id});
     }
+  }
+
+  // The colour ramp's image, last in the buffer.
+  int image_view;
+  {
+    std::vector<std::array<uint8_t, 3>> row(kRampTexels);
+    for (int i = 0; i < kRampTexels; ++i) {
+      const std::array<double, 3> c = topo_srgb(vmin + span * (i + 0.5) / kRampTexels, vmin, vmax);
+      for (int k = 0; k < 3; ++k) row[size_t(i)][size_t(k)] = static_cast<uint8_t>(std::lround(std::clamp(c[size_t(k)], 0.0, 255.0)));
+    }
+    const std::vector<uint8_t> png = png_rgb_row(row);
+    const size_t at = bin.size();
+    bin.insert(bin.end(), png.begin(), png.end());
+    views.push_back({at, png.size(), 0});
+    image_view = static_cast<int>(views.size() - 1);
+    pad4(bin, 0);
   }
 
   constexpr const char* kDraco = "KHR_draco_mesh_compression";
@@ -323,19 +388,25 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   // Non-metallic: glTF's default material is fully metallic, which renders black without an environment.
   w.key("materials").begin_array().begin_object().field("name", "lodglobe").key("pbrMetallicRoughness").begin_object();
   w.key("baseColorFactor").begin_array().value(1).value(1).value(1).value(1).end_array();
+  w.key("baseColorTexture").begin_object().field("index", 0).end_object();
   w.field("metallicFactor", 0).field("roughnessFactor", 1).end_object().end_object().end_array();
+  constexpr int kLinear = 9729, kClampToEdge = 33071;
+  w.key("textures").begin_array().begin_object().field("sampler", 0).field("source", 0).end_object().end_array();
+  w.key("samplers").begin_array().begin_object().field("magFilter", kLinear).field("minFilter", kLinear);
+  w.field("wrapS", kClampToEdge).field("wrapT", kClampToEdge).end_object().end_array();
+  w.key("images").begin_array().begin_object().field("bufferView", image_view).field("mimeType", "image/png").end_object().end_array();
 
   w.key("meshes").begin_array().begin_object().field("name", o.value_name);
   w.key("primitives").begin_array();
   for (size_t i = 0; i < acc.size() / 4; ++i) {  // four accessors per primitive
     const int a = static_cast<int>(4 * i);
     w.begin_object();
-    w.key("attributes").begin_object().field("POSITION", a).field("COLOR_0", a + 1).field("_VALUE", a + 2).end_object();
+    w.key("attributes").begin_object().field("POSITION", a).field("TEXCOORD_0", a + 1).field("_VALUE", a + 2).end_object();
     w.field("indices", a + 3).field("mode", kTriangles).field("material", 0);
     if (draco) {
       const DracoIds& e = draco_ids[i];
       w.key("extensions").begin_object().key(kDraco).begin_object().field("bufferView", static_cast<int>(i));
-      w.key("attributes").begin_object().field("POSITION", e.position).field("COLOR_0", e.color).field("_VALUE", e.value).end_object();
+      w.key("attributes").begin_object().field("POSITION", e.position).field("TEXCOORD_0", e.texcoord).field("_VALUE", e.value).end_object();
       w.end_object().end_object();
     }
     w.end_object();

@@ -12,8 +12,8 @@ namespace lodglobe::detail {
 // glTF 2.0 binary of `mesh` as mesh_formats.hpp documents; `draco`: KHR_draco_mesh_compression.
 std::vector<uint8_t> encode_glb(const ScalarMesh& mesh, const MeshFormatOptions& o, bool draco);
 
-// The COLOR_0 colour map: linear-light RGBA, normalized to 0..65535 (glTF vertex colours are linear).
-// value <= 0 is sea, scaled by vmin (< 0); value > 0 is land, scaled by vmax (> 0).
-std::array<uint16_t, 4> topo_color(double value, double vmin, double vmax);
+// The colour map of the glb's texture: sRGB 0..255. value <= 0 is sea, scaled by vmin (< 0);
+// value > 0 is land, scaled by vmax (> 0).
+std::array<double, 3> topo_srgb(double value, double vmin, double vmax);
 
 }  // namespace lodglobe::detail

@@ -1,4 +1,5 @@
 #include <catch2/catch.hpp>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -74,6 +75,47 @@ std::vector<T> accessor_data(const Glb& g, int a, size_t components) {
   return out;
 }
 
+// The glb's one-row RGB PNG in buffer view `view`, decoded with zlib (inflate, and CRC-32 of every
+// chunk checked against zlib's): the writer's own CRC and Adler-32 are not used to check themselves.
+std::vector<std::array<uint8_t, 3>> decode_png_row(const Glb& g, int view_index) {
+  const json& view = g.doc["bufferViews"][view_index];
+  const uint8_t* p = g.bin.data() + view["byteOffset"].get<size_t>();
+  const size_t n = view["byteLength"];
+  REQUIRE(n > 8);
+  REQUIRE(std::memcmp(p, "\x89PNG\r\n\x1a\n", 8) == 0);
+  auto be32 = [](const uint8_t* q) { return uint32_t(q[0]) << 24 | uint32_t(q[1]) << 16 | uint32_t(q[2]) << 8 | q[3]; };
+  uint32_t width = 0, height = 0;
+  std::vector<uint8_t> z;
+  bool ended = false;
+  for (size_t at = 8; at < n && !ended;) {
+    REQUIRE(at + 12 <= n);
+    const uint32_t len = be32(p + at);
+    REQUIRE(at + 12 + len <= n);
+    auto is = [&](const char* type) { return std::memcmp(p + at + 4, type, 4) == 0; };
+    CHECK(be32(p + at + 8 + len) == uint32_t(::crc32(0, p + at + 4, 4 + len)));
+    if (is("IHDR")) {
+      width = be32(p + at + 8), height = be32(p + at + 12);
+      CHECK(p[at + 16] == 8);  // bit depth
+      CHECK(p[at + 17] == 2);  // truecolour RGB
+    } else if (is("IDAT")) {
+      z.insert(z.end(), p + at + 8, p + at + 8 + len);
+    } else if (is("IEND")) {
+      ended = true;
+    }
+    at += 12 + len;
+  }
+  CHECK(ended);
+  REQUIRE(height == 1);
+  std::vector<uint8_t> raw(1 + 3 * size_t(width));
+  uLongf raw_len = uLongf(raw.size());
+  REQUIRE(::uncompress(raw.data(), &raw_len, z.data(), uLong(z.size())) == Z_OK);  // checks Adler-32 too
+  REQUIRE(raw_len == raw.size());
+  REQUIRE(raw[0] == 0);  // filter: none
+  std::vector<std::array<uint8_t, 3>> row(width);
+  for (size_t i = 0; i < width; ++i) row[i] = {raw[1 + 3 * i], raw[2 + 3 * i], raw[3 + 3 * i]};
+  return row;
+}
+
 // A Draco primitive's data decoded, after checking that its accessors declare what the decoder
 // returns (the points and the indices).
 DracoDecoded decode_primitive(const Glb& g, const json& prim) {
@@ -82,7 +124,7 @@ DracoDecoded decode_primitive(const Glb& g, const json& prim) {
   const size_t off = view["byteOffset"], len = view["byteLength"];
   REQUIRE(off + len <= g.bin.size());
   DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb part");
-  for (const char* a : {"POSITION", "COLOR_0", "_VALUE"})
+  for (const char* a : {"POSITION", "TEXCOORD_0", "_VALUE"})
     CHECK(g.doc["accessors"][prim["attributes"][a].get<int>()]["count"] == dec.mesh.vertex_count());
   CHECK(g.doc["accessors"][prim["indices"].get<int>()]["count"] == 3 * dec.mesh.triangle_count());
   return dec;
@@ -188,10 +230,11 @@ TEST_CASE("mesh formats: glb-raw holds the mesh, Y up, in metres", "[formats]") 
   CHECK(prim["mode"] == 4);
   for (const json& v : d["bufferViews"]) CHECK(v["byteOffset"].get<size_t>() % 4 == 0);
 
-  const int pa = prim["attributes"]["POSITION"], va = prim["attributes"]["_VALUE"], ca = prim["attributes"]["COLOR_0"];
+  const int pa = prim["attributes"]["POSITION"], va = prim["attributes"]["_VALUE"], ta = prim["attributes"]["TEXCOORD_0"];
   const std::vector<float> pos = accessor_data<float>(g, pa, 3);
   const std::vector<float> val = accessor_data<float>(g, va, 1);
-  const std::vector<uint16_t> col = accessor_data<uint16_t>(g, ca, 4);
+  const std::vector<float> tex = accessor_data<float>(g, ta, 2);
+  const auto [mn, mx] = std::minmax_element(m.values.begin(), m.values.end());
   const std::vector<uint16_t> idx = accessor_data<uint16_t>(g, prim["indices"], 1);  // 642 vertices: 16-bit
   REQUIRE(d["accessors"][prim["indices"].get<int>()]["componentType"] == 5123);
   REQUIRE(pos.size() == 3 * m.vertex_count());
@@ -203,7 +246,9 @@ TEST_CASE("mesh formats: glb-raw holds the mesh, Y up, in metres", "[formats]") 
     REQUIRE(pos[3 * i + 1] == float(p[2] * m.radius));
     REQUIRE(pos[3 * i + 2] == float(-p[1] * m.radius));
     REQUIRE(val[i] == float(m.values[i]));
-    REQUIRE(col[4 * i + 3] == 65535);
+    // The colour ramp's coordinate: u over the values' range, the texture's one row.
+    REQUIRE(tex[2 * i] == float((m.values[i] - *mn) / (*mx - *mn)));
+    REQUIRE(tex[2 * i + 1] == 0.5f);
     for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], pos[3 * i + size_t(c)]), hi[c] = std::max(hi[c], pos[3 * i + size_t(c)]);
   }
   const json& acc = d["accessors"][pa];
@@ -214,14 +259,30 @@ TEST_CASE("mesh formats: glb-raw holds the mesh, Y up, in metres", "[formats]") 
   for (size_t t = 0; t < m.triangle_count(); ++t)
     for (int k = 0; k < 3; ++k) REQUIRE(idx[3 * t + size_t(k)] == m.triangles[t][k]);
 
-  // The colour map: sea is blue (b > r), the highest land white, the deepest sea dark.
-  const auto [mn, mx] = std::minmax_element(m.values.begin(), m.values.end());
-  const size_t deep = size_t(mn - m.values.begin()), high = size_t(mx - m.values.begin());
-  CHECK(col[4 * deep + 2] > col[4 * deep]);
-  CHECK(col[4 * deep + 2] < 20000);
-  CHECK(col[4 * high] == 65535);
-  for (size_t i = 0; i < m.vertex_count(); ++i)
-    if (m.values[i] < 0) REQUIRE(col[4 * i + 2] > col[4 * i]);
+  // The colour map is the material's base colour texture: a PNG of one row over [min, max].
+  const json& mat = d["materials"][prim["material"].get<int>()];
+  const int tex_index = mat["pbrMetallicRoughness"]["baseColorTexture"]["index"];
+  CHECK(mat["pbrMetallicRoughness"]["baseColorTexture"].value("texCoord", 0) == 0);
+  const json& sampler = d["samplers"][d["textures"][tex_index]["sampler"].get<int>()];
+  CHECK(sampler["magFilter"] == 9729);  // linear, clamped: u = 0 and u = 1 are the ends
+  CHECK(sampler["wrapS"] == 33071);
+  const json& image = d["images"][d["textures"][tex_index]["source"].get<int>()];
+  CHECK(image["mimeType"] == "image/png");
+  const std::vector<std::array<uint8_t, 3>> ramp = decode_png_row(g, image["bufferView"]);
+  REQUIRE(ramp.size() == 1024);
+  // Sea is blue (b > r) from the deepest (dark) to the shore; the highest land is white; the colour
+  // jumps at the texel of value 0 (sea's lightest blue to land's green).
+  auto value_at = [&](size_t i) { return *mn + (*mx - *mn) * (double(i) + 0.5) / double(ramp.size()); };
+  CHECK(ramp[0][2] > ramp[0][0]);
+  CHECK(ramp[0][2] < 100);
+  for (int c = 0; c < 3; ++c) CHECK(int(ramp.back()[size_t(c)]) >= 240);  // the last texel's centre: almost the top
+  for (size_t i = 0; i + 1 < ramp.size(); ++i) {
+    if (value_at(i) <= 0) REQUIRE(ramp[i][2] > ramp[i][0]);
+    if (value_at(i) <= 0 && value_at(i + 1) > 0) {
+      CHECK(ramp[i][2] > 200);                                // the shore's light blue
+      CHECK(ramp[i + 1][1] > ramp[i + 1][2]);                 // the lowland's green
+    }
+  }
 
   const json& extras = d["meshes"][0]["extras"];
   CHECK(extras["value_min"].get<double>() == *mn);
@@ -257,7 +318,7 @@ TEST_CASE("mesh formats: glb's Draco data decodes to what its accessors declare"
     const DracoDecoded dec = decode_draco(std::span<const uint8_t>(g.bin.data() + off, len), "glb");
 
     std::vector<int> ids;
-    for (const char* a : {"POSITION", "COLOR_0", "_VALUE"}) {
+    for (const char* a : {"POSITION", "TEXCOORD_0", "_VALUE"}) {
       const json& acc = d["accessors"][prim["attributes"][a].get<int>()];
       CHECK(!acc.contains("bufferView"));
       CHECK(acc["count"] == dec.mesh.vertex_count());

@@ -47,9 +47,10 @@ struct MeshFormatOptions {
 // A seam costs ~5 % more bytes at 100k vertices; the encoding took 0.7 of the time. POSITION is float32 in glTF's frame (+Y up): a
 // lodglobe point (x, y, z) is written (x, z, -y), a rotation, so the sphere's pole axis is up and a
 // plane lies flat facing up; sphere positions are in metres (unit vector times radius) so the globe
-// has its real size. The scalar is the application-specific float attribute _VALUE, COLOR_0 is a
-// topography/bathymetry colour map (value <= 0 blues, > 0 greens to browns to white, each side scaled
-// to its extreme) so generic viewers show the field; the material is non-metallic. Mesh extras hold
+// has its real size. The scalar is the application-specific float attribute _VALUE; so that generic
+// viewers show the field, the non-metallic material's base colour texture is a topography/bathymetry
+// colour ramp (value <= 0 blues, > 0 greens to browns to white, each side scaled to its extreme; a
+// 1024 x 1 PNG) sampled with TEXCOORD_0 = ((value - min) / (max - min), 0.5). Mesh extras hold
 // domain, radius, value name, units and value range.
 std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const MeshFormatOptions& o = {});
 
