@@ -106,7 +106,7 @@ export class GlobeView {
       sphere ? 0 : (bounds.minY + bounds.maxY) / 2, 0), r);
     const first = firstCapacity(n, m);
     const g = this.reserve(first, 2 * first + SLOT_SLACK);
-    for (const m of [this.material, this.wireMaterial]) m.uniforms.sphere.value = sphere;
+    for (const mat of [this.material, this.wireMaterial]) mat.uniforms.sphere.value = sphere;
     this.mesh = new THREE.Mesh(g, this.material);
     this.wire = new THREE.Mesh(g, this.wireMaterial);
     this.mesh.frustumCulled = this.wire.frustumCulled = false;
