@@ -1,6 +1,8 @@
 #include "keyframes.hpp"
 #include "metrics.hpp"
 
+#include <algorithm>
+
 namespace lodglobe::serve {
 
 size_t KeyframeCache::keyframe_bytes(const Keyframe& k) {
@@ -62,10 +64,23 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
   const uint64_t start = dec.vertex_count();
   auto chunk = [&](size_t i) { return lod.file().chunk_bytes(i); };
   if (keeping && boundary > start && boundary < n) {
-    dec.refine_to(boundary, chunk);
-    auto snapshot = std::make_shared<const Keyframe>(Keyframe{dec.mesh(), dec.lattice_ids()});
-    std::lock_guard g(mu_);
-    keep_locked(id, boundary, std::move(snapshot));
+    auto keep_here = [&](uint64_t at) {
+      dec.refine_to(at, chunk);
+      auto snapshot = std::make_shared<const Keyframe>(Keyframe{dec.mesh(), dec.lattice_ids()});
+      std::lock_guard g(mu_);
+      keep_locked(id, at, std::move(snapshot));
+    };
+    // On the way there, the chunk boundaries at about twice the vertices of the last one kept (or
+    // of the start): a later request anywhere below this one then decodes from at most about half
+    // its own count, not from the base (the first request at 100k vertices of level 8 decodes
+    // ~96k records). They cost copies of meshes that sum to less than the last one.
+    for (uint64_t last = std::max(start, m);;) {
+      const uint64_t b = m + (2 * last - m + cr - 1) / cr * cr;  // the first boundary at or above twice the last
+      if (b >= boundary) break;
+      keep_here(b);
+      last = b;
+    }
+    keep_here(boundary);
   }
   dec.refine_to(vertices, chunk);
   ScalarMesh out = dec.mesh();

@@ -4,7 +4,8 @@
 //
 // Kept lazily: a decode from keyframe K (or the base) to N stops at the last chunk boundary B <= N
 // on its way and keeps the mesh there, so the next requests near N (a slider, the same view at
-// another target, other formats) start at B. Least recently used keyframes are dropped to stay
+// another target, other formats) start at B; it also keeps the boundaries at about twice the
+// vertices of the last one kept (from K), so a later request below N starts at least half-way. Least recently used keyframes are dropped to stay
 // within a byte budget shared by all data sets (--keyframe-mb).
 //
 // A keyframe is the mesh and, for lattice streams, each vertex's lattice point (restoring from the

@@ -178,6 +178,35 @@ TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, i
   CHECK_THROWS(kc.mesh_at("small", lod, n + 1));
 }
 
+TEST_CASE("keyframes: a request from the base also keeps boundaries at doubling vertex counts below it", "[serve]") {
+  const lodglobe::testing::TempDir dir("keyframes-doubling");
+  const lodglobe::LodDataset lod = small_lod(dir, true);
+  const uint64_t m = lod.m(), n = lod.n(), cr = 128;
+  KeyframeCache kc(64u << 20);
+  const uint64_t far = n - 1;
+  REQUIRE(same_mesh(kc.mesh_at("small", lod, far), lod.mesh_at(far)));
+  const KeyframeCache::Stats first = kc.stats();
+  CHECK(first.records_decoded == far - m);  // the keyframes on the way cost no extra decoding
+  // The boundary below n - 1, and one at or above each doubling from m below it.
+  uint64_t expected = 1;
+  for (uint64_t last = m, boundary = m + (far - m) / cr * cr;;) {
+    const uint64_t b = m + (2 * last - m + cr - 1) / cr * cr;
+    if (b >= boundary) break;
+    ++expected;
+    last = b;
+  }
+  CHECK(first.entries == expected);
+  REQUIRE(expected >= 2);
+  // Any count below is then decoded from a kept mesh at least half its own, and is still exact.
+  for (uint64_t v : {m + 2 * cr + 7, (m + far) / 2, m + 1}) {
+    INFO("vertices " << v);
+    const uint64_t before = kc.stats().records_decoded;
+    REQUIRE(same_mesh(kc.mesh_at("small", lod, v), lod.mesh_at(v)));
+    const uint64_t decoded = kc.stats().records_decoded - before;
+    CHECK(decoded <= std::max<uint64_t>(cr, (v + 1) / 2));
+  }
+}
+
 TEST_CASE("keyframes: the byte budget bounds what is kept, and 0 keeps nothing", "[serve]") {
   const lodglobe::testing::TempDir dir("keyframes-budget");
   const lodglobe::LodDataset lod = small_lod(dir);
