@@ -50,6 +50,7 @@ find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(Catch2 REQUIRED)
 find_package(draco REQUIRED)  # Debian libdraco-dev: target draco::draco
+find_package(ZLIB REQUIRED)   # the server's gzip, the glb's PNG
 
 enable_testing()
 add_subdirectory(codec)

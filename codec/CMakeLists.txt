@@ -34,7 +34,7 @@ add_library(lodglobe_codec STATIC
   src/gltf.cpp
 )
 target_link_libraries(lodglobe_codec PUBLIC lodglobe_core OpenMeshCore netCDF::netcdf
-  nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL draco::draco lodglobe_warnings)
+  nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL draco::draco ZLIB::ZLIB lodglobe_warnings)
 # OpenMesh's headers trip -Wpedantic / -Wshadow; keep our warnings on our code.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

@@ -1,6 +1,5 @@
 # The `lodglobe` executable: one subcommand per job (build, extract, info, serve).
 find_package(Boost 1.74 REQUIRED)  # header-only parts: Asio and Beast
-find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 
 # The server as libraries, so that tests link the same code. lodglobe_http: everything but the

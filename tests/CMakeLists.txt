@@ -18,9 +18,7 @@ add_executable(lodglobe_unit_tests
   unit/test_mesh_formats.cpp
 )
 # lodglobe_http, not lodglobe_serve: the unit tests need no sockets, hence no Beast (server/CMakeLists.txt).
-# zlib: the glb tests inflate the texture's PNG and check its CRCs with zlib's, independently of the
-# writer's own.
-find_package(ZLIB REQUIRED)
+# zlib: the glb tests inflate the texture's PNG and check its chunks' CRCs.
 target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_http lodglobe_codec Catch2::Catch2 ZLIB::ZLIB lodglobe_warnings)
 # -w NoTests: a ctest entry whose filter matches no test case fails instead of passing empty (a
 # test name with ';' is split by CMake's lists into a name that matches nothing).

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <zlib.h>
+
 #include "draco_payload.hpp"
 #include "start_task.hpp"
 #include "json_writer.hpp"
@@ -48,15 +50,6 @@ std::array<double, 3> ramp(const Stop (&stops)[N], double t) {
 // with vertex colours, 0.89 MB with the texture, and 8-9 ms less to encode (bench_mesh_steps).
 constexpr int kRampTexels = 1024;
 
-uint32_t crc32_png(const uint8_t* p, size_t n, uint32_t crc = 0xFFFFFFFFu) {
-  // PNG's CRC (ISO 3309, reflected polynomial 0xEDB88320), bit by bit: the image is 3 kB.
-  for (size_t i = 0; i < n; ++i) {
-    crc ^= p[i];
-    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
-  }
-  return crc;
-}
-
 void put_be32(std::vector<uint8_t>& out, uint32_t v) {
   for (int k = 3; k >= 0; --k) out.push_back(static_cast<uint8_t>(v >> (8 * k)));
 }
@@ -66,11 +59,10 @@ void png_chunk(std::vector<uint8_t>& out, const char type[4], const std::vector<
   const size_t at = out.size();
   out.insert(out.end(), type, type + 4);
   out.insert(out.end(), data.begin(), data.end());
-  put_be32(out, ~crc32_png(out.data() + at, out.size() - at));
+  put_be32(out, static_cast<uint32_t>(::crc32(0, out.data() + at, static_cast<uInt>(out.size() - at))));
 }
 
-// A one-row 8-bit RGB PNG. Its zlib stream holds one stored (uncompressed) deflate block: the row
-// is 3 kB, and a ramp barely compresses anyway.
+// A one-row 8-bit RGB PNG, its pixels deflated by zlib (as the server's gzip is).
 std::vector<uint8_t> png_rgb_row(const std::vector<std::array<uint8_t, 3>>& row) {
   std::vector<uint8_t> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   std::vector<uint8_t> ihdr;
@@ -80,13 +72,11 @@ std::vector<uint8_t> png_rgb_row(const std::vector<std::array<uint8_t, 3>>& row)
   png_chunk(out, "IHDR", ihdr);
   std::vector<uint8_t> raw = {0};  // the row's filter type: none
   for (const auto& c : row) raw.insert(raw.end(), c.begin(), c.end());
-  std::vector<uint8_t> z = {0x78, 0x01, 0x01};  // zlib header (deflate, 32 KiB window), final stored block
-  const uint16_t len = static_cast<uint16_t>(raw.size());
-  for (uint16_t v : {len, static_cast<uint16_t>(~len)}) z.push_back(static_cast<uint8_t>(v)), z.push_back(static_cast<uint8_t>(v >> 8));
-  z.insert(z.end(), raw.begin(), raw.end());
-  uint32_t a = 1, b = 0;  // Adler-32 of the uncompressed data
-  for (uint8_t x : raw) a = (a + x) % 65521, b = (b + a) % 65521;
-  put_be32(z, b << 16 | a);
+  uLongf size = ::compressBound(static_cast<uLong>(raw.size()));
+  std::vector<uint8_t> z(size);
+  if (::compress2(z.data(), &size, raw.data(), static_cast<uLong>(raw.size()), 9) != Z_OK)
+    throw std::runtime_error("glTF: zlib could not compress the colour ramp");
+  z.resize(size);
   png_chunk(out, "IDAT", z);
   png_chunk(out, "IEND", {});
   return out;

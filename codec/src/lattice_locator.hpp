@@ -75,7 +75,7 @@ class LatticeLocator {
     const uint8_t epoch = epoch_;
     const std::span<const std::array<uint32_t, 6>> neighbours = points_->all_neighbours();
     const std::span<const uint8_t> present = presence_.present_flags();
-    if (frontier_.size() < 1) frontier_.resize(64);
+    if (frontier_.empty()) frontier_.resize(1);
     frontier_[0] = from;
     size_t count = 1;
     seen[from] = epoch;
@@ -98,7 +98,6 @@ class LatticeLocator {
       count = n_next;
     }
   }
-
 
  private:
   const LatticePoint& at(uint32_t v) const { return points_->point(lattice_of_[v]); }

@@ -75,8 +75,8 @@ std::vector<T> accessor_data(const Glb& g, int a, size_t components) {
   return out;
 }
 
-// The glb's one-row RGB PNG in buffer view `view`, decoded with zlib (inflate, and CRC-32 of every
-// chunk checked against zlib's): the writer's own CRC and Adler-32 are not used to check themselves.
+// The glb's one-row RGB PNG in buffer view `view`, decoded with zlib: the chunks walked by their
+// lengths, every chunk's CRC-32 checked, the pixels inflated (which checks the Adler-32).
 std::vector<std::array<uint8_t, 3>> decode_png_row(const Glb& g, int view_index) {
   const json& view = g.doc["bufferViews"][view_index];
   const uint8_t* p = g.bin.data() + view["byteOffset"].get<size_t>();
