@@ -149,6 +149,7 @@ struct Scratch {
   std::vector<uint32_t> ring, ids;
   std::vector<Vec3> ring_pos;
   std::vector<RingTriangle> tris;
+  RingAdjacency joined{};
   StencilGatherer gather;
   LocalStencil stencil;
   LocalOperator op;
@@ -428,11 +429,19 @@ class Builder {
     if (int(s.ring.size()) > kMaxRingSize) return false;
     s.ring_pos.resize(s.ring.size());
     for (size_t i = 0; i < s.ring.size(); ++i) s.ring_pos[i] = pos_[s.ring[i]];
-    auto edge_exists = [this, &s](int i, int j) {
-      return mesh_.find_halfedge(VH(int(s.ring[i])), VH(int(s.ring[j]))).is_valid();
-    };
-    if (!retriangulate(in_.domain, s.ring_pos, edge_exists, s.tris)) return ++s.why.rejected_fill, false;
     const OMeshView view{mesh_, pos_};
+    // Which ring vertices are already joined: one walk around each (a few dozen steps), instead of
+    // a halfedge search per diagonal the hole filling considers.
+    const size_t l = s.ring.size();
+    for (size_t i = 0; i < l; ++i) {
+      uint64_t bits = 0;
+      view.for_each_neighbour(s.ring[i], [&](uint32_t u) {
+        for (size_t j = 0; j < l; ++j)
+          if (s.ring[j] == u) bits |= uint64_t(1) << j;
+      });
+      s.joined[i] = bits;
+    }
+    if (!retriangulate(in_.domain, s.ring_pos, s.joined, s.tris)) return ++s.why.rejected_fill, false;
     if (!s.gather.gather(view, in_.domain, v, s.ring, s.tris, opt_.k, s.stencil, s.ids))
       return ++s.why.rejected_reach, false;
     if (s.op.assemble(s.stencil) != AssembleStatus::ok) return ++s.why.rejected_degenerate, false;

@@ -84,9 +84,25 @@ void mixed_products(const std::array<Vec2, 3>& tf, const std::array<Vec2, 3>& tc
 
 }  // namespace hat_products
 
+// Gc and U1 = Ucf[:, 1..k] agree outside the ring's rows and columns (see assemble), so they are
+// factored through their shared border: Schur complements of l x l only (small_dense.hpp).
 struct LocalOperator::Factors {
-  dense::Cholesky gc;  // Gc = L L^T
-  dense::LU u1;        // Ucf[:, 1..k]
+  dense::SharedBorder border;  // the outer block of Gc and U1, eliminated once
+  dense::Cholesky gc;          // Gc's Schur complement (Use::analysis)
+  dense::LU u1;                // U1's Schur complement
+  // x = Gc^-1 x, in place.
+  void gc_solve(double* x) const {
+    border.solve(x, x, [this](double* r, double* xr) {
+      gc.solve_in_place(r);
+      for (int i = 0; i < border.l(); ++i) xr[i] = r[i];
+    });
+  }
+  void u1_solve(const double* b, double* x) const {
+    border.solve(b, x, [this](const double* r, double* xr) { u1.solve(r, xr); });
+  }
+  void u1_solve_transpose(const double* b, double* x) const {
+    border.solve(b, x, [this](const double* r, double* xr) { u1.solve_transpose(r, xr); });
+  }
 };
 
 namespace {
@@ -152,23 +168,29 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
   }
 
   if (!f_) f_ = std::make_shared<Factors>();
-  if (use == Use::analysis && !f_->gc.compute(gc_)) return AssembleStatus::singular;
+  // Gc and U1 share their rows and columns l+1..k (0-based l..k-1): the outer Gram matrix, where
+  // the coarse and the fine hats are the same functions.
+  if (!f_->border.compute(gc_, l)) return AssembleStatus::singular;
+  if (use == Use::analysis && !f_->gc.compute(f_->border.schur(gc_))) return AssembleStatus::singular;
 
   // w spans ker A = ker Ucf (Gc is invertible). Normalised by w_0 = 1 (so encoder and decoder agree
   // on its sign): the remaining k entries solve  Ucf[:, 1..k] w' = -Ucf[:, 0].  That block holds the
   // products of the coarse hats with the fine hats of the same vertices — close to the coarse mass
   // matrix, hence well conditioned; w_0 = 0 would mean the fine hat of M were not needed at all.
-  if (!f_->u1.compute(ucf_.rightCols(k))) return AssembleStatus::singular;
+  if (!f_->u1.compute(f_->border.schur(ucf_.rightCols(k)))) return AssembleStatus::singular;
+  l_ = l;
+  delta_ = ucf_.block(0, 1, l, l) - gc_.topLeftCorner(l, l);
   w_.resize(k + 1);
   w_(0) = 1.0;
   {
     const Eigen::VectorXd rhs = -ucf_.col(0);
-    f_->u1.solve(rhs.data(), w_.data() + 1);
+    f_->u1_solve(rhs.data(), w_.data() + 1);
   }
   if (!w_.allFinite()) return AssembleStatus::singular;
-  const double norm2 = w_.dot(gf_ * w_);
+  bt_.noalias() = gf_ * w_;
+  const double norm2 = w_.dot(bt_);
   if (!(norm2 > 0)) return AssembleStatus::singular;
-  bt_ = gf_ * w_ / std::sqrt(norm2);
+  bt_ /= std::sqrt(norm2);
   return AssembleStatus::ok;
 }
 
@@ -182,7 +204,7 @@ void LocalOperator::analyse(const double* a_f, double* a_c, double& detail) cons
   const double base = a_f[0];
   const Eigen::VectorXd d = af.array() - base;
   ac = ucf_ * d;
-  f_->gc.solve_in_place(ac.data());
+  f_->gc_solve(ac.data());
   ac.array() += base;
   detail = bt_.dot(d);
 }
@@ -191,10 +213,15 @@ double LocalOperator::particular_solution(const double* a_c) const {
   const int k = k_;
   Eigen::Map<const Eigen::VectorXd> ac(a_c, k);
   const double base = ac.sum() / k;
-  t1_ = gc_ * (ac.array() - base).matrix();
+  // U1^-1 Gc d = d - U1^-1 [D d_r; 0] (D = U1 - Gc, non-zero on the ring block only): a solve and
+  // an l x l product instead of a solve and a k x k product.
   t2_.resize(k + 1);
   t2_(0) = 0;
-  f_->u1.solve(t1_.data(), t2_.data() + 1);
+  t2_.tail(k) = ac.array() - base;
+  t1_.setZero(k);
+  t1_.head(l_).noalias() = delta_ * t2_.segment(1, l_);
+  f_->u1_solve(t1_.data(), t1_.data());
+  t2_.tail(k) -= t1_;
   return base;
 }
 
@@ -236,28 +263,40 @@ double LocalOperator::synthesis_gain() const {
   // exact, which is what a guard needs at a quarter of the cost.
   const int k = k_;
   const double bw = bt_.dot(w_);
-  Eigen::VectorXd x = Eigen::VectorXd::Constant(k + 1, 1.0 / (k + 1)), y(k), xi(k), z(k + 1), v(k);
+  // Scratch kept in the operator: the estimate runs once per removal the builder considers.
+  Eigen::VectorXd &x = g_x_, &y = g_y_, &xi = g_xi_, &z = g_z_, &v = g_v_, &u = g_u_;
+  x.setConstant(k + 1, 1.0 / (k + 1));
+  y.resize(k), xi.resize(k), z.resize(k + 1), v.resize(k), u.resize(k + 1);
+  // With D = U1 - Gc (the ring block only): U1^-1 Gc = I - U1^-1 D and Gc U1^-T = I - D^T U1^-T,
+  // so each product is one solve and an l x l product.
+  const int l = l_;
   auto apply_zt = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {  // out = Z^T in
-    const Eigen::VectorXd u = in - bt_ * (w_.dot(in) / bw);
-    f_->u1.solve_transpose(u.data() + 1, v.data());
-    out = gc_ * v;
+    u = in - bt_ * (w_.dot(in) / bw);
+    f_->u1_solve_transpose(u.data() + 1, v.data());
+    out = u.tail(k);
+    out.head(l).noalias() -= delta_.transpose() * v.head(l);
   };
   auto apply_z = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {  // out = Z in
-    t1_ = gc_ * in;
-    out.resize(k + 1);
+    t1_.setZero(k);
+    t1_.head(l).noalias() = delta_ * in.head(l);
+    f_->u1_solve(t1_.data(), t1_.data());
     out(0) = 0;
-    f_->u1.solve(t1_.data(), out.data() + 1);
+    out.tail(k) = in - t1_;
     out -= w_ * (bt_.dot(out) / bw);
   };
+  // Each ||Z^T x||_1 with ||x||_1 = 1 is a lower bound: keep the largest seen. At least two rounds:
+  // the first starts from the uniform x, and when Z^T x has one sign everywhere the next z is
+  // Z 1 = 1 (constants pass through), which meets the stopping test exactly whatever Z is — the
+  // estimate would stop at 1, or not, by rounding. The second round starts from a unit vector.
   double estimate = 0;
   for (int iter = 0; iter < 5; ++iter) {
     apply_zt(x, y);
-    estimate = y.cwiseAbs().sum();
+    estimate = std::max(estimate, y.cwiseAbs().sum());
     for (int i = 0; i < k; ++i) xi(i) = y(i) >= 0 ? 1.0 : -1.0;
     apply_z(xi, z);
     Eigen::Index j;
     const double zmax = z.cwiseAbs().maxCoeff(&j);
-    if (zmax <= z.dot(x)) break;
+    if (iter > 0 && zmax <= z.dot(x)) break;
     x.setZero();
     x(j) = 1.0;
   }
@@ -270,7 +309,7 @@ double LocalOperator::removal_error2(const double* a_f) const {
   const Eigen::VectorXd d = af.array() - a_f[0];
   const Eigen::VectorXd ucf_d = ucf_ * d;
   Eigen::VectorXd dc = ucf_d;
-  f_->gc.solve_in_place(dc.data());
+  f_->gc_solve(dc.data());
   // ||F^f||^2 - 2 <F^c, F^f> + ||F^c||^2 with Gc dc = Ucf d reduces to d'Gf d - dc'Ucf d.
   const double e2 = d.dot(gf_ * d) - dc.dot(ucf_d);
   return e2 > 0 ? e2 : 0.0;

@@ -24,25 +24,10 @@ namespace {
 struct Filler {
   Domain domain;
   std::span<const Vec3> ring;
-  const std::function<bool(int, int)>& edge_exists;
+  const RingAdjacency& joined;
 
   int orient(int a, int b, int c) const { return triangle_orientation(domain, ring[a], ring[b], ring[c]); }
-
-  // Is the corner `b` of the current polygon (a, b, c) an ear: convex, empty, and its diagonal new?
-  bool is_ear(const std::vector<int>& poly, size_t i) const {
-    const size_t n = poly.size();
-    const int a = poly[(i + n - 1) % n], b = poly[i], c = poly[(i + 1) % n];
-    if (orient(a, b, c) <= 0) return false;
-    for (size_t j = 0; j < n; ++j) {
-      const int p = poly[j];
-      if (p == a || p == b || p == c) continue;
-      // Inside or on the closed triangle: not an ear (a vertex on the diagonal would make the two
-      // parts degenerate).
-      if (orient(a, b, p) >= 0 && orient(b, c, p) >= 0 && orient(c, a, p) >= 0) return false;
-    }
-    if (n > 3 && edge_exists(a, c)) return false;
-    return true;
-  }
+  bool edge_exists(int a, int b) const { return (joined[size_t(a)] >> b) & 1; }
 };
 
 }  // namespace
@@ -50,36 +35,70 @@ struct Filler {
 bool retriangulate(Domain domain, std::span<const Vec3> ring,
                    const std::function<bool(int, int)>& edge_exists,
                    std::vector<RingTriangle>& out) {
+  RingAdjacency joined{};
+  const int l = int(ring.size());
+  if (l < 3 || l > kMaxRingSize) return out.clear(), false;
+  for (int i = 0; i < l; ++i)
+    for (int j = 0; j < l; ++j)
+      if (i != j && edge_exists(i, j)) joined[size_t(i)] |= uint64_t(1) << j;
+  return retriangulate(domain, ring, joined, out);
+}
+
+bool retriangulate(Domain domain, std::span<const Vec3> ring, const RingAdjacency& joined,
+                   std::vector<RingTriangle>& out) {
   out.clear();
   const int l = int(ring.size());
   if (l < 3 || l > kMaxRingSize) return false;
-  Filler f{domain, ring, edge_exists};
+  const Filler f{domain, ring, joined};
 
   // Greedy ear clipping. Among the ears, take the one whose new diagonal is shortest (the paper's
   // local greedy choice); ties go to the lowest position, so the result is deterministic.
-  std::vector<int> poly(l);
-  for (int i = 0; i < l; ++i) poly[i] = i;
+  // A corner b of the current polygon (a, b, c) is an ear when it is strictly convex, no other
+  // corner lies inside or on the closed triangle (a corner on the diagonal would make the two
+  // parts degenerate), and the diagonal (a, c) is new. Only corners that are not strictly convex
+  // need the containment test: in a simple polygon, a triangle (a, b, c) at a convex corner that
+  // holds other corners holds one that is reflex or flat too (the polygon's outside reaches in
+  // there, and where it turns back it makes such a corner) — so the test looks at the few reflex
+  // corners instead of all, O(l^2) orientations per hole instead of O(l^3).
+  std::array<int, kMaxRingSize> poly;
+  std::array<int8_t, kMaxRingSize> turn;  // orientation of (previous, this, next) corner
+  for (int i = 0; i < l; ++i) poly[size_t(i)] = i;
   auto dist2 = [&](int a, int b) {
     double d = 0;
     for (int c = 0; c < 3; ++c) d += (ring[a][c] - ring[b][c]) * (ring[a][c] - ring[b][c]);
     return d;
   };
-  while (poly.size() > 3) {
-    const size_t n = poly.size();
+  size_t n = size_t(l);
+  auto corner = [&](size_t i) { return poly[i % n]; };
+  for (size_t i = 0; i < n; ++i) turn[i] = int8_t(f.orient(corner(i + n - 1), poly[i], corner(i + 1)));
+  while (n > 3) {
     size_t best = n;
     double best_len = 0;
     for (size_t i = 0; i < n; ++i) {
-      if (!f.is_ear(poly, i)) continue;
-      const double len = dist2(poly[(i + n - 1) % n], poly[(i + 1) % n]);
+      if (turn[i] <= 0) continue;
+      const int a = corner(i + n - 1), b = poly[i], c = corner(i + 1);
+      bool empty = true;
+      for (size_t j = 0; j < n && empty; ++j) {
+        if (turn[j] > 0) continue;
+        const int p = poly[j];
+        if (p == a || p == b || p == c) continue;
+        if (f.orient(a, b, p) >= 0 && f.orient(b, c, p) >= 0 && f.orient(c, a, p) >= 0) empty = false;
+      }
+      if (!empty || f.edge_exists(a, c)) continue;
+      const double len = dist2(a, c);
       if (best == n || len < best_len) {
         best = i;
         best_len = len;
       }
     }
     if (best == n) return false;
-    out.push_back(RingTriangle{uint8_t(poly[(best + n - 1) % n]), uint8_t(poly[best]),
-                               uint8_t(poly[(best + 1) % n])});
-    poly.erase(poly.begin() + long(best));
+    out.push_back(RingTriangle{uint8_t(corner(best + n - 1)), uint8_t(poly[best]), uint8_t(corner(best + 1))});
+    // Remove the corner; only its two neighbours' turns change.
+    for (size_t i = best; i + 1 < n; ++i) poly[i] = poly[i + 1], turn[i] = turn[i + 1];
+    --n;
+    const size_t before = (best + n - 1) % n, after = best % n;
+    turn[before] = int8_t(f.orient(corner(before + n - 1), poly[before], corner(before + 1)));
+    turn[after] = int8_t(f.orient(corner(after + n - 1), poly[after], corner(after + 1)));
   }
   if (f.orient(poly[0], poly[1], poly[2]) <= 0) return false;
   out.push_back(RingTriangle{uint8_t(poly[0]), uint8_t(poly[1]), uint8_t(poly[2])});
@@ -103,7 +122,7 @@ bool retriangulate(Domain domain, std::span<const Vec3> ring,
           if (s < 0) continue;
           if (edge_is_locally_optimal(domain, ring[p], ring[q], ring[r], ring[s])) break;
           // Swap to (r, s) if both new triangles stay valid and (r, s) is not already an edge.
-          if (f.orient(r, p, s) > 0 && f.orient(s, q, r) > 0 && !edge_exists(r, s)) {
+          if (f.orient(r, p, s) > 0 && f.orient(s, q, r) > 0 && !f.edge_exists(r, s)) {
             out[t1] = RingTriangle{uint8_t(r), uint8_t(p), uint8_t(s)};
             out[t2] = RingTriangle{uint8_t(s), uint8_t(q), uint8_t(r)};
             changed = true;

@@ -244,3 +244,69 @@ TEST_CASE("the synthesis gain estimate matches the explicit synthesis map") {
     CHECK(op.synthesis_gain() >= 0.5 * exact);
   }
 }
+
+// The small dense solvers of one removal (codec/src/small_dense.hpp) against Eigen's own
+// decompositions, on matrices shaped like the local problem's: a shared symmetric positive definite
+// outer block and coupling, and leading l x l blocks that differ (one symmetric positive definite
+// like Gc, one not symmetric like Ucf[:, 1..k]).
+#include "../../codec/src/small_dense.hpp"
+
+TEST_CASE("small dense solvers: Cholesky, LU and the shared-border elimination match Eigen") {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 60; ++trial) {
+    const int n = 3 + int(rng() % 50);
+    const int l = trial % 7 == 0 ? n : 3 + int(rng() % std::min(n - 2, 12));  // l = n: no border
+    Eigen::MatrixXd g(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) g(i, j) = u(rng);
+    const Eigen::MatrixXd spd = g * g.transpose() + n * Eigen::MatrixXd::Identity(n, n);
+    Eigen::MatrixXd other = spd;  // same border, a different, non-symmetric leading block
+    for (int i = 0; i < l; ++i)
+      for (int j = 0; j < l; ++j) other(i, j) += 0.5 * n * u(rng);
+    Eigen::VectorXd b(n);
+    for (int i = 0; i < n; ++i) b(i) = u(rng);
+    const Eigen::VectorXd want_spd = spd.llt().solve(b);
+    const Eigen::VectorXd want_other = other.fullPivLu().solve(b);
+    const Eigen::VectorXd want_other_t = other.transpose().fullPivLu().solve(b);
+    auto close = [](const Eigen::VectorXd& got, const Eigen::VectorXd& want) {
+      return (got - want).cwiseAbs().maxCoeff() <= 1e-11 * std::max(1.0, want.cwiseAbs().maxCoeff());
+    };
+
+    dense::Cholesky chol;
+    REQUIRE(chol.compute(spd));
+    Eigen::VectorXd x = b;
+    chol.solve_in_place(x.data());
+    CHECK(close(x, want_spd));
+    dense::LU lu;
+    REQUIRE(lu.compute(other));
+    lu.solve(b.data(), x.data());
+    CHECK(close(x, want_other));
+    lu.solve_transpose(b.data(), x.data());
+    CHECK(close(x, want_other_t));
+
+    dense::SharedBorder border;
+    REQUIRE(border.compute(spd, l));
+    dense::Cholesky s_spd;
+    dense::LU s_other;
+    REQUIRE(s_spd.compute(border.schur(spd)));
+    REQUIRE(s_other.compute(border.schur(other)));
+    x = b;
+    border.solve(x.data(), x.data(), [&](double* r, double* xr) {
+      s_spd.solve_in_place(r);
+      for (int i = 0; i < l; ++i) xr[i] = r[i];
+    });
+    CHECK(close(x, want_spd));
+    border.solve(b.data(), x.data(), [&](const double* r, double* xr) { s_other.solve(r, xr); });
+    CHECK(close(x, want_other));
+    border.solve(b.data(), x.data(), [&](const double* r, double* xr) { s_other.solve_transpose(r, xr); });
+    CHECK(close(x, want_other_t));
+  }
+  // Not positive definite: refused, not a wrong answer.
+  Eigen::MatrixXd bad = Eigen::MatrixXd::Identity(6, 6);
+  bad(5, 5) = -1;
+  dense::Cholesky chol;
+  CHECK_FALSE(chol.compute(bad));
+  dense::SharedBorder border;
+  CHECK_FALSE(border.compute(bad, 3));
+}

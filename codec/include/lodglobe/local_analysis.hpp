@@ -80,12 +80,14 @@ class LocalOperator {
   Eigen::VectorXd wavelet() const { return w_ / std::sqrt(w_.dot(gf_ * w_)); }
 
  private:
-  int k_ = 0;
+  int k_ = 0, l_ = 0;
   Eigen::MatrixXd gf_, gc_, ucf_;
+  Eigen::MatrixXd delta_;  // U1 - Gc on the ring block (l x l): the only place where they differ
   Eigen::VectorXd w_, bt_;
   struct Factors;  // Cholesky of Gc (Use::analysis only), LU of Ucf[:, 1..k] (small_dense.hpp)
   std::shared_ptr<Factors> f_;
   mutable Eigen::VectorXd t1_, t2_;
+  mutable Eigen::VectorXd g_x_, g_y_, g_xi_, g_z_, g_v_, g_u_;  // synthesis_gain's scratch
   // The particular solution X = [0; U1^-1 Gc (a_c - base)] of A x = a_c - base into t2_, with
   // base = mean(a_c) (constants pass through unchanged); returns base.
   double particular_solution(const double* a_c) const;

@@ -20,10 +20,18 @@ constexpr int kMaxRingSize = 64;
 
 using RingTriangle = std::array<uint8_t, 3>;  // 0-based positions in the ring
 
+// Which ring positions are already joined by an edge of the mesh: bit j of joined[i] is set when
+// ring[i] and ring[j] are neighbours (consecutive positions always are). A diagonal that is already
+// an edge outside the polygon would make the mesh non-manifold.
+using RingAdjacency = std::array<uint64_t, kMaxRingSize>;
+static_assert(kMaxRingSize <= 64, "one bit per ring position");
+
 // `ring`: the 1-neighbours of the removed vertex in counter-clockwise order (3-D positions; z = 0
-// for the plane). `edge_exists(i, j)`: whether ring[i] and ring[j] are already joined by an edge of
-// the mesh outside the polygon (such a diagonal would make the mesh non-manifold).
-// Returns false when no valid triangulation was found: the vertex is not removable now.
+// for the plane). Returns false when no valid triangulation was found: the vertex is not removable
+// now.
+bool retriangulate(Domain domain, std::span<const Vec3> ring, const RingAdjacency& joined,
+                   std::vector<RingTriangle>& out);
+// The same with `edge_exists(i, j)` in place of the table (asked once per pair: for tests).
 bool retriangulate(Domain domain, std::span<const Vec3> ring,
                    const std::function<bool(int, int)>& edge_exists,
                    std::vector<RingTriangle>& out);
