@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <exception>
@@ -492,11 +493,12 @@ class Builder {
 
     mesh_.delete_vertex(VH(int(v)), false);
     add_faces_in_ear_order();
+    const OMeshView view{mesh_, pos_};
     // The connectivity changed around the ring: its vertices and their neighbours may be
     // removable now.
     for (uint32_t r : main_.ring) {
       blocked_[r] = 0;
-      for (auto w : mesh_.vv_range(VH(int(r)))) blocked_[w.idx()] = 0;
+      view.for_each_neighbour(r, [this](uint32_t w) { blocked_[w] = 0; });
     }
 
     // Refresh every vertex whose cost inputs changed. Paper cost: own value and 1-ring, so the
@@ -513,13 +515,12 @@ class Builder {
     for (int d = 0; d < reach; ++d) {
       const size_t end = frontier.size();
       for (size_t i = begin; i < end; ++i)
-        for (auto w : mesh_.vv_range(VH(int(frontier[i])))) {
-          const uint32_t wi = uint32_t(w.idx());
+        view.for_each_neighbour(frontier[i], [&](uint32_t wi) {
           if (visit_[wi] != generation_) {
             visit_[wi] = generation_;
             frontier.push_back(wi);
           }
-        }
+        });
       begin = end;
     }
     // Lazy: changed_ (the frontier's head) is re-costed now: its coefficients were just re-fitted,
@@ -547,31 +548,31 @@ class Builder {
 
   void add_faces_in_ear_order() {
     // OpenMesh fills a hole safely when every added triangle shares two edges with the hole's
-    // current boundary (an ear): order the triangulation accordingly.
-    needed_.clear();
-    const size_t l = main_.ring.size();
-    for (size_t i = 0; i < l; ++i) needed_.emplace_back(main_.ring[i], main_.ring[(i + 1) % l]);
-    std::vector<bool> done(main_.tris.size(), false);
-    for (size_t added = 0; added < main_.tris.size(); ++added) {
-      size_t pick = main_.tris.size();
-      for (size_t t = 0; t < main_.tris.size() && pick == main_.tris.size(); ++t) {
-        if (done[t]) continue;
+    // current boundary (an ear): order the triangulation accordingly. The boundary is kept as
+    // directed edges between ring positions, one bit each (bit j of open[i]: the edge i -> j).
+    const auto& tris = main_.tris;
+    const size_t l = main_.ring.size(), count = tris.size();
+    std::array<uint64_t, kMaxRingSize> open{};
+    for (size_t i = 0; i < l; ++i) open[i] |= uint64_t(1) << ((i + 1) % l);
+    auto is_open = [&](int a, int b) { return (open[size_t(a)] >> b) & 1; };
+    uint64_t done = 0;  // a hole has at most kMaxRingSize - 2 triangles
+    for (size_t added = 0; added < count; ++added) {
+      size_t pick = count;
+      for (size_t t = 0; t < count && pick == count; ++t) {
+        if ((done >> t) & 1) continue;
         int on_boundary = 0;
-        for (int e = 0; e < 3; ++e) {
-          const auto edge = std::make_pair(main_.ring[main_.tris[t][e]], main_.ring[main_.tris[t][(e + 1) % 3]]);
-          if (std::find(needed_.begin(), needed_.end(), edge) != needed_.end()) ++on_boundary;
-        }
-        if (on_boundary >= 2 || (on_boundary >= 1 && added + 1 == main_.tris.size())) pick = t;
+        for (int e = 0; e < 3; ++e) on_boundary += is_open(tris[t][e], tris[t][(e + 1) % 3]) ? 1 : 0;
+        if (on_boundary >= 2 || (on_boundary >= 1 && added + 1 == count)) pick = t;
       }
-      if (pick == main_.tris.size()) pick = std::find(done.begin(), done.end(), false) - done.begin();
-      done[pick] = true;
-      const uint32_t a = main_.ring[main_.tris[pick][0]], b = main_.ring[main_.tris[pick][1]], c = main_.ring[main_.tris[pick][2]];
-      for (auto edge : {std::make_pair(a, b), std::make_pair(b, c), std::make_pair(c, a)}) {
-        auto it = std::find(needed_.begin(), needed_.end(), edge);
-        if (it != needed_.end()) needed_.erase(it);
-        else needed_.emplace_back(edge.second, edge.first);
+      if (pick == count) pick = size_t(std::countr_one(done));
+      done |= uint64_t(1) << pick;
+      for (int e = 0; e < 3; ++e) {
+        const int a = tris[pick][e], b = tris[pick][(e + 1) % 3];
+        if (is_open(a, b)) open[size_t(a)] &= ~(uint64_t(1) << b);
+        else open[size_t(b)] |= uint64_t(1) << a;
       }
-      auto fh = mesh_.add_face(VH(int(a)), VH(int(b)), VH(int(c)));
+      const auto& r = main_.ring;
+      auto fh = mesh_.add_face(VH(int(r[tris[pick][0]])), VH(int(r[tris[pick][1]])), VH(int(r[tris[pick][2]])));
       if (!fh.is_valid()) throw std::logic_error("builder: OpenMesh refused a hole triangle");
     }
   }
@@ -594,10 +595,10 @@ class Builder {
       // Only the neighbours' positions and values matter, in any order.
       s.ring_pos.clear();
       s.ring_val.clear();
-      for (auto u : mesh_.vv_range(vh)) {
-        s.ring_pos.push_back(pos_[u.idx()]);
-        s.ring_val.push_back(values_[u.idx()]);
-      }
+      OMeshView{mesh_, pos_}.for_each_neighbour(v, [&](uint32_t u) {
+        s.ring_pos.push_back(pos_[u]);
+        s.ring_val.push_back(values_[u]);
+      });
       if (s.ring_pos.size() < 3 || s.ring_pos.size() > size_t(kMaxRingSize)) return {};
       return {Evaluation::queued, paper_cost(in_.domain, pos_[v], values_[v], s.ring_pos, s.ring_val)};
     }
@@ -657,7 +658,6 @@ class Builder {
   std::vector<double> back_;
   double max_roundtrip_ = 0;
   size_t max_roundtrip_at_ = 0;
-  std::vector<std::pair<uint32_t, uint32_t>> needed_;
 };
 
 }  // namespace
