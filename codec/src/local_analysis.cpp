@@ -118,6 +118,19 @@ void add_gram(Matrix& g, const int c[3], double s, int first, int last, int offs
     }
   }
 }
+// Whether some side of the counter-clockwise triangle t has all of u on its outer side or on its
+// line (then the two share no area).
+bool separated(const std::array<Vec2, 3>& t, const std::array<Vec2, 3>& u) {
+  for (int e = 0; e < 3; ++e) {
+    const Vec2& a = t[e];
+    const Vec2& b = t[(e + 1) % 3];
+    const double ex = b[0] - a[0], ey = b[1] - a[1];
+    bool outside = true;
+    for (int v = 0; v < 3 && outside; ++v) outside = ex * (u[v][1] - a[1]) - ey * (u[v][0] - a[0]) <= 0;
+    if (outside) return true;
+  }
+  return false;
+}
 }  // namespace
 
 AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
@@ -156,9 +169,12 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
     }
     for (const auto& c : st.coarse) {
       const std::array<Vec2, 3> tc{xy[c[0]], xy[c[1]], xy[c[2]]};
-      // Disjoint bounding boxes: the pieces are empty and contribute nothing.
+      // Disjoint bounding boxes, or a side of either triangle with the whole other one on its
+      // outer side (the coarse triangles share corners and edges with the fan, so most pairs only
+      // touch): the pieces are empty and contribute nothing. Cheaper than clipping to nothing.
       if (std::max({tc[0][0], tc[1][0], tc[2][0]}) <= fx0 || std::min({tc[0][0], tc[1][0], tc[2][0]}) >= fx1 ||
-          std::max({tc[0][1], tc[1][1], tc[2][1]}) <= fy0 || std::min({tc[0][1], tc[1][1], tc[2][1]}) >= fy1)
+          std::max({tc[0][1], tc[1][1], tc[2][1]}) <= fy0 || std::min({tc[0][1], tc[1][1], tc[2][1]}) >= fy1 ||
+          separated(tf, tc) || separated(tc, tf))
         continue;
       double m[3][3];
       hat_products::mixed_products(tf, tc, m);
