@@ -1,6 +1,8 @@
-// Unblocked Cholesky and LU for the small dense systems of one removal (k ~ 10..60). Eigen's
-// decompositions switch to blocked, BLAS-3 style kernels at these sizes, whose set-up cost dominated
-// the builder's profile; the plain textbook loops are 2-4x faster here. Internal to codec/src.
+// Unblocked Cholesky and LU for the small dense systems of one removal (k ~ 10..80), and the
+// elimination of a block two such systems share (SharedBorder). Eigen's decompositions switch to
+// blocked, BLAS-3 style kernels at these sizes, whose set-up cost dominated the builder's profile;
+// the plain textbook loops are 2-4x faster here. Internal to codec/src; tested against Eigen in
+// tests/unit/test_local_analysis.cpp.
 #pragma once
 #include <Eigen/Dense>
 #include <cmath>

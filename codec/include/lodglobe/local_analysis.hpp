@@ -84,7 +84,8 @@ class LocalOperator {
   Eigen::MatrixXd gf_, gc_, ucf_;
   Eigen::MatrixXd delta_;  // U1 - Gc on the ring block (l x l): the only place where they differ
   Eigen::VectorXd w_, bt_;
-  struct Factors;  // Cholesky of Gc (Use::analysis only), LU of Ucf[:, 1..k] (small_dense.hpp)
+  struct Factors;  // Gc and Ucf[:, 1..k] through their shared outer block: its Cholesky, then the
+                   // Schur complements (Gc's for Use::analysis only; small_dense.hpp)
   std::shared_ptr<Factors> f_;
   mutable Eigen::VectorXd t1_, t2_;
   mutable Eigen::VectorXd g_x_, g_y_, g_xi_, g_z_, g_v_, g_u_;  // synthesis_gain's scratch
