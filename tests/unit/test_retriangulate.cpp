@@ -96,3 +96,47 @@ TEST_CASE("hole filling refuses diagonals that already exist") {
   REQUIRE(retriangulate(Domain::plane, dart, [](int, int) { return false; }, tris));
   for (const auto& t : tris) CHECK(triangle_orientation(Domain::plane, dart[t[0]], dart[t[1]], dart[t[2]]) > 0);
 }
+
+TEST_CASE("hole filling on lattice star polygons: no triangle holds another ring vertex") {
+  // Ear clipping tests only the reflex and flat corners for lying in an ear (retriangulate.cpp).
+  // Checked here against the definition, every ring vertex against every triangle, on star
+  // polygons whose corners sit on a small integer lattice: many corners are exactly collinear with
+  // their neighbours or with a diagonal, which is where such a shortcut would go wrong.
+  std::mt19937_64 rng(7);
+  int filled = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int l = 3 + int(rng() % 14);
+    // Distinct lattice points in [-4, 4]^2 \ {0}, sorted by angle around the origin: a star polygon
+    // (the origin sees every corner), as the ring of a removed vertex is.
+    std::vector<std::pair<int, int>> pts;
+    while (int(pts.size()) < l) {
+      const int x = int(rng() % 9) - 4, y = int(rng() % 9) - 4;
+      if (x == 0 && y == 0) continue;
+      bool same_ray = false;  // two corners on one ray from the origin: not strictly star-shaped
+      for (auto [px, py] : pts) same_ray |= px * y == py * x && px * x + py * y > 0;
+      if (!same_ray) pts.push_back({x, y});
+    }
+    std::sort(pts.begin(), pts.end(), [](auto a, auto b) { return std::atan2(a.second, a.first) < std::atan2(b.second, b.first); });
+    std::vector<Vec3> ring;
+    for (auto [x, y] : pts) ring.push_back({double(x), double(y), 0});
+    // The origin must see each edge strictly (no edge through the origin's line of sight).
+    bool star = true;
+    for (int i = 0; i < l; ++i) star &= triangle_orientation(Domain::plane, {0, 0, 0}, ring[i], ring[(i + 1) % l]) > 0;
+    if (!star) continue;
+    std::vector<RingTriangle> tris;
+    REQUIRE(retriangulate(Domain::plane, ring, [](int, int) { return false; }, tris));
+    ++filled;
+    REQUIRE(int(tris.size()) == l - 2);
+    for (const auto& t : tris) {
+      REQUIRE(triangle_orientation(Domain::plane, ring[t[0]], ring[t[1]], ring[t[2]]) > 0);
+      for (int p = 0; p < l; ++p) {
+        if (p == t[0] || p == t[1] || p == t[2]) continue;
+        const bool inside_or_on = triangle_orientation(Domain::plane, ring[t[0]], ring[t[1]], ring[p]) >= 0 &&
+                                  triangle_orientation(Domain::plane, ring[t[1]], ring[t[2]], ring[p]) >= 0 &&
+                                  triangle_orientation(Domain::plane, ring[t[2]], ring[t[0]], ring[p]) >= 0;
+        CHECK_FALSE(inside_or_on);
+      }
+    }
+  }
+  CHECK(filled > 500);
+}
