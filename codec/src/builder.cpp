@@ -430,20 +430,19 @@ class Builder {
     if (int(s.ring.size()) > kMaxRingSize) return false;
     s.ring_pos.resize(s.ring.size());
     for (size_t i = 0; i < s.ring.size(); ++i) s.ring_pos[i] = pos_[s.ring[i]];
-    const OMeshView view{mesh_, pos_};
     // Which ring vertices are already joined: one walk around each (a few dozen steps), instead of
     // a halfedge search per diagonal the hole filling considers.
     const size_t l = s.ring.size();
     for (size_t i = 0; i < l; ++i) {
       uint64_t bits = 0;
-      view.for_each_neighbour(s.ring[i], [&](uint32_t u) {
+      view_.for_each_neighbour(s.ring[i], [&](uint32_t u) {
         for (size_t j = 0; j < l; ++j)
           if (s.ring[j] == u) bits |= uint64_t(1) << j;
       });
       s.joined[i] = bits;
     }
     if (!retriangulate(in_.domain, s.ring_pos, s.joined, s.tris)) return ++s.why.rejected_fill, false;
-    if (!s.gather.gather(view, in_.domain, v, s.ring, s.tris, opt_.k, s.stencil, s.ids))
+    if (!s.gather.gather(view_, in_.domain, v, s.ring, s.tris, opt_.k, s.stencil, s.ids))
       return ++s.why.rejected_reach, false;
     if (s.op.assemble(s.stencil) != AssembleStatus::ok) return ++s.why.rejected_degenerate, false;
     if (check_gain && !gain_ok(s)) return false;
@@ -493,12 +492,11 @@ class Builder {
 
     mesh_.delete_vertex(VH(int(v)), false);
     add_faces_in_ear_order();
-    const OMeshView view{mesh_, pos_};
     // The connectivity changed around the ring: its vertices and their neighbours may be
     // removable now.
     for (uint32_t r : main_.ring) {
       blocked_[r] = 0;
-      view.for_each_neighbour(r, [this](uint32_t w) { blocked_[w] = 0; });
+      view_.for_each_neighbour(r, [this](uint32_t w) { blocked_[w] = 0; });
     }
 
     // Refresh every vertex whose cost inputs changed. Paper cost: own value and 1-ring, so the
@@ -515,7 +513,7 @@ class Builder {
     for (int d = 0; d < reach; ++d) {
       const size_t end = frontier.size();
       for (size_t i = begin; i < end; ++i)
-        view.for_each_neighbour(frontier[i], [&](uint32_t wi) {
+        view_.for_each_neighbour(frontier[i], [&](uint32_t wi) {
           if (visit_[wi] != generation_) {
             visit_[wi] = generation_;
             frontier.push_back(wi);
@@ -595,7 +593,7 @@ class Builder {
       // Only the neighbours' positions and values matter, in any order.
       s.ring_pos.clear();
       s.ring_val.clear();
-      OMeshView{mesh_, pos_}.for_each_neighbour(v, [&](uint32_t u) {
+      view_.for_each_neighbour(v, [&](uint32_t u) {
         s.ring_pos.push_back(pos_[u]);
         s.ring_val.push_back(values_[u]);
       });
@@ -637,6 +635,7 @@ class Builder {
   const bool full_analysis_ = opt_.cost != CostKind::paper;
   OMesh mesh_;
   std::vector<Vec3> pos_;
+  const OMeshView view_{mesh_, pos_};  // what the stencil gatherer and the raw neighbour walks read
   std::vector<double> values_;
   std::vector<uint8_t> locked_, blocked_;
   std::vector<uint8_t> stale_;  // CostRefresh::lazy: the heap key predates a change in the stencil

@@ -194,7 +194,6 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
   // products of the coarse hats with the fine hats of the same vertices — close to the coarse mass
   // matrix, hence well conditioned; w_0 = 0 would mean the fine hat of M were not needed at all.
   if (!f_->u1.compute(f_->border.schur(ucf_.rightCols(k)))) return AssembleStatus::singular;
-  l_ = l;
   delta_ = ucf_.block(0, 1, l, l) - gc_.topLeftCorner(l, l);
   w_.resize(k + 1);
   w_(0) = 1.0;
@@ -235,7 +234,8 @@ double LocalOperator::particular_solution(const double* a_c) const {
   t2_(0) = 0;
   t2_.tail(k) = ac.array() - base;
   t1_.setZero(k);
-  t1_.head(l_).noalias() = delta_ * t2_.segment(1, l_);
+  const int l = int(delta_.rows());
+  t1_.head(l).noalias() = delta_ * t2_.segment(1, l);
   f_->u1_solve(t1_.data(), t1_.data());
   t2_.tail(k) -= t1_;
   return base;
@@ -285,7 +285,7 @@ double LocalOperator::synthesis_gain() const {
   y.resize(k), xi.resize(k), z.resize(k + 1), v.resize(k), u.resize(k + 1);
   // With D = U1 - Gc (the ring block only): U1^-1 Gc = I - U1^-1 D and Gc U1^-T = I - D^T U1^-T,
   // so each product is one solve and an l x l product.
-  const int l = l_;
+  const int l = int(delta_.rows());
   auto apply_zt = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {  // out = Z^T in
     u = in - bt_ * (w_.dot(in) / bw);
     f_->u1_solve_transpose(u.data() + 1, v.data());

@@ -70,7 +70,8 @@ bool retriangulate(Domain domain, std::span<const Vec3> ring, const RingAdjacenc
   };
   size_t n = size_t(l);
   auto corner = [&](size_t i) { return poly[i % n]; };
-  for (size_t i = 0; i < n; ++i) turn[i] = int8_t(f.orient(corner(i + n - 1), poly[i], corner(i + 1)));
+  auto turn_at = [&](size_t i) { return int8_t(f.orient(corner(i + n - 1), poly[i], corner(i + 1))); };
+  for (size_t i = 0; i < n; ++i) turn[i] = turn_at(i);
   while (n > 3) {
     size_t best = n;
     double best_len = 0;
@@ -97,8 +98,8 @@ bool retriangulate(Domain domain, std::span<const Vec3> ring, const RingAdjacenc
     for (size_t i = best; i + 1 < n; ++i) poly[i] = poly[i + 1], turn[i] = turn[i + 1];
     --n;
     const size_t before = (best + n - 1) % n, after = best % n;
-    turn[before] = int8_t(f.orient(corner(before + n - 1), poly[before], corner(before + 1)));
-    turn[after] = int8_t(f.orient(corner(after + n - 1), poly[after], corner(after + 1)));
+    turn[before] = turn_at(before);
+    turn[after] = turn_at(after);
   }
   if (f.orient(poly[0], poly[1], poly[2]) <= 0) return false;
   out.push_back(RingTriangle{uint8_t(poly[0]), uint8_t(poly[1]), uint8_t(poly[2])});

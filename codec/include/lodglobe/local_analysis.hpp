@@ -80,7 +80,7 @@ class LocalOperator {
   Eigen::VectorXd wavelet() const { return w_ / std::sqrt(w_.dot(gf_ * w_)); }
 
  private:
-  int k_ = 0, l_ = 0;
+  int k_ = 0;
   Eigen::MatrixXd gf_, gc_, ucf_;
   Eigen::MatrixXd delta_;  // U1 - Gc on the ring block (l x l): the only place where they differ
   Eigen::VectorXd w_, bt_;

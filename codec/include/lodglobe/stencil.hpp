@@ -185,11 +185,10 @@ class StencilGatherer {
         int r = 0;
         if (t[1] < t[r]) r = 1;
         if (t[2] < t[r]) r = 2;
-        const uint64_t key = uint64_t(t[r]) << 32 | t[(r + 1) % 3];
-        faces_.push_back(OuterFace{key, {t[r], t[(r + 1) % 3], t[(r + 2) % 3]}, {li[r], li[(r + 1) % 3], li[(r + 2) % 3]}});
+        faces_.push_back(OuterFace{{t[r], t[(r + 1) % 3], t[(r + 2) % 3]}, {li[r], li[(r + 1) % 3], li[(r + 2) % 3]}});
       });
     }
-    std::sort(faces_.begin(), faces_.end(), [](const OuterFace& a, const OuterFace& b) { return a.key < b.key; });
+    std::sort(faces_.begin(), faces_.end(), [](const OuterFace& a, const OuterFace& b) { return a.key() < b.key(); });
     for (const OuterFace& f : faces_)
       for (int c = 0; c < 3; ++c)
         if (f.local[c] < 0 && local.get(f.t[c]) == LocalIndex::kAbsent) {
@@ -225,11 +224,11 @@ class StencilGatherer {
 
  private:
   struct OuterFace {
-    // The order of t: its first two corners (a directed edge belongs to one face of a manifold
-    // mesh, so they decide), as one integer.
-    uint64_t key;
     Triangle t;    // rotated to start at its smallest vertex id
     int local[3];  // local indices of its corners (< 0: an extra vertex, numbered later)
+    // The order of t: its first two corners (a directed edge belongs to one face of a manifold
+    // mesh, so they decide), as one integer — cheaper to compare than the array.
+    uint64_t key() const { return uint64_t(t[0]) << 32 | t[1]; }
   };
   LocalIndex local_;
   std::vector<uint32_t> next_, extra_;
