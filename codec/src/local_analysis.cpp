@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "lodglobe/retriangulate.hpp"  // kMaxRingSize
 #include "small_dense.hpp"
 
 namespace lodglobe {
@@ -13,73 +14,91 @@ double signed_area(const Vec2& a, const Vec2& b, const Vec2& c) {
   return 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
 }
 
-int intersect_triangles(const std::array<Vec2, 3>& t, const std::array<Vec2, 3>& clip,
-                        std::array<Vec2, 9>& out) {
-  // Sutherland-Hodgman: clip the convex polygon by the three half-planes of `clip`. Both are
-  // convex, so the result is convex; each half-plane adds at most one corner (3 -> 6).
-  std::array<Vec2, 9> buf;
-  int n = 3;
-  for (int i = 0; i < 3; ++i) out[i] = t[i];
-  for (int e = 0; e < 3 && n > 0; ++e) {
-    const Vec2& a = clip[e];
-    const Vec2& b = clip[(e + 1) % 3];
-    const double ex = b[0] - a[0], ey = b[1] - a[1];
-    auto side = [&](const Vec2& p) { return ex * (p[1] - a[1]) - ey * (p[0] - a[0]); };
-    int m = 0;
-    for (int i = 0; i < n; ++i) {
-      const Vec2& p = out[i];
-      const Vec2& q = out[(i + 1) % n];
-      const double sp = side(p), sq = side(q);
-      if (sp >= 0) buf[m++] = p;
-      if ((sp > 0 && sq < 0) || (sp < 0 && sq > 0)) {
-        const double s = sp / (sp - sq);
-        buf[m++] = Vec2{p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])};
+// The polygon P, seen from M (the origin below), is the union of the wedges W_j between the rays
+// through ring vertices j and j + 1, and W_j ∩ P is fan triangle j. A coarse triangle T is cut by
+// the rays into the pieces T ∩ W_j, on each of which both hats are linear. Instead of clipping
+// them out, integrate over cones from M: for any polygon Q and polynomial f,
+//     ∫_Q f = Σ over the edges [p, q] of Q (counter-clockwise) of ∫ f over the signed triangle (M, p, q),
+// and the edges of T ∩ W_j that lie on the rays add nothing (their triangle with M is flat). So
+// each edge x -> y of T is split where it crosses the rays, and each part [p, q] in wedge j adds
+// the signed triangle (M, p, q), on which phi^c (linear on all of it, extended beyond T where M lies
+// outside T) and phi^f (linear on W_j) are integrated exactly:
+//     ∫_(M,p,q) f g = S/12 (Σ_v f_v g_v + Σ_v f_v Σ_v g_v),  S signed.
+// The corner values are known without barycentric coordinates: along the edge the coarse hats
+// interpolate between x and y (the third is 0), along a ray the fine hats between M and the ring
+// vertex, and at M the coarse hats take M's barycentric coordinates in T (once per triangle).
+// Seen from M an edge with M on its left sweeps counter-clockwise across the rays x+1 .. y-1 (P is
+// star-shaped about M: its fan triangles are positive), one with M on its right clockwise across
+// y+1 .. x-1 (negative pieces); one through M adds nothing.
+bool polygon_mixed_products(const Vec2* xy, int l, const std::vector<std::array<int, 3>>& coarse, double* out,
+                            int row_stride, int col_stride) {
+  if (l < 3 || l > kMaxRingSize) return false;
+  auto cross = [](const Vec2& u, const Vec2& v) { return u[0] * v[1] - u[1] * v[0]; };
+  std::array<Vec2, kMaxRingSize + 1> r;  // ring relative to M, 1-based
+  std::array<double, kMaxRingSize + 1> fan2;  // twice the area of fan triangle j
+  for (int i = 1; i <= l; ++i) r[i] = Vec2{xy[i][0] - xy[0][0], xy[i][1] - xy[0][1]};
+  for (int i = 1; i <= l; ++i) fan2[i] = cross(r[i], r[i % l + 1]);
+  const auto next = [l](int j) { return j % l + 1; };
+  const auto prev = [l](int j) { return j == 1 ? l : j - 1; };
+  bool finite = true;
+  for (const auto& t : coarse) {
+    const double t2 = cross(Vec2{r[t[1]][0] - r[t[0]][0], r[t[1]][1] - r[t[0]][1]},
+                            Vec2{r[t[2]][0] - r[t[0]][0], r[t[2]][1] - r[t[0]][1]});
+    double at_m[3];  // the coarse hats at M: its barycentric coordinates in t
+    for (int c = 0; c < 3; ++c) at_m[c] = cross(r[t[(c + 1) % 3]], r[t[(c + 2) % 3]]) / t2;
+    for (int e = 0; e < 3; ++e) {
+      const int x = t[e], y = t[(e + 1) % 3];
+      const Vec2& rx = r[x];
+      const Vec2 d{r[y][0] - rx[0], r[y][1] - rx[1]};
+      const double side = cross(rx, r[y]);  // > 0: M on the left of x -> y
+      if (side == 0) continue;
+      // Coarse hat values along the part: corner e (x) = 1 - u, corner e+1 (y) = u, corner e+2 = 0.
+      // Fine hat values: at the part's ends, the ray parameters s_from, s_to (ring vertex = 1).
+      double u_from = 0, s_from = 1;
+      for (int j = x; j != y;) {
+        const int ray_to = side > 0 ? next(j) : prev(j);  // the ray the part ends on
+        const int wedge = side > 0 ? j : ray_to;          // the fan triangle it lies in
+        double u_to = 1, s_to = 1;
+        if (ray_to != y) {
+          const double den = cross(r[ray_to], d);
+          u_to = cross(rx, r[ray_to]) / den;
+          s_to = side / den;
+        }
+        // Corners of the piece: M, p (on ray j, parameter s_from), q (on ray_to, s_to).
+        const double s2 = s_from * s_to * (side > 0 ? fan2[wedge] : -fan2[wedge]);
+        const double w = s2 / 24.0;  // S/12 with S = s2/2
+        // Coarse hats (corners e, e+1, e+2 of t) at (M, p, q): (m_a, cp_a, cq_a), with cp = cq = 0
+        // for e+2; fine hats (M, ray j, ray_to): (1, 1 - s_from, 1 - s_to), (0, s_from, 0),
+        // (0, 0, s_to). The products written out: most corner values are 0 or 1.
+        const double fm_p = 1 - s_from, fm_q = 1 - s_to;
+        const double sum_fm = 1 + fm_p + fm_q;
+        const double cp[2] = {1 - u_from, u_from}, cq[2] = {1 - u_to, u_to};
+        double* col_m = out;
+        double* col_p = out + j * col_stride;
+        double* col_q = out + ray_to * col_stride;
+        for (int a = 0; a < 2; ++a) {
+          const double ma = at_m[(e + a) % 3];
+          const double sc = ma + cp[a] + cq[a];
+          const int row = (t[(e + a) % 3] - 1) * row_stride;
+          col_m[row] += w * (ma + cp[a] * fm_p + cq[a] * fm_q + sc * sum_fm);
+          col_p[row] += w * (cp[a] * s_from + sc * s_from);
+          col_q[row] += w * (cq[a] * s_to + sc * s_to);
+        }
+        {  // the corner opposite the edge: 0 at p and q
+          const double ma = at_m[(e + 2) % 3];
+          const int row = (t[(e + 2) % 3] - 1) * row_stride;
+          col_m[row] += w * (ma + ma * sum_fm);
+          col_p[row] += w * (ma * s_from);
+          col_q[row] += w * (ma * s_to);
+        }
+        finite = finite && std::isfinite(w) && std::isfinite(u_to);
+        u_from = u_to;
+        s_from = s_to;
+        j = ray_to;
       }
     }
-    n = m;
-    for (int i = 0; i < n; ++i) out[i] = buf[i];
   }
-  return n >= 3 ? n : 0;
-}
-
-namespace {
-inline void barycentric(const std::array<Vec2, 3>& t, double area, const Vec2& q, double lam[3]) {
-  lam[0] = signed_area(q, t[1], t[2]) / area;
-  lam[1] = signed_area(t[0], q, t[2]) / area;
-  lam[2] = 1.0 - lam[0] - lam[1];
-}
-}  // namespace
-
-void mixed_products(const std::array<Vec2, 3>& tf, const std::array<Vec2, 3>& tc,
-                    double m[3][3]) {
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) m[a][b] = 0.0;
-  std::array<Vec2, 9> poly;
-  const int n = intersect_triangles(tf, tc, poly);
-  if (n == 0) return;
-  const double af = signed_area(tf[0], tf[1], tf[2]);
-  const double ac = signed_area(tc[0], tc[1], tc[2]);
-  double lf[9][3], lc[9][3];
-  for (int i = 0; i < n; ++i) {
-    barycentric(tf, af, poly[i], lf[i]);
-    barycentric(tc, ac, poly[i], lc[i]);
-  }
-  // The product of two functions linear on the piece is quadratic; on a triangle T with corner
-  // values f_v, g_v:  int_T f g = |T|/12 (sum_v f_v g_v + (sum_v f_v)(sum_v g_v)).
-  for (int i = 1; i + 1 < n; ++i) {
-    const int v[3] = {0, i, i + 1};
-    const double s = signed_area(poly[0], poly[i], poly[i + 1]);
-    if (s <= 0) continue;  // a sliver from rounding: contributes nothing
-    for (int a = 0; a < 3; ++a) {
-      const double sc = lc[v[0]][a] + lc[v[1]][a] + lc[v[2]][a];
-      for (int b = 0; b < 3; ++b) {
-        const double sf = lf[v[0]][b] + lf[v[1]][b] + lf[v[2]][b];
-        const double dot =
-            lc[v[0]][a] * lf[v[0]][b] + lc[v[1]][a] * lf[v[1]][b] + lc[v[2]][a] * lf[v[2]][b];
-        m[a][b] += s / 12.0 * (dot + sc * sf);
-      }
-    }
-  }
+  return finite;
 }
 
 }  // namespace hat_products
@@ -118,19 +137,6 @@ void add_gram(Matrix& g, const int c[3], double s, int first, int last, int offs
     }
   }
 }
-// Whether some side of the counter-clockwise triangle t has all of u on its outer side or on its
-// line (then the two share no area).
-bool separated(const std::array<Vec2, 3>& t, const std::array<Vec2, 3>& u) {
-  for (int e = 0; e < 3; ++e) {
-    const Vec2& a = t[e];
-    const Vec2& b = t[(e + 1) % 3];
-    const double ex = b[0] - a[0], ey = b[1] - a[1];
-    bool outside = true;
-    for (int v = 0; v < 3 && outside; ++v) outside = ex * (u[v][1] - a[1]) - ey * (u[v][0] - a[0]) <= 0;
-    if (outside) return true;
-  }
-  return false;
-}
 }  // namespace
 
 AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
@@ -154,34 +160,16 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
     add_gram(gc_, t.data(), s, 1, k, 1);
   }
   // Mixed products: outside the polygon of influence phi^c_i = phi^f_i, so the outer part carries
-  // over; inside it, integrate over the pieces fan triangle ∩ coarse triangle.
+  // over; inside it, the exact integrals over the pieces fan triangle ∩ coarse triangle.
   ucf_ = gf_.bottomRows(k);
   for (int i = 1; i <= l; ++i) {
     const int f[3] = {0, i, i % l + 1};
-    const std::array<Vec2, 3> tf{xy[f[0]], xy[f[1]], xy[f[2]]};
-    const double s = signed_area(tf[0], tf[1], tf[2]);
+    const double s = signed_area(xy[f[0]], xy[f[1]], xy[f[2]]);
     if (!(s > 0)) return AssembleStatus::degenerate_triangle;
     add_gram(gf_, f, s, 0, k, 0);
-    double fx0 = tf[0][0], fx1 = fx0, fy0 = tf[0][1], fy1 = fy0;
-    for (const Vec2& p : tf) {
-      fx0 = std::min(fx0, p[0]); fx1 = std::max(fx1, p[0]);
-      fy0 = std::min(fy0, p[1]); fy1 = std::max(fy1, p[1]);
-    }
-    for (const auto& c : st.coarse) {
-      const std::array<Vec2, 3> tc{xy[c[0]], xy[c[1]], xy[c[2]]};
-      // Disjoint bounding boxes, or a side of either triangle with the whole other one on its
-      // outer side (the coarse triangles share corners and edges with the fan, so most pairs only
-      // touch): the pieces are empty and contribute nothing. Cheaper than clipping to nothing.
-      if (std::max({tc[0][0], tc[1][0], tc[2][0]}) <= fx0 || std::min({tc[0][0], tc[1][0], tc[2][0]}) >= fx1 ||
-          std::max({tc[0][1], tc[1][1], tc[2][1]}) <= fy0 || std::min({tc[0][1], tc[1][1], tc[2][1]}) >= fy1 ||
-          separated(tf, tc) || separated(tc, tf))
-        continue;
-      double m[3][3];
-      hat_products::mixed_products(tf, tc, m);
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) ucf_(c[a] - 1, f[b]) += m[a][b];
-    }
   }
+  if (!hat_products::polygon_mixed_products(xy.data(), l, st.coarse, ucf_.data(), 1, int(ucf_.outerStride())))
+    return AssembleStatus::degenerate_triangle;
 
   if (!f_) f_ = std::make_shared<Factors>();
   // Gc and U1 share their rows and columns l+1..k (0-based l..k-1): the outer Gram matrix, where

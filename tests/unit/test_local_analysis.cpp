@@ -79,48 +79,54 @@ LocalProblem local_problem(const ScalarMesh& fine, const Refiner& mesh, uint32_t
 
 }  // namespace
 
-TEST_CASE("mixed hat products equal an independent exact quadrature on random star polygons") {
+TEST_CASE("mixed hat products over a polygon of influence equal an independent exact quadrature") {
+  // Random star-shaped rings about M = (0, 0) (convex and not: radii 0.4 .. 1.6), filled by the
+  // codec's hole filling; every coarse hat against every fine hat over the whole polygon.
   std::mt19937_64 rng(7);
   for (int trial = 0; trial < 40; ++trial) {
     const int l = 4 + int(rng() % 7);
     std::vector<double> ang(l);
     for (int i = 0; i < l; ++i) ang[i] = (i + 0.8 * lodglobe::testing::uniform01(rng)) * 2 * M_PI / l;
     std::vector<Vec3> ring;
+    std::vector<Vec2> xy{Vec2{0, 0}};
     for (int i = 0; i < l; ++i) {
       const double r = 0.4 + 1.2 * lodglobe::testing::uniform01(rng);
       ring.push_back({r * std::cos(ang[i]), r * std::sin(ang[i]), 0});
+      xy.push_back(Vec2{ring.back()[0], ring.back()[1]});
     }
-    std::vector<RingTriangle> coarse;
-    REQUIRE(retriangulate(Domain::plane, ring, [](int, int) { return false; }, coarse));
-    REQUIRE(int(coarse.size()) == l - 2);
-    double fan_area_total = 0;
-    for (int i = 0; i < l; ++i) {
-      const std::array<Vec2, 3> tf{Vec2{0, 0}, Vec2{ring[i][0], ring[i][1]},
-                                   Vec2{ring[(i + 1) % l][0], ring[(i + 1) % l][1]}};
-      const double sf = hat_products::signed_area(tf[0], tf[1], tf[2]);
-      fan_area_total += sf;
-      double row_sum[3] = {0, 0, 0};
-      for (const auto& c : coarse) {
-        const std::array<Vec2, 3> tc{Vec2{ring[c[0]][0], ring[c[0]][1]}, Vec2{ring[c[1]][0], ring[c[1]][1]},
-                                     Vec2{ring[c[2]][0], ring[c[2]][1]}};
-        double m[3][3];
-        hat_products::mixed_products(tf, tc, m);
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) {
-            PlanarPL hf{{tf[0], tf[1], tf[2]}, {{0, 1, 2}}, {0, 0, 0}};
-            PlanarPL hc{{tc[0], tc[1], tc[2]}, {{0, 1, 2}}, {0, 0, 0}};
-            hf.values[b] = 1;
-            hc.values[a] = 1;
-            const double ref = lodglobe::testing::integrate_product(hc, hf);
-            REQUIRE(m[a][b] == Approx(ref).margin(1e-12));
-            row_sum[b] += m[a][b];
-          }
+    std::vector<RingTriangle> filled;
+    REQUIRE(retriangulate(Domain::plane, ring, [](int, int) { return false; }, filled));
+    REQUIRE(int(filled.size()) == l - 2);
+    std::vector<std::array<int, 3>> coarse;  // corners 1..l, as LocalStencil holds them
+    for (const auto& t : filled) coarse.push_back({t[0] + 1, t[1] + 1, t[2] + 1});
+    std::vector<double> m(size_t(l) * (l + 1), 0.0);  // row a - 1, column b
+    REQUIRE(hat_products::polygon_mixed_products(xy.data(), l, coarse, m.data(), l + 1, 1));
+
+    PlanarPL hf{{}, {}, std::vector<double>(l + 1, 0.0)};  // the fan: M and the ring
+    PlanarPL hc{{}, coarse, std::vector<double>(l + 1, 0.0)};
+    for (const Vec2& p : xy) hf.xy.push_back({p[0], p[1]}), hc.xy.push_back({p[0], p[1]});
+    for (int i = 1; i <= l; ++i) hf.tris.push_back({0, i, i % l + 1});
+    double area = 0;
+    for (int i = 1; i <= l; ++i) area += hat_products::signed_area(xy[0], xy[i], xy[i % l + 1]);
+    for (int a = 1; a <= l; ++a) {
+      double row_sum = 0;
+      for (int b = 0; b <= l; ++b) {
+        std::fill(hf.values.begin(), hf.values.end(), 0.0);
+        std::fill(hc.values.begin(), hc.values.end(), 0.0);
+        hf.values[b] = 1;
+        hc.values[a] = 1;
+        const double ref = lodglobe::testing::integrate_product(hc, hf);
+        REQUIRE(m[size_t(a - 1) * (l + 1) + b] == Approx(ref).margin(1e-12));
+        row_sum += m[size_t(a - 1) * (l + 1) + b];
       }
-      // Partition of unity: the coarse hats sum to 1 on the polygon, so summing over them gives the
-      // integral of the fine hat over its triangle, |T|/3.
-      for (int b = 0; b < 3; ++b) REQUIRE(row_sum[b] == Approx(sf / 3).epsilon(1e-12));
+      // The fine hats sum to 1 on the polygon: a row sums to the coarse hat's integral, |T|/3 over
+      // its triangles.
+      double coarse_mass = 0;
+      for (const auto& t : coarse)
+        if (t[0] == a || t[1] == a || t[2] == a) coarse_mass += hat_products::signed_area(xy[t[0]], xy[t[1]], xy[t[2]]) / 3;
+      REQUIRE(row_sum == Approx(coarse_mass).epsilon(1e-12));
     }
-    REQUIRE(fan_area_total > 0);
+    REQUIRE(area > 0);
   }
 }
 

@@ -99,14 +99,14 @@ class LocalOperator {
 namespace hat_products {
 // Signed area of (a, b, c).
 double signed_area(const Vec2& a, const Vec2& b, const Vec2& c);
-// Intersection of two counter-clockwise triangles: a convex polygon of at most 9 corners, returned
-// in counter-clockwise order (empty when they do not overlap with positive area).
-int intersect_triangles(const std::array<Vec2, 3>& t, const std::array<Vec2, 3>& clip,
-                        std::array<Vec2, 9>& out);
-// m[a][b] = integral over the intersection of tf and tc of lambda^c_a * lambda^f_b, where lambda are
-// the barycentric coordinates (the hats) of tc and tf.
-void mixed_products(const std::array<Vec2, 3>& tf, const std::array<Vec2, 3>& tc,
-                    double m[3][3]);
+// The mixed products over a polygon of influence: for every coarse hat a = 1..l and fine hat
+// b = 0..l, out[(a - 1) * row_stride + b * col_stride] += integral over P of phi^c_a phi^f_b.
+// xy[0] is M, xy[1..l] the ring (counter-clockwise); the fan triangles (M, i, i % l + 1) must have
+// positive area (P is then star-shaped about M) and `coarse` (corners in 1..l, counter-clockwise)
+// must tile P. Integrated exactly, without clipping (codec/README.md, "Scalar products"). Returns
+// false when a piece is not finite (degenerate geometry).
+bool polygon_mixed_products(const Vec2* xy, int l, const std::vector<std::array<int, 3>>& coarse, double* out,
+                            int row_stride, int col_stride);
 }  // namespace hat_products
 
 }  // namespace lodglobe
