@@ -163,12 +163,14 @@ class StencilGatherer {
     const int k = int(ids.size()) - 1;
 
     // Outer triangles: every face around a local vertex (other than M) not incident to M, taken once
-    // (from its lowest local corner), rotated to start at its smallest vertex id and sorted, so the
-    // summation order is canonical too.
+    // (from its lowest local corner), rotated to start at its smallest vertex id; in the order of
+    // that corner, and the few taken from one corner sorted, so the summation order is canonical
+    // too (one sort of all ~76 faces of a K = 2 stencil was 5 % of decoding).
     faces_.clear();
     extra_.clear();
     for (int i = 1; i <= k; ++i) {
       const uint32_t vi = ids[i];
+      const size_t group = faces_.size();
       mesh.for_each_face(vi, [&](const Triangle& t) {
         // Taken from vertex i when no other corner has a lower local index (nor is M): stop at the
         // first that has; i's own corner needs no look-up.
@@ -187,8 +189,10 @@ class StencilGatherer {
         if (t[2] < t[r]) r = 2;
         faces_.push_back(OuterFace{{t[r], t[(r + 1) % 3], t[(r + 2) % 3]}, {li[r], li[(r + 1) % 3], li[(r + 2) % 3]}});
       });
+      // Insertion sort of this corner's faces (at most its valence, mostly 2-4).
+      for (size_t a = group + 1; a < faces_.size(); ++a)
+        for (size_t b = a; b > group && faces_[b].key() < faces_[b - 1].key(); --b) std::swap(faces_[b], faces_[b - 1]);
     }
-    std::sort(faces_.begin(), faces_.end(), [](const OuterFace& a, const OuterFace& b) { return a.key() < b.key(); });
     for (const OuterFace& f : faces_)
       for (int c = 0; c < 3; ++c)
         if (f.local[c] < 0 && local.get(f.t[c]) == LocalIndex::kAbsent) {
