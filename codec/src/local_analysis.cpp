@@ -145,28 +145,32 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
   k_ = k;
   const auto& xy = st.xy;
 
-  // Outer triangles are the same in T_f and T_c: accumulate them once into a (k+1)x(k+1) block.
-  gf_.setZero(k + 1, k + 1);
+  // Outer triangles are the same in T_f and T_c: their Gram block (rows and columns 1..k) starts
+  // both Gc and Ucf[:, 1..k].
+  fine_.clear();
+  gc_.setZero(k, k);
   for (const auto& t : st.outer) {
     const double s = signed_area(xy[t[0]], xy[t[1]], xy[t[2]]);
     if (!(s > 0)) return AssembleStatus::degenerate_triangle;
-    add_gram(gf_, t.data(), s, 0, k, 0);
+    fine_.push_back({{std::min(t[0], k + 1), std::min(t[1], k + 1), std::min(t[2], k + 1)}, s});
+    add_gram(gc_, t.data(), s, 1, k, 1);
   }
-  // Coarse Gram = outer part (rows/cols 1..k) + coarse triangles of the polygon of influence.
-  gc_ = gf_.bottomRightCorner(k, k);
+  // Mixed products: outside the polygon of influence phi^c_i = phi^f_i, so the outer part carries
+  // over; inside it, the exact integrals over the pieces fan triangle ∩ coarse triangle.
+  ucf_.resize(k, k + 1);
+  ucf_.col(0).setZero();
+  ucf_.rightCols(k) = gc_;
+  // Coarse Gram = outer part + coarse triangles of the polygon of influence.
   for (const auto& t : st.coarse) {
     const double s = signed_area(xy[t[0]], xy[t[1]], xy[t[2]]);
     if (!(s > 0)) return AssembleStatus::degenerate_triangle;
     add_gram(gc_, t.data(), s, 1, k, 1);
   }
-  // Mixed products: outside the polygon of influence phi^c_i = phi^f_i, so the outer part carries
-  // over; inside it, the exact integrals over the pieces fan triangle ∩ coarse triangle.
-  ucf_ = gf_.bottomRows(k);
   for (int i = 1; i <= l; ++i) {
-    const int f[3] = {0, i, i % l + 1};
+    const std::array<int, 3> f{0, i, i % l + 1};
     const double s = signed_area(xy[f[0]], xy[f[1]], xy[f[2]]);
     if (!(s > 0)) return AssembleStatus::degenerate_triangle;
-    add_gram(gf_, f, s, 0, k, 0);
+    fine_.push_back({f, s});
   }
   if (!hat_products::polygon_mixed_products(xy.data(), l, st.coarse, ucf_.data(), 1, int(ucf_.outerStride())))
     return AssembleStatus::degenerate_triangle;
@@ -190,11 +194,35 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
     f_->u1_solve(rhs.data(), w_.data() + 1);
   }
   if (!w_.allFinite()) return AssembleStatus::singular;
-  bt_.noalias() = gf_ * w_;
+  bt_.resize(k + 1);
+  gram_fine_apply(w_.data(), bt_.data());
   const double norm2 = w_.dot(bt_);
   if (!(norm2 > 0)) return AssembleStatus::singular;
   bt_ /= std::sqrt(norm2);
   return AssembleStatus::ok;
+}
+
+void LocalOperator::gram_fine_apply(const double* x, double* out) const {
+  const int k = k_;
+  // Extra vertices share slot k + 1, which holds 0 and whose sums are dropped: no branch per corner.
+  gx_.assign(x, x + k + 1);
+  gx_.push_back(0.0);
+  gout_.assign(size_t(k) + 2, 0.0);
+  // (Gf x)_a = sum over the triangles at a of S/6 x_a + S/12 sum_(b != a) x_b = S/12 (x_a + sum_b x_b).
+  for (const FineTriangle& t : fine_) {
+    const double x0 = gx_[t.c[0]], x1 = gx_[t.c[1]], x2 = gx_[t.c[2]];
+    const double sum = x0 + x1 + x2, w = t.area / 12.0;
+    gout_[t.c[0]] += w * (x0 + sum);
+    gout_[t.c[1]] += w * (x1 + sum);
+    gout_[t.c[2]] += w * (x2 + sum);
+  }
+  for (int i = 0; i <= k; ++i) out[i] = gout_[i];
+}
+
+Eigen::MatrixXd LocalOperator::gram_fine() const {
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(k_ + 1, k_ + 1);
+  for (const FineTriangle& t : fine_) add_gram(g, t.c.data(), t.area, 0, k_, 0);
+  return g;
 }
 
 void LocalOperator::analyse(const double* a_f, double* a_c, double& detail) const {
@@ -315,7 +343,16 @@ double LocalOperator::removal_error2(const double* a_f) const {
   Eigen::VectorXd dc = ucf_d;
   f_->gc_solve(dc.data());
   // ||F^f||^2 - 2 <F^c, F^f> + ||F^c||^2 with Gc dc = Ucf d reduces to d'Gf d - dc'Ucf d.
-  const double e2 = d.dot(gf_ * d) - dc.dot(ucf_d);
+  // d' Gf d = sum over the fine triangles of S/12 (sum_v d_v^2 + (sum_v d_v)^2).
+  gx_.assign(d.data(), d.data() + k + 1);
+  gx_.push_back(0.0);  // the extra vertices' slot
+  double dgd = 0;
+  for (const FineTriangle& t : fine_) {
+    const double d0 = gx_[t.c[0]], d1 = gx_[t.c[1]], d2 = gx_[t.c[2]];
+    const double sum = d0 + d1 + d2;
+    dgd += t.area / 12.0 * (d0 * d0 + d1 * d1 + d2 * d2 + sum * sum);
+  }
+  const double e2 = dgd - dc.dot(ucf_d);
   return e2 > 0 ? e2 : 0.0;
 }
 

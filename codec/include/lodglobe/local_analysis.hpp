@@ -71,17 +71,27 @@ class LocalOperator {
   double removal_error2(const double* a_f) const;
 
   // For tests and inspection.
-  const Eigen::MatrixXd& gram_fine() const { return gf_; }
+  Eigen::MatrixXd gram_fine() const;  // formed from the fine triangles (the operator never needs it whole)
   const Eigen::MatrixXd& gram_coarse() const { return gc_; }
   const Eigen::MatrixXd& mixed() const { return ucf_; }
   const Eigen::VectorXd& dual_wavelet() const { return bt_; }  // B^T
   // Coefficients of the unit wavelet psi = sum_j w_j phi^f_j / ||.|| (orthogonal to the local
   // coarse hats, unit L2 norm); b = <psi, F^f>.
-  Eigen::VectorXd wavelet() const { return w_ / std::sqrt(w_.dot(gf_ * w_)); }
+  Eigen::VectorXd wavelet() const { return w_ / std::sqrt(w_.dot(gram_fine() * w_)); }
 
  private:
   int k_ = 0;
-  Eigen::MatrixXd gf_, gc_, ucf_;
+  // Gf is used only through products with vectors (B^T = Gf w / ||w||, the removal's error), which
+  // are sums over its triangles: kept as their corners and areas instead of a (k+1)^2 matrix.
+  struct FineTriangle {
+    std::array<int, 3> c;  // local corners; k + 1 for an extra vertex (no hat in the problem)
+    double area;
+  };
+  std::vector<FineTriangle> fine_;
+  // out = Gf x (k+1 values each).
+  void gram_fine_apply(const double* x, double* out) const;
+  mutable std::vector<double> gx_, gout_;  // its scratch: x and Gf x with a slot k + 1 for extras
+  Eigen::MatrixXd gc_, ucf_;
   Eigen::MatrixXd delta_;  // U1 - Gc on the ring block (l x l): the only place where they differ
   Eigen::VectorXd w_, bt_;
   struct Factors;  // Gc and Ucf[:, 1..k] through their shared outer block: its Cholesky, then the
