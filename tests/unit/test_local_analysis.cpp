@@ -266,7 +266,17 @@ TEST_CASE("small dense solvers: Cholesky, LU and the shared-border elimination m
     Eigen::MatrixXd g(n, n);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) g(i, j) = u(rng);
-    const Eigen::MatrixXd spd = g * g.transpose() + n * Eigen::MatrixXd::Identity(n, n);
+    Eigen::MatrixXd spd = g * g.transpose() + n * Eigen::MatrixXd::Identity(n, n);
+    if (trial % 2) {  // sparse like a mass matrix: rows whose envelope starts right of column 0
+      spd.setZero();
+      for (int i = 0; i < n; ++i)
+        for (int e = 0; e < 2; ++e) {
+          const int j = int(rng() % uint64_t(n));
+          const double v = 0.5 * u(rng);
+          if (j != i) spd(i, j) += v, spd(j, i) += v;
+        }
+      for (int i = 0; i < n; ++i) spd(i, i) = spd.row(i).cwiseAbs().sum() + 1;  // diagonally dominant
+    }
     Eigen::MatrixXd other = spd;  // same border, a different, non-symmetric leading block
     for (int i = 0; i < l; ++i)
       for (int j = 0; j < l; ++j) other(i, j) += 0.5 * n * u(rng);

@@ -92,6 +92,10 @@ class Refiner {
     vfaces_.prefetch(v);
     __builtin_prefetch(&positions_[v]);
   }
+  // The triangles around v are wanted soon (v's face list is in cache by then).
+  void prefetch_faces(uint32_t v) const {
+    for (uint32_t fi : vfaces_.of(v)) __builtin_prefetch(&faces_[fi]);
+  }
   template <class F>
   void for_each_face(uint32_t v, F f) const {
     for (uint32_t fi : vfaces_.of(v)) f(faces_[fi]);

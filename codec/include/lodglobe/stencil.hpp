@@ -168,8 +168,13 @@ class StencilGatherer {
     // too (one sort of all ~76 faces of a K = 2 stencil was 5 % of decoding).
     faces_.clear();
     extra_.clear();
+    constexpr int kFaceLookahead = 3;  // vertices ahead whose triangles are fetched meanwhile
+    if constexpr (requires { mesh.prefetch_faces(m); })
+      for (int i = 1; i <= std::min(k, kFaceLookahead); ++i) mesh.prefetch_faces(ids[i]);
     for (int i = 1; i <= k; ++i) {
       const uint32_t vi = ids[i];
+      if constexpr (requires { mesh.prefetch_faces(m); })
+        if (i + kFaceLookahead <= k) mesh.prefetch_faces(ids[i + kFaceLookahead]);
       const size_t group = faces_.size();
       mesh.for_each_face(vi, [&](const Triangle& t) {
         // Taken from vertex i when no other corner has a lower local index (nor is M): stop at the
@@ -196,6 +201,7 @@ class StencilGatherer {
     for (const OuterFace& f : faces_)
       for (int c = 0; c < 3; ++c)
         if (f.local[c] < 0 && local.get(f.t[c]) == LocalIndex::kAbsent) {
+          if constexpr (requires { mesh.prefetch(m); }) mesh.prefetch(f.t[c]);  // its position, below
           local.set(f.t[c], kExtra);
           extra_.push_back(f.t[c]);
         }
