@@ -202,15 +202,20 @@ AssembleStatus LocalOperator::assemble(const LocalStencil& st, Use use) {
   return AssembleStatus::ok;
 }
 
+const std::vector<double>& LocalOperator::padded(const double* x) const {
+  gx_.assign(x, x + k_ + 1);
+  gx_.push_back(0.0);
+  return gx_;
+}
+
 void LocalOperator::gram_fine_apply(const double* x, double* out) const {
   const int k = k_;
-  // Extra vertices share slot k + 1, which holds 0 and whose sums are dropped: no branch per corner.
-  gx_.assign(x, x + k + 1);
-  gx_.push_back(0.0);
+  // Extra vertices share slot k + 1, which holds 0 and whose sums are dropped.
+  const std::vector<double>& px = padded(x);
   gout_.assign(size_t(k) + 2, 0.0);
   // (Gf x)_a = sum over the triangles at a of S/6 x_a + S/12 sum_(b != a) x_b = S/12 (x_a + sum_b x_b).
   for (const FineTriangle& t : fine_) {
-    const double x0 = gx_[t.c[0]], x1 = gx_[t.c[1]], x2 = gx_[t.c[2]];
+    const double x0 = px[t.c[0]], x1 = px[t.c[1]], x2 = px[t.c[2]];
     const double sum = x0 + x1 + x2, w = t.area / 12.0;
     gout_[t.c[0]] += w * (x0 + sum);
     gout_[t.c[1]] += w * (x1 + sum);
@@ -344,11 +349,10 @@ double LocalOperator::removal_error2(const double* a_f) const {
   f_->gc_solve(dc.data());
   // ||F^f||^2 - 2 <F^c, F^f> + ||F^c||^2 with Gc dc = Ucf d reduces to d'Gf d - dc'Ucf d.
   // d' Gf d = sum over the fine triangles of S/12 (sum_v d_v^2 + (sum_v d_v)^2).
-  gx_.assign(d.data(), d.data() + k + 1);
-  gx_.push_back(0.0);  // the extra vertices' slot
+  const std::vector<double>& pd = padded(d.data());
   double dgd = 0;
   for (const FineTriangle& t : fine_) {
-    const double d0 = gx_[t.c[0]], d1 = gx_[t.c[1]], d2 = gx_[t.c[2]];
+    const double d0 = pd[t.c[0]], d1 = pd[t.c[1]], d2 = pd[t.c[2]];
     const double sum = d0 + d1 + d2;
     dgd += t.area / 12.0 * (d0 * d0 + d1 * d1 + d2 * d2 + sum * sum);
   }

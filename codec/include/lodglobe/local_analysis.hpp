@@ -77,7 +77,8 @@ class LocalOperator {
   const Eigen::VectorXd& dual_wavelet() const { return bt_; }  // B^T
   // Coefficients of the unit wavelet psi = sum_j w_j phi^f_j / ||.|| (orthogonal to the local
   // coarse hats, unit L2 norm); b = <psi, F^f>.
-  Eigen::VectorXd wavelet() const { return w_ / std::sqrt(w_.dot(gram_fine() * w_)); }
+  // (B^T = Gf w / ||w||, so w . B^T is that norm.)
+  Eigen::VectorXd wavelet() const { return w_ / w_.dot(bt_); }
 
  private:
   int k_ = 0;
@@ -90,7 +91,10 @@ class LocalOperator {
   std::vector<FineTriangle> fine_;
   // out = Gf x (k+1 values each).
   void gram_fine_apply(const double* x, double* out) const;
-  mutable std::vector<double> gx_, gout_;  // its scratch: x and Gf x with a slot k + 1 for extras
+  // x (k+1 values) copied into gx_ with a zero in slot k + 1, the extra vertices' slot, so that
+  // the sums over the fine triangles need no branch per corner.
+  const std::vector<double>& padded(const double* x) const;
+  mutable std::vector<double> gx_, gout_;
   Eigen::MatrixXd gc_, ucf_;
   Eigen::MatrixXd delta_;  // U1 - Gc on the ring block (l x l): the only place where they differ
   Eigen::VectorXd w_, bt_;

@@ -168,13 +168,16 @@ class StencilGatherer {
     // too (one sort of all ~76 faces of a K = 2 stencil was 5 % of decoding).
     faces_.clear();
     extra_.clear();
-    constexpr int kFaceLookahead = 3;  // vertices ahead whose triangles are fetched meanwhile
-    if constexpr (requires { mesh.prefetch_faces(m); })
-      for (int i = 1; i <= std::min(k, kFaceLookahead); ++i) mesh.prefetch_faces(ids[i]);
-    for (int i = 1; i <= k; ++i) {
-      const uint32_t vi = ids[i];
+    // The triangles of local vertex i + kFaceLookahead are fetched while vertex i's are read.
+    constexpr int kFaceLookahead = 3;
+    auto prefetch_faces = [&](int i) {
       if constexpr (requires { mesh.prefetch_faces(m); })
-        if (i + kFaceLookahead <= k) mesh.prefetch_faces(ids[i + kFaceLookahead]);
+        if (i <= k) mesh.prefetch_faces(ids[i]);
+    };
+    for (int i = 1; i <= kFaceLookahead; ++i) prefetch_faces(i);
+    for (int i = 1; i <= k; ++i) {
+      prefetch_faces(i + kFaceLookahead);
+      const uint32_t vi = ids[i];
       const size_t group = faces_.size();
       mesh.for_each_face(vi, [&](const Triangle& t) {
         // Taken from vertex i when no other corner has a lower local index (nor is M): stop at the
