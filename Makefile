@@ -88,6 +88,7 @@ demo: build demo-data
 	  exec $(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$web
 
 bench: build
+	@bash deploy/install-deps.sh bench
 	bash tests/bench/run-all.sh $(BUILD)
 
 clean:

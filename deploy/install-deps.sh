@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every build, test and data dependency of lodglobe from Debian 12's apt.
 # Idempotent: packages already present are skipped, so `make test` can call it every time.
-# Usage: deploy/install-deps.sh [build|image-build|web|runtime|data|test|all]   (default: all)
+# Usage: deploy/install-deps.sh [build|image-build|web|runtime|data|test|bench|all]   (default: all)
 #   build        everything to compile and test the tree (image-build + web + tools)
 #   image-build  what the container's build stage needs for the `lodglobe` target alone (deploy/Dockerfile)
 #   web          emscripten and node, for the wasm refiner and the browser client
@@ -9,6 +9,7 @@
 #                deploy/Dockerfile and the container test)
 #   data         the real fields (ETOPO, COADS, ...)
 #   test         test tools, podman and debootstrap for the container test
+#   bench        the benchmarks' peers beyond those (nginx, wrk); not part of all: `make bench` asks
 set -euo pipefail
 
 profile="${1:-all}"
@@ -37,6 +38,10 @@ data_pkgs=( ferret-datasets proj-data netcdf-bin )
 # browser client's end-to-end test and bench_web (driven by npm playwright-core).
 test_pkgs=( gnuplot-nox time podman runc debootstrap chromium )
 command -v npm >/dev/null 2>&1 || test_pkgs+=( npm )
+# Benchmark peers (`make bench` only): bench_serve runs Debian's nginx beside `lodglobe serve` on the
+# same bytes, and wrk on the same URLs. nginx-light's package starts no server we use: bench_serve
+# runs its own nginx with its own configuration on a free port.
+bench_pkgs=( nginx-light wrk )
 # Runtime-only libraries (the container's slim stages): the NEEDED entries of `lodglobe`
 # (readelf -d) by package; their own dependencies come with them. libc, libgcc and libstdc++ are in
 # every Debian base, named so that the list says what the binary needs.
@@ -49,8 +54,9 @@ case "$profile" in
   runtime) want=( "${runtime_pkgs[@]}" ) ;;
   data)    want=( "${data_pkgs[@]}" ) ;;
   test)    want=( "${test_pkgs[@]}" ) ;;
+  bench)   want=( "${bench_pkgs[@]}" ) ;;
   all)     want=( "${build_pkgs[@]}" "${data_pkgs[@]}" "${test_pkgs[@]}" ) ;;
-  *) echo "install-deps.sh: unknown profile '$profile' (expected build, image-build, web, runtime, data, test or all)" >&2; exit 2 ;;
+  *) echo "install-deps.sh: unknown profile '$profile' (expected build, image-build, web, runtime, data, test, bench or all)" >&2; exit 2 ;;
 esac
 
 missing=()

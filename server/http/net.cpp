@@ -26,6 +26,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <cstdio>
+#include <cstring>
 #include <mutex>
 #include <thread>
 #include <unordered_map>
@@ -125,22 +126,66 @@ class Server {
 
 
 // ---------------------------------------------------------------------------------------------
-// The WebSocket stream's next layer: a tcp_stream whose writes send the bytes that lie in the data
-// set's mapping with sendfile(2) from the same file instead of copying them. Server frames are not
-// masked, so a binary message's payload goes on the wire exactly as it is in the file; only the
-// frame header and our batch header are copied (sendmsg with MSG_MORE, so they leave in one
-// segment with the payload). Every write Beast makes (messages, pings, pongs, close frames) comes
-// through here one at a time (its write lock), so nothing interleaves; reads pass straight through.
+// The WebSocket stream's next layer, which also writes the session's own frames.
 //
-// Write-ahead: Asio's async_write hands a stream at most 64 KiB per write_some (transfer_all's
-// default_max_transfer_size), so a 256 KiB batch took four sendfile calls and four completions,
-// where nginx sends a whole file in one. The session names the payload of the message it is about
-// to write (expect_payload); when write_some reaches it, one sendfile sends as much of the rest of
-// it as the socket takes. write_some still reports no more than it was given; the bytes sent ahead
-// are checked off, without a system call, against the next write_some calls, which Beast makes for
-// exactly those bytes (one frame is written under one write lock, the payload last). If the next
-// call is for anything else, the stream fails rather than put bytes on the wire out of order.
-// Measured with strace on a level-8 stream: 37 sendfile calls per stream before, 12 after.
+// Beast's websocket stream writes one message per async_write and reports it only when the
+// kernel has taken all of it; the session then makes the next one. bench_serve measured where that
+// leaves a fresh connection (server/README.md, "Where the gap to nginx lay"): nginx hands a whole
+// file to the kernel in one go while the new connection's window is still small, and the kernel
+// then transmits the rest from inside the client's reads, on one core, with no wakeups; a
+// WebSocket stream that waits for each message's completion before the next pushes its later
+// batches itself. So the session's messages (hello, base, batches, done) do not go through Beast:
+// write_frames() takes them from a FrameSource one after another and writes each as one
+// WebSocket frame (server frames are unmasked: FIN, opcode, minimal length, then the bytes) with
+// sendmsg for the headers and sendfile(2) from the data set's file for the payload, as long as the
+// socket takes them, and waits for writability only when it does not. Nothing is copied or queued
+// in the process: the source makes a message only when the previous one is wholly in the kernel,
+// so a client message (pause, target) applies from the next message the kernel has not taken,
+// as before. A session holds one frame header (<= 542 bytes) and one small JSON string at most.
+//
+// Beast still writes through here: the handshake response, pings, pongs, close frames (each at most
+// 127 bytes, one write_some) and the session's error message (only while no frames are being
+// written). The two never interleave on the wire: Beast's write waits while one of the session's
+// frames is part-written, and the session starts no frame while Beast's is, or while one waits.
+
+// A WebSocket frame header for an unmasked, final server frame (RFC 6455, 5.2): into `out` (at
+// least 10 bytes); returns its size.
+size_t websocket_frame_header(uint8_t* out, bool binary, uint64_t length) {
+  out[0] = uint8_t(0x80 | (binary ? 0x2 : 0x1));
+  if (length < 126) {
+    out[1] = uint8_t(length);
+    return 2;
+  }
+  if (length < 65536) {
+    out[1] = 126;
+    out[2] = uint8_t(length >> 8);
+    out[3] = uint8_t(length);
+    return 4;
+  }
+  out[1] = 127;
+  for (int i = 0; i < 8; ++i) out[2 + i] = uint8_t(length >> (56 - 8 * i));
+  return 10;
+}
+
+// One of the session's messages as a frame: the WebSocket header and the batch header (binary) in
+// `head`, or the text; then the payload, a view of the mapping.
+struct OutFrame {
+  std::array<uint8_t, 10 + kBatchHeaderMax> head{};
+  size_t head_size = 0;
+  std::string text;
+  std::span<const uint8_t> payload;
+  uint64_t message_bytes = 0, records = 0, chunks = 0;
+  bool base = false;
+};
+
+// The session's side of write_frames().
+struct FrameSource {
+  virtual ~FrameSource() = default;
+  virtual bool next_frame(OutFrame& f) = 0;  // false: nothing more to send now
+  virtual void frame_written(const OutFrame& f) = 0;
+  // Called inline, from write_frames or a completion, once next_frame has said no (or on an error).
+  virtual void frames_finished(beast::error_code ec) = 0;
+};
 
 class MappedStream {
  public:
@@ -152,14 +197,24 @@ class MappedStream {
   beast::tcp_stream& next_layer() noexcept { return next_; }
   const beast::tcp_stream& next_layer() const noexcept { return next_; }
 
-  // Bytes in [bytes.data(), + size) are sent from `fd` at the same offset (fd < 0: copied).
+  // Payloads in [bytes.data(), + size) are sent from `fd` at the same offset (fd < 0: copied).
   void set_source(std::span<const uint8_t> bytes, int fd) {
     map_ = bytes;
     fd_ = fd;
   }
 
-  // The mapped payload of the message about to be written (empty: none); see write-ahead above.
-  void expect_payload(std::span<const uint8_t> payload) { payload_ = payload; }
+  // Writes source's frames until it has no more (or an error), then calls frames_finished. One
+  // call at a time; the source (the session) is kept alive until then.
+  void write_frames(std::shared_ptr<FrameSource> source) {
+    src_ = std::move(source);
+    if (!non_blocking_set_) {
+      beast::error_code ec;
+      next_.socket().non_blocking(true, ec);
+      if (ec) return finish(ec);
+      non_blocking_set_ = true;
+    }
+    continue_frames();
+  }
 
   template <class MutableBuffers, class Handler>
   auto async_read_some(const MutableBuffers& b, Handler&& h) {
@@ -176,82 +231,105 @@ class MappedStream {
   }
 
  private:
-  // One attempt, non-blocking: the buffers before the first mapped one with sendmsg, then that
-  // mapped one with sendfile. Stops at the first short write (the caller, net::async_write, comes
-  // back with the rest). would_block when nothing at all could be sent.
+  void finish(beast::error_code ec) {
+    frame_open_ = false;
+    auto s = std::move(src_);
+    s->frames_finished(ec);
+  }
+
+  void continue_frames() {
+    for (;;) {
+      if (!frame_open_) {
+        if (beast_frame_open_ || beast_waiting_ > 0) {  // Beast's frame first; its write resumes us
+          frames_paused_ = true;
+          return;
+        }
+        if (!src_->next_frame(cur_)) return finish({});
+        frame_open_ = true;
+        head_sent_ = payload_sent_ = 0;
+      }
+      const int r = send_frame_part();
+      if (r < 0) return finish(beast::error_code(errno, boost::system::system_category()));
+      if (r == 0) {
+        next_.socket().async_wait(tcp::socket::wait_write, [this, keep = src_](beast::error_code ec) {
+          if (ec) return finish(ec);
+          continue_frames();
+        });
+        return;
+      }
+      frame_open_ = false;
+      src_->frame_written(cur_);
+    }
+  }
+
+  // As much of the current frame as the socket takes now: 1 all of it, 0 would block, -1 error.
+  int send_frame_part() {
+    const int sock = next_.socket().native_handle();
+    const size_t head = cur_.head_size + cur_.text.size();
+    while (head_sent_ < head) {
+      iovec iov[2];
+      size_t n = 0;
+      if (head_sent_ < cur_.head_size) iov[n++] = iovec{cur_.head.data() + head_sent_, cur_.head_size - head_sent_};
+      const size_t text_from = head_sent_ > cur_.head_size ? head_sent_ - cur_.head_size : 0;
+      if (text_from < cur_.text.size()) iov[n++] = iovec{cur_.text.data() + text_from, cur_.text.size() - text_from};
+      msghdr mh{};
+      mh.msg_iov = iov;
+      mh.msg_iovlen = n;
+      // MSG_MORE: the headers leave in one segment with the payload.
+      const ssize_t r = ::sendmsg(sock, &mh, MSG_NOSIGNAL | MSG_DONTWAIT | (cur_.payload.empty() ? 0 : MSG_MORE));
+      if (r < 0) {
+        if (errno == EINTR) continue;
+        return errno == EAGAIN || errno == EWOULDBLOCK ? 0 : -1;
+      }
+      head_sent_ += size_t(r);
+    }
+    const bool mapped = fd_ >= 0 && cur_.payload.data() >= map_.data() &&
+                        cur_.payload.data() + cur_.payload.size() <= map_.data() + map_.size();
+    while (payload_sent_ < cur_.payload.size()) {
+      const size_t left = cur_.payload.size() - payload_sent_;
+      ssize_t r;
+      if (mapped) {
+        off_t off = off_t(cur_.payload.data() - map_.data()) + off_t(payload_sent_);
+        r = ::sendfile(sock, fd_, &off, left);
+      } else {
+        r = ::send(sock, cur_.payload.data() + payload_sent_, left, MSG_NOSIGNAL | MSG_DONTWAIT);
+      }
+      if (r < 0) {
+        if (errno == EINTR) continue;
+        return errno == EAGAIN || errno == EWOULDBLOCK ? 0 : -1;
+      }
+      if (r == 0) {  // sendfile at the file's end: the file shrank under the mapping
+        errno = EIO;
+        return -1;
+      }
+      payload_sent_ += size_t(r);
+    }
+    return 1;
+  }
+
+  // One attempt at Beast's buffers, non-blocking, with one sendmsg; would_block when nothing went.
   template <class ConstBuffers>
   beast::error_code write_now(const ConstBuffers& buffers, size_t& sent) {
     sent = 0;
-    if (!ahead_.empty()) return check_off_ahead(buffers, sent);
-    const int sock = next_.socket().native_handle();
     constexpr size_t kMaxIov = 16;
     iovec iov[kMaxIov];
-    size_t niov = 0, iov_bytes = 0;
-    auto flush = [&](bool more) -> int {  // 1 all sent, 0 short write, -1 error in errno
-      if (niov == 0) return 1;
-      msghdr mh{};
-      mh.msg_iov = iov;
-      mh.msg_iovlen = niov;
-      ssize_t r;
-      do r = ::sendmsg(sock, &mh, MSG_NOSIGNAL | MSG_DONTWAIT | (more ? MSG_MORE : 0));
-      while (r < 0 && errno == EINTR);
-      if (r < 0) return -1;
-      sent += size_t(r);
-      const bool all = size_t(r) == iov_bytes;
-      niov = iov_bytes = 0;
-      return all ? 1 : 0;
-    };
-    auto error = [&]() -> beast::error_code {
-      if (sent > 0) return {};  // report what went; the error comes back on the next attempt
+    size_t niov = 0;
+    for (auto it = net::buffer_sequence_begin(buffers); it != net::buffer_sequence_end(buffers) && niov < kMaxIov; ++it) {
+      const net::const_buffer b = *it;
+      if (b.size() > 0) iov[niov++] = iovec{const_cast<void*>(b.data()), b.size()};
+    }
+    if (niov == 0) return {};
+    msghdr mh{};
+    mh.msg_iov = iov;
+    mh.msg_iovlen = niov;
+    ssize_t r;
+    do r = ::sendmsg(next_.socket().native_handle(), &mh, MSG_NOSIGNAL | MSG_DONTWAIT);
+    while (r < 0 && errno == EINTR);
+    if (r < 0) {
       if (errno == EAGAIN || errno == EWOULDBLOCK) return net::error::would_block;
       return beast::error_code(errno, boost::system::system_category());
-    };
-    for (auto it = net::buffer_sequence_begin(buffers); it != net::buffer_sequence_end(buffers); ++it) {
-      const net::const_buffer b = *it;
-      if (b.size() == 0) continue;
-      const auto* p = static_cast<const uint8_t*>(b.data());
-      const bool mapped = fd_ >= 0 && p >= map_.data() && p + b.size() <= map_.data() + map_.size();
-      if (!mapped) {
-        if (niov == kMaxIov) break;
-        iov[niov++] = iovec{const_cast<uint8_t*>(p), b.size()};
-        iov_bytes += b.size();
-        continue;
-      }
-      const int f = flush(true);
-      if (f < 0) return error();
-      if (f == 0) return {};
-      // Inside the expected payload: send on to its end (write-ahead), else just this buffer.
-      const uint8_t* end = p + b.size();
-      const uint8_t* payload_end = payload_.data() + payload_.size();
-      if (!payload_.empty() && p >= payload_.data() && end <= payload_end) end = payload_end;
-      off_t off = off_t(p - map_.data());
-      ssize_t r;
-      do r = ::sendfile(sock, fd_, &off, size_t(end - p));
-      while (r < 0 && errno == EINTR);
-      if (r < 0) return error();
-      const size_t mine = std::min(size_t(r), b.size());
-      sent += mine;
-      if (size_t(r) > mine) ahead_ = std::span<const uint8_t>(p + mine, size_t(r) - mine);
-      return {};  // one mapped buffer per attempt: keeps the loop simple, and a chunk is one buffer
     }
-    if (flush(false) < 0) return error();
-    return {};
-  }
-
-  // Bytes already on the wire (write-ahead): Beast's next write_some calls must be for exactly
-  // these, in order; they complete without a system call.
-  template <class ConstBuffers>
-  beast::error_code check_off_ahead(const ConstBuffers& buffers, size_t& sent) {
-    for (auto it = net::buffer_sequence_begin(buffers); it != net::buffer_sequence_end(buffers) && !ahead_.empty(); ++it) {
-      const net::const_buffer b = *it;
-      if (b.size() == 0) continue;
-      if (static_cast<const uint8_t*>(b.data()) != ahead_.data()) break;
-      const size_t n = std::min(b.size(), ahead_.size());
-      sent += n;
-      ahead_ = ahead_.subspan(n);
-      if (n < b.size()) break;
-    }
-    if (sent == 0) return net::error::fault;  // never expected: a write between a frame's pieces
+    sent = size_t(r);
     return {};
   }
 
@@ -267,11 +345,33 @@ class MappedStream {
     void operator()(beast::error_code ec, bool cont = true) {
       size_t n = 0;
       if (!ec) {
+        if (s_.frame_open_) {  // one of the session's frames is part-written: after it
+          if (!waiting_) ++s_.beast_waiting_;
+          waiting_ = true;
+          s_.next_.socket().async_wait(tcp::socket::wait_write, std::move(*this));
+          return;
+        }
+        if (waiting_) --s_.beast_waiting_;
+        waiting_ = false;
+        s_.beast_frame_open_ = true;
         ec = s_.write_now(b_, n);
         if (ec == net::error::would_block) {
           s_.next_.socket().async_wait(tcp::socket::wait_write, std::move(*this));
           return;
         }
+        // All the buffers given: Beast's frame is complete (its frames through here are control
+        // frames and short messages, each one write_some); a short write: Beast comes back for the rest.
+        if (!ec && n < net::buffer_size(b_)) {
+          this->complete(cont, ec, n);
+          return;
+        }
+      }
+      if (waiting_) --s_.beast_waiting_;
+      waiting_ = false;
+      s_.beast_frame_open_ = false;
+      if (s_.frames_paused_ && s_.beast_waiting_ == 0) {
+        s_.frames_paused_ = false;
+        net::post(s_.next_.get_executor(), [&s = s_, keep = s_.src_] { s.continue_frames(); });
       }
       this->complete(cont, ec, n);
     }
@@ -279,13 +379,22 @@ class MappedStream {
    private:
     MappedStream& s_;
     ConstBuffers b_;
+    bool waiting_ = false;  // counted in beast_waiting_
   };
 
   beast::tcp_stream next_;
   std::span<const uint8_t> map_;
   int fd_ = -1;
-  std::span<const uint8_t> payload_;  // the message being written's mapped payload
-  std::span<const uint8_t> ahead_;    // sent ahead of Beast's write_some calls, not yet reported
+  bool non_blocking_set_ = false;
+  // The session's frames.
+  std::shared_ptr<FrameSource> src_;  // while write_frames runs
+  OutFrame cur_;
+  bool frame_open_ = false;           // cur_ is part-written
+  bool frames_paused_ = false;        // write_frames waits for Beast's frame
+  size_t head_sent_ = 0, payload_sent_ = 0;
+  // Beast's frames.
+  bool beast_frame_open_ = false;  // Beast's frame is part-written (or its write is pending)
+  int beast_waiting_ = 0;          // Beast's writes waiting for the session's frame to complete
 };
 
 // Closing the WebSocket tears the TCP connection down the way Beast does for a tcp_stream.
@@ -300,12 +409,12 @@ inline void teardown(beast::role_type role, MappedStream& s, beast::error_code& 
 }
 
 // ---------------------------------------------------------------------------------------------
-// WebSocket session: pumps StreamCursor. At most one async_write outstanding; the next message is
-// made only when the previous write has completed; binary payloads point into the memory mapping.
-// So a session holds one batch header (<= 532 bytes) and one small JSON string at most, however
-// slow its reader.
+// WebSocket session: pumps StreamCursor. Its messages go out through MappedStream::write_frames,
+// each made only when the previous one is wholly in the kernel; binary payloads are views of the
+// memory mapping. So a session holds one frame header (<= 542 bytes) and one small JSON string at
+// most, however slow its reader.
 
-class WebSocketSession : public Session, public std::enable_shared_from_this<WebSocketSession> {
+class WebSocketSession : public Session, public FrameSource, public std::enable_shared_from_this<WebSocketSession> {
  public:
   WebSocketSession(beast::tcp_stream&& stream, Server& srv, ConnectionSlot slot, const Dataset& d, StreamStart start,
                    std::string remote)
@@ -420,48 +529,75 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
 
   void pump() {
     if (writing_ || close_started_ || !opened_) return;
-    if (!pending_error_.empty()) {
-      out_ = StreamCursor::Message{};
-      out_->text = std::move(pending_error_);
+    if (!pending_error_.empty()) {  // through Beast: no session frame is being written
+      writing_ = true;
+      error_text_ = std::move(pending_error_);
       pending_error_.clear();
+      ws_.text(true);
+      ws_.async_write(net::buffer(error_text_), beast::bind_front_handler(&WebSocketSession::on_error_written, shared_from_this()));
     } else if (closing_) {
       close_started_ = true;
       ws_.async_close(close_reason_, beast::bind_front_handler(&WebSocketSession::on_close, shared_from_this()));
-      return;
     } else {
-      try {
-        out_ = cursor_.next();
-      } catch (const std::exception& e) {  // never expected: the files were validated at load time
-        close_with(websocket::close_code::internal_error, std::string("internal error: ") + e.what());
-        return;
-      }
-      if (!out_) return;  // paused or done: a client message or stop() will pump again
-    }
-    writing_ = true;
-    auto done = beast::bind_front_handler(&WebSocketSession::on_write, shared_from_this());
-    if (out_->binary) {
-      ws_.binary(true);
-      const std::array<net::const_buffer, 2> bufs = {net::buffer(out_->header.data(), out_->header_size),
-                                                     net::buffer(out_->payload.data(), out_->payload.size())};
-      ws_.next_layer().expect_payload(out_->payload);
-      ws_.async_write(bufs, std::move(done));
-    } else {
-      ws_.text(true);
-      ws_.async_write(net::buffer(out_->text), std::move(done));
+      writing_ = true;
+      ws_.next_layer().write_frames(shared_from_this());
     }
   }
 
-  void on_write(beast::error_code ec, size_t n) {
+  // FrameSource: the cursor's next message as a frame, unless an error message or the close must
+  // go first.
+  bool next_frame(OutFrame& f) override {
+    if (closing_ || !pending_error_.empty()) return false;
+    std::optional<StreamCursor::Message> m;
+    try {
+      m = cursor_.next();
+    } catch (const std::exception& e) {  // never expected: the files were validated at load time
+      close_with(websocket::close_code::internal_error, std::string("internal error: ") + e.what());
+      return false;
+    }
+    if (!m) return false;  // paused or done: a client message or stop() will pump again
+    f.message_bytes = m->bytes();
+    f.records = m->records;
+    f.chunks = m->chunks;
+    f.base = m->base;
+    f.head_size = websocket_frame_header(f.head.data(), m->binary, f.message_bytes);
+    if (m->binary) {
+      std::memcpy(f.head.data() + f.head_size, m->header.data(), m->header_size);
+      f.head_size += m->header_size;
+      f.payload = m->payload;
+      f.text.clear();
+    } else {
+      f.text = std::move(m->text);
+      f.payload = {};
+    }
+    return true;
+  }
+
+  void frame_written(const OutFrame& f) override {
+    bytes_sent_ += f.message_bytes;
+    srv_.metrics().ws_sent(f.message_bytes, f.records, f.chunks);
+    if (f.base) srv_.metrics().ws_time_to_base(seconds_since(start_));
+  }
+
+  void frames_finished(beast::error_code ec) override {
     writing_ = false;
-    ws_.next_layer().expect_payload({});
+    if (ec) {
+      if (why_.empty()) why_ = "write failed: " + ec.message();
+      return;
+    }
+    // next_frame said no. For an error message or the close: send it now. Otherwise the stream is
+    // paused or done, and a client message or stop() pumps again (pumping here would spin).
+    if (closing_ || !pending_error_.empty()) pump();
+  }
+
+  void on_error_written(beast::error_code ec, size_t n) {
+    writing_ = false;
     if (ec) {
       if (why_.empty()) why_ = "write failed: " + ec.message();
       return;
     }
     bytes_sent_ += n;
-    srv_.metrics().ws_sent(n, out_->records, out_->chunks);
-    if (out_->base) srv_.metrics().ws_time_to_base(seconds_since(start_));
-    out_.reset();
+    srv_.metrics().ws_sent(n, 0, 0);
     pump();
   }
 
@@ -476,8 +612,7 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
   StreamCursor cursor_;
   std::string remote_;
   beast::flat_buffer rbuf_;
-  std::optional<StreamCursor::Message> out_;
-  std::string pending_error_;
+  std::string pending_error_, error_text_;
   websocket::close_reason close_reason_;
   bool opened_ = false, writing_ = false, closing_ = false, close_started_ = false;
   Clock::time_point start_;

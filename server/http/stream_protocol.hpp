@@ -1,7 +1,7 @@
 // The WebSocket stream protocol (server/README.md, "Streaming protocol"), without sockets: what the
-// server sends next and what a client message changes. websocket_session (net.cpp) only pumps it:
-// one message at a time, the next asked for only when the previous write has completed, so a
-// session never holds more than one message (binary ones point into the memory mapping).
+// server sends next and what a client message changes. WebSocketSession (net.cpp) only pumps it:
+// one message at a time, the next asked for only when the previous one is wholly in the kernel, so
+// a session never holds more than one message (binary ones point into the memory mapping).
 #pragma once
 #include <algorithm>
 #include <array>

@@ -92,9 +92,10 @@ int child_build(int level, const std::string& grid_spec) {
   const auto t0 = std::chrono::steady_clock::now();
   const Hierarchy h = build_hierarchy(mesh, o, &st);
   const double wall = seconds_since(t0);
-  std::printf("n=%zu removals=%zu base=%zu locked=%zu rejected=%zu seconds=%.4f stats_seconds=%.4f rss_before=%.1f peak=%.1f peak_reset=%d\n",
-              mesh.vertex_count(), st.removals, h.m(), st.locked, st.rejected_attempts, wall, st.seconds, rss_before,
-              status_mib("VmHWM"), int(reset));
+  std::printf("n=%zu removals=%zu base=%zu locked=%zu rejected=%zu rejected_fill=%zu rejected_reach=%zu "
+              "rejected_degenerate=%zu rejected_gain=%zu seconds=%.4f stats_seconds=%.4f rss_before=%.1f peak=%.1f peak_reset=%d\n",
+              mesh.vertex_count(), st.removals, h.m(), st.locked, st.rejected_attempts, st.rejected_fill, st.rejected_reach,
+              st.rejected_degenerate, st.rejected_gain, wall, st.seconds, rss_before, status_mib("VmHWM"), int(reset));
   return 0;
 }
 

@@ -1,5 +1,5 @@
 // bench_serve: `lodglobe serve` under load, with nginx serving the same pieces beside it.
-//   bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx]
+//   bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx] [--streams-only]
 // Starts the server (2 network threads) on the data set, then measures
 //   - N concurrent WebSocket clients streaming the whole data set: clients/s, MB/s, records/s, MB per
 //     server CPU-second ("per core"), p50/p99 time from connect to the base mesh received;
@@ -343,7 +343,7 @@ int main(int argc, char** argv) {
   std::string out_dir = "build/bench", lodglobe, lod;
   std::vector<int> clients = {1, 8, 32, 64};
   double seconds = 3;
-  bool nginx = true;
+  bool nginx = true, streams_only = false, have_out_dir = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
@@ -351,14 +351,23 @@ int main(int argc, char** argv) {
     else if (a == "--lod") lod = val();
     else if (a == "--seconds") seconds = std::stod(val());
     else if (a == "--no-nginx") nginx = false;
+    else if (a == "--streams-only") streams_only = true;
     else if (a == "--clients") {
       clients.clear();
       std::stringstream ss(val());
       for (std::string x; std::getline(ss, x, ',');) clients.push_back(std::stoi(x));
-    } else out_dir = a;
+    } else if (!a.empty() && a[0] != '-' && !have_out_dir) {
+      out_dir = a;
+      have_out_dir = true;
+    } else {
+      std::fprintf(stderr, "bench_serve: unknown argument '%s'\n", a.c_str());
+      lodglobe.clear();
+      break;
+    }
   }
   if (lodglobe.empty() || lod.empty()) {
-    std::fprintf(stderr, "usage: bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx]\n");
+    std::fprintf(stderr, "usage: bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx] [--streams-only]\n"
+                         "  --streams-only: the WebSocket and nginx stream rows only (no /mesh, pieces or wrk rows)\n");
     return 2;
   }
   signal(SIGPIPE, SIG_IGN);
@@ -528,6 +537,15 @@ int main(int argc, char** argv) {
     }
   }
 
+  auto finish = [&] {
+    stop(ngx);
+    stop(srv);
+    fs::remove_all(work);
+    std::printf("\nbench_serve: CSV in %s\n", (fs::path(out_dir) / "bench_serve.csv").string().c_str());
+    return 0;
+  };
+  if (streams_only) return finish();
+
   // /mesh at 100,000 vertices (or the nearest count the data set has), glb (the default format).
   // Warm: the same request again and again after it was computed once (a cache hit: the bytes are
   // sent from memory). Cold: vertex counts never asked before, one after another, each made from
@@ -590,9 +608,5 @@ int main(int argc, char** argv) {
     wrk("lodglobe chunk 0    ", "http://127.0.0.1:" + port + "/api/v1/datasets/" + id + "/chunks/0");
     if (ngx.pid > 0) wrk("nginx chunk 0       ", "http://127.0.0.1:" + nport + "/bench/chunks/0");
   }
-  stop(ngx);
-  stop(srv);
-  fs::remove_all(work);
-  std::printf("\nbench_serve: CSV in %s\n", (fs::path(out_dir) / "bench_serve.csv").string().c_str());
-  return 0;
+  return finish();
 }

@@ -405,6 +405,7 @@ int stream_whole(const std::string& host, const std::string& port, const std::st
 // (RFC 6455: unmasked, possibly fragmented); pings are answered.
 
 constexpr int kSlowRcvbuf = 4096, kSlowMss = 1460, kTrickleBytes = 256;  // trickle: 256 B every 100 ms
+constexpr int kStalledPings = 3;  // each trickling stream pings this often while stalled
 
 void send_all(int fd, const std::string& bytes) {
   size_t at = 0;
@@ -475,6 +476,8 @@ struct SlowStream {
   uint64_t records = 0;
   json done_msg;
   std::vector<std::string> kept;
+  int pings = 0;                 // sent while stalled (trickling streams), payloads "0", "1", ...
+  int pongs = 0;                 // answered, in order
   std::string error;             // the first thing found wrong
   bool finished() const { return done || closed || !error.empty(); }
   void fail(const std::string& why) {
@@ -550,7 +553,14 @@ void slow_parse(SlowStream& s, const LodFile& f) {
       send_control(s.fd, 0xA, std::string(payload, size_t(len)));
       continue;
     }
-    if (op == 0xA) continue;  // pong
+    if (op == 0xA) {  // pong: the answers to our pings, in order
+      if (std::string(payload, size_t(len)) != std::to_string(s.pongs)) {
+        s.fail("pong " + std::to_string(s.pongs) + " carries '" + std::string(payload, size_t(len)) + "'");
+        break;
+      }
+      s.pongs++;
+      continue;
+    }
     if (op == 0x8) {          // close
       s.closed = true;
       if (!s.done) s.fail("closed by the server before done");
@@ -631,7 +641,13 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
       std::printf("FAIL: slow-readers: %s did not appear within 600 s\n", go_file.c_str());
       return 1;
     }
-    for (int i = 0; i < trickle && i < count; ++i) (void)slow_read(ss[size_t(i)], f, kTrickleBytes);
+    for (int i = 0; i < trickle && i < count; ++i) {
+      SlowStream& t = ss[size_t(i)];
+      // A few pings while the server's frame is part-written: its pongs must wait for that frame
+      // (and come between whole frames), or the frames after them would not parse.
+      if (t.pings < kStalledPings) send_control(t.fd, 0x9, std::to_string(t.pings++));
+      (void)slow_read(t, f, kTrickleBytes);
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   uint64_t max_trickle = 0, max_still = 0;
@@ -684,6 +700,11 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
     ::close(s.fd);
   }
   check(complete == count, std::to_string(complete) + " of " + std::to_string(count) + " slow streams complete and byte for byte");
+  int answered = 0;
+  for (int i = 0; i < trickle && i < count; ++i) answered += ss[size_t(i)].pongs == ss[size_t(i)].pings ? 1 : 0;
+  check(answered == std::min(trickle, count), std::to_string(answered) + " of " + std::to_string(std::min(trickle, count)) +
+                                                  " trickling streams got a pong for each of their " + std::to_string(kStalledPings) +
+                                                  " pings before done, between whole frames");
 
   uint64_t decoded = 0;
   if (ss[0].error.empty()) {  // decode what stream 0 received
