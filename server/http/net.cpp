@@ -148,29 +148,10 @@ class Server {
 // written). The two never interleave on the wire: Beast's write waits while one of the session's
 // frames is part-written, and the session starts no frame while Beast's is, or while one waits.
 
-// A WebSocket frame header for an unmasked, final server frame (RFC 6455, 5.2): into `out` (at
-// least 10 bytes); returns its size.
-size_t websocket_frame_header(uint8_t* out, bool binary, uint64_t length) {
-  out[0] = uint8_t(0x80 | (binary ? 0x2 : 0x1));
-  if (length < 126) {
-    out[1] = uint8_t(length);
-    return 2;
-  }
-  if (length < 65536) {
-    out[1] = 126;
-    out[2] = uint8_t(length >> 8);
-    out[3] = uint8_t(length);
-    return 4;
-  }
-  out[1] = 127;
-  for (int i = 0; i < 8; ++i) out[2 + i] = uint8_t(length >> (56 - 8 * i));
-  return 10;
-}
-
 // One of the session's messages as a frame: the WebSocket header and the batch header (binary) in
 // `head`, or the text; then the payload, a view of the mapping.
 struct OutFrame {
-  std::array<uint8_t, 10 + kBatchHeaderMax> head{};
+  std::array<uint8_t, kWebSocketFrameHeaderMax + kBatchHeaderMax> head{};
   size_t head_size = 0;
   std::string text;
   std::span<const uint8_t> payload;

@@ -26,6 +26,23 @@ void write_frame_header(uint8_t* h, uint8_t type, uint32_t chunk, uint32_t first
 
 }  // namespace
 
+size_t websocket_frame_header(uint8_t* out, bool binary, uint64_t length) {
+  out[0] = uint8_t(0x80 | (binary ? 0x2 : 0x1));
+  if (length < 126) {
+    out[1] = uint8_t(length);
+    return 2;
+  }
+  if (length < 65536) {
+    out[1] = 126;
+    out[2] = uint8_t(length >> 8);
+    out[3] = uint8_t(length);
+    return 4;
+  }
+  out[1] = 127;
+  for (int i = 0; i < 8; ++i) out[2 + i] = uint8_t(length >> (56 - 8 * i));
+  return 10;
+}
+
 StreamStart parse_stream_query(const Dataset& d, const std::vector<std::pair<std::string, std::string>>& query) {
   StreamStart s;
   s.target_vertices = d.n();

@@ -44,6 +44,12 @@ struct StreamStart {
   uint64_t from_record = 0;      // first chunk sent: the one holding this record
   bool send_base = true;
 };
+
+// A WebSocket frame header for an unmasked, final server frame (RFC 6455, 5.2): FIN, the opcode
+// (text or binary), the length in 7, 16 or 64 bits (the shortest that holds it). Into `out` (at
+// least kWebSocketFrameHeaderMax bytes); returns its size.
+constexpr size_t kWebSocketFrameHeaderMax = 10;
+size_t websocket_frame_header(uint8_t* out, bool binary, uint64_t length);
 // The connect-time query: vertices=N | error=E | fraction=F (default: n), from=K (0 to records;
 // the client already has the base and records before K, so the base is skipped unless base=1).
 // Throws BadParameter.

@@ -423,7 +423,8 @@ void send_all(int fd, const std::string& bytes) {
   }
 }
 
-// A client frame (masked, as RFC 6455 requires of clients): control frames only (payload <= 125).
+// A small client frame (masked, as RFC 6455 requires of clients): a control frame or a short text
+// message (payload <= 125).
 void send_control(int fd, uint8_t opcode, const std::string& payload) {
   const uint8_t key[4] = {0x5a, 0x17, 0xc3, 0x81};
   std::string f;
@@ -478,6 +479,7 @@ struct SlowStream {
   std::vector<std::string> kept;
   int pings = 0;                 // sent while stalled (trickling streams), payloads "0", "1", ...
   int pongs = 0;                 // answered, in order
+  bool retarget = false;         // asks for the base only while stalled: ends early, at a frame boundary
   std::string error;             // the first thing found wrong
   bool finished() const { return done || closed || !error.empty(); }
   void fail(const std::string& why) {
@@ -631,6 +633,14 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
     ss[size_t(i)].fd = connect_slow(host, port, "/api/v1/datasets/" + id + "/stream");
     ss[size_t(i)].keep = i == 0;
   }
+  // The first stream that reads nothing asks, once the server has begun its stream, to stop at the
+  // base: the frames already in the kernel must still arrive whole, then done.
+  if (count > trickle) {
+    SlowStream& r = ss[size_t(trickle)];
+    r.retarget = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    send_control(r.fd, 0x1, json{{"target", {{"vertices", f.m()}}}}.dump());
+  }
   std::printf("slow-readers: stalled %d streams open (SO_RCVBUF %d, MSS %d), %d of them reading %d B every 100 ms; waiting for %s\n",
               count, kSlowRcvbuf, kSlowMss, trickle, kTrickleBytes, go_file.c_str());
   std::fflush(stdout);
@@ -683,7 +693,15 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
   int complete = 0;
   for (int i = 0; i < count; ++i) {
     SlowStream& s = ss[size_t(i)];
-    if (s.error.empty()) {
+    if (s.error.empty() && s.retarget) {
+      // Stopped where the server was when the message came: whole frames, then done saying so.
+      if (!s.done) s.fail("retargeted: no done");
+      else if (s.next_chunk >= f.chunk_count()) s.fail("retargeted: every chunk arrived (the message was not applied)");
+      else if (s.done_msg.value("records_sent", ~0ull) != s.records || s.done_msg.value("next_chunk", ~0ull) != s.next_chunk)
+        s.fail("retargeted: done does not match what arrived: " + s.done_msg.dump());
+      else std::printf("slow-readers: the retargeted stream stopped after %zu chunks (%llu records), whole\n", s.next_chunk,
+                       (unsigned long long)s.records);
+    } else if (s.error.empty()) {
       if (s.next_chunk != f.chunk_count() || s.records != f.record_count()) s.fail("not every chunk or record arrived");
       else if (s.binary_bytes != stream_bytes) s.fail("binary bytes " + std::to_string(s.binary_bytes) + " != " + std::to_string(stream_bytes));
       else if (s.done_msg.value("records_sent", 0ull) != f.record_count() || s.done_msg.value("vertices", 0ull) != f.n())

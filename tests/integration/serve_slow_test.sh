@@ -135,6 +135,7 @@ wait "$CPID"
 slow_rc=$?
 grep '^FAIL' "$WORK/slow.out" | head -5
 echo "  $(grep 'received so far' "$WORK/slow.out")"
+echo "  $(grep 'retargeted stream stopped' "$WORK/slow.out")"
 # (b), the kernel's side: what the kernels held for a connection while stalled, plus what its reader
 # had taken by then (at most what it had taken by the go), is far less than the stream: the rest
 # was nowhere but in the server's memory (a) or not yet made.
@@ -148,10 +149,11 @@ RECORDS=$(sed -n 's/.*each \([0-9]*\) records.*/\1/p' "$WORK/slow.out")
 full=0
 for _ in $(seq 100); do
   full=$(grep '"type":"ws"' "$WORK/log" | grep -c "\"records\":${RECORDS:-x},")
-  [ "$full" -ge $((SLOW + 2)) ] && break
+  [ "$full" -ge $((SLOW + 1)) ] && break
   sleep 0.1
 done
-check "(d) the server logged all $RECORDS records sent to each session ($full sessions)" [ "$full" -ge $((SLOW + 2)) ]
+# SLOW + 2 sessions, less the slow one that asked to stop at the base (serve_client's retarget).
+check "(d) the server logged all $RECORDS records sent to each session that asked for them ($full sessions)" [ "$full" -ge $((SLOW + 1)) ]
 echo "  after the slow sessions closed: anonymous memory $(anon_kib) kB, RSS $(rss_kib) kB"
 
 kill -TERM "$SPID"

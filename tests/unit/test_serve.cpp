@@ -1,5 +1,5 @@
 // The server's socket-free parts: the mesh cache (LRU in bytes, single-flight), byte ranges,
-// ETag matching, Accept-Encoding, static path resolution. (Sockets: tests/integration/serve_test.sh.)
+// ETag matching, Accept-Encoding, static path resolution, WebSocket frame headers. (Sockets: tests/integration/serve_test.sh.)
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +14,7 @@
 #include "mesh_cache.hpp"
 #include "router.hpp"
 #include "static_files.hpp"
+#include "stream_protocol.hpp"
 #include "../support/temp_dir.hpp"
 
 using namespace lodglobe::serve;
@@ -223,4 +224,22 @@ TEST_CASE("keyframes: the byte budget bounds what is kept, and 0 keeps nothing",
   CHECK(st.bytes <= st.budget);
   CHECK(st.evictions >= 1);
   CHECK(st.entries == 1);
+}
+
+TEST_CASE("websocket frame headers: FIN, opcode, the shortest length (RFC 6455, 5.2)", "[serve]") {
+  uint8_t h[kWebSocketFrameHeaderMax];
+  // The RFC's own example: an unmasked text frame "Hello" is 0x81 0x05.
+  REQUIRE(websocket_frame_header(h, false, 5) == 2);
+  CHECK((h[0] == 0x81 && h[1] == 0x05));
+  REQUIRE(websocket_frame_header(h, true, 125) == 2);
+  CHECK((h[0] == 0x82 && h[1] == 125));
+  // 256 bytes: 0x7E then 16 bits, network order (the RFC's "256 bytes binary message").
+  REQUIRE(websocket_frame_header(h, true, 256) == 4);
+  CHECK((h[1] == 126 && h[2] == 0x01 && h[3] == 0x00));
+  REQUIRE(websocket_frame_header(h, true, 65535) == 4);
+  CHECK((h[2] == 0xff && h[3] == 0xff));
+  // 64 KiB: 0x7F then 64 bits (the RFC's example).
+  REQUIRE(websocket_frame_header(h, true, 65536) == 10);
+  const uint8_t want[10] = {0x82, 127, 0, 0, 0, 0, 0, 0x01, 0x00, 0x00};
+  CHECK(std::equal(h, h + 10, want));
 }
