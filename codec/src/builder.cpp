@@ -278,6 +278,8 @@ class Builder {
       if (mesh_.valence(VH(int(v))) == 0) locked_[v] = 2;  // isolated vertex: nothing to remove
     }
     blocked_.assign(n, 0);
+    refusals_.assign(n, 0);
+    unblock_visit_.assign(n, 0);
     stale_.assign(n, 0);
     visit_.assign(n, 0);
     if (opt.order_bins < 0 || opt.order_bins > 64)
@@ -319,8 +321,22 @@ class Builder {
     const size_t floor_count = std::max<size_t>(opt_.base_vertices, in_.domain == Domain::sphere ? 4 : 3);
     const size_t planned = n > floor_count ? n - floor_count : 0;
     auto last_report = t0;
-    size_t rejected = 0, stale_pops = 0;
-    while (alive > floor_count && !heap_.empty()) {
+    size_t rejected = 0, stale_pops = 0, removed_at_sweep = SIZE_MAX;
+    for (;;) {
+      if (alive <= floor_count) break;
+      if (heap_.empty()) {
+        // Nothing queued: the vertices still waiting after refusals get one more look each on the
+        // mesh as it is now (block_after_refusal's wait may outlast the removals left near them);
+        // again after every sweep that led to a removal.
+        if (removed_at_sweep == h.removed.size()) break;
+        removed_at_sweep = h.removed.size();
+        for (uint32_t v = 0; v < n; ++v)
+          if (blocked_[v] > 0 && refusals_[v] > 0) {
+            blocked_[v] = 0;
+            refresh(v);
+          }
+        if (heap_.empty()) break;
+      }
       struct { uint32_t vertex; } e{heap_.pop()};
       if (stale_[e.vertex]) {
         // CostRefresh::lazy: its cost is out of date. Recompute it; if it is still the cheapest,
@@ -334,7 +350,7 @@ class Builder {
         // Every refusal is geometric (hole, reach, degeneracy, stability), so the vertex waits until
         // the connectivity next to it changes, not merely its neighbours' values.
         ++rejected;
-        blocked_[e.vertex] = 1;
+        block_after_refusal(e.vertex);
         continue;
       }
       if (opt_.verify_roundtrip) {
@@ -494,9 +510,15 @@ class Builder {
     add_faces_in_ear_order();
     // The connectivity changed around the ring: its vertices and their neighbours may be
     // removable now.
+    ++unblock_generation_;
+    auto one_change = [this](uint32_t w) {
+      if (unblock_visit_[w] == unblock_generation_) return;
+      unblock_visit_[w] = unblock_generation_;
+      if (blocked_[w] > 0) --blocked_[w];
+    };
     for (uint32_t r : main_.ring) {
-      blocked_[r] = 0;
-      view_.for_each_neighbour(r, [this](uint32_t w) { blocked_[w] = 0; });
+      one_change(r);
+      view_.for_each_neighbour(r, one_change);
     }
 
     // Refresh every vertex whose cost inputs changed. Paper cost: own value and 1-ring, so the
@@ -542,6 +564,15 @@ class Builder {
     } else {
       for (uint32_t u : eager_) refresh(u);
     }
+  }
+
+  // A vertex refused when popped waits for changes of the connectivity next to it: one after its
+  // first refusal, then twice as many after each further one, up to 64. Most refused vertices pass
+  // at the next try, but a few are refused again and again as their surroundings coarsen (ETOPO5
+  // level 7: 2,658 vertices refused 45,888 times, one of them 269 times), each a whole analysis.
+  void block_after_refusal(uint32_t v) {
+    const unsigned r = refusals_[v] < 255 ? ++refusals_[v] : 255;
+    blocked_[v] = uint8_t(1u << std::min(r - 1, 6u));
   }
 
   void add_faces_in_ear_order() {
@@ -637,7 +668,11 @@ class Builder {
   std::vector<Vec3> pos_;
   const OMeshView view_{mesh_, pos_};  // what the stencil gatherer and the raw neighbour walks read
   std::vector<double> values_;
-  std::vector<uint8_t> locked_, blocked_;
+  std::vector<uint8_t> locked_;
+  std::vector<uint8_t> blocked_;   // > 0: refused; waits for this many connectivity changes next to it
+  std::vector<uint8_t> refusals_;  // times refused when popped (saturates at 255)
+  std::vector<uint32_t> unblock_visit_;  // one change per removal for each vertex next to it
+  uint32_t unblock_generation_ = 0;
   std::vector<uint8_t> stale_;  // CostRefresh::lazy: the heap key predates a change in the stencil
   static constexpr uint32_t kNone = UINT32_MAX;
   uint32_t prepared_ = kNone;   // the vertex whose successful attempt() the scratch below holds
