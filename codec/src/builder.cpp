@@ -347,8 +347,8 @@ class Builder {
         heap_.pop();
       }
       if (!prepare(e.vertex)) {
-        // Every refusal is geometric (hole, reach, degeneracy, stability), so the vertex waits until
-        // the connectivity next to it changes, not merely its neighbours' values.
+        // Every refusal is geometric (hole, reach, degeneracy, stability), so the vertex waits for
+        // changes of the connectivity next to it, not merely of its neighbours' values.
         ++rejected;
         block_after_refusal(e.vertex);
         continue;
