@@ -279,7 +279,6 @@ class Builder {
     }
     blocked_.assign(n, 0);
     refusals_.assign(n, 0);
-    unblock_visit_.assign(n, 0);
     stale_.assign(n, 0);
     visit_.assign(n, 0);
     if (opt.order_bins < 0 || opt.order_bins > 64)
@@ -510,10 +509,11 @@ class Builder {
     add_faces_in_ear_order();
     // The connectivity changed around the ring: its vertices and their neighbours may be
     // removable now.
-    ++unblock_generation_;
+    // One change per removal for each vertex next to the ring (visit_ marks the ones counted).
+    ++generation_;
     auto one_change = [this](uint32_t w) {
-      if (unblock_visit_[w] == unblock_generation_) return;
-      unblock_visit_[w] = unblock_generation_;
+      if (visit_[w] == generation_) return;
+      visit_[w] = generation_;
       if (blocked_[w] > 0) --blocked_[w];
     };
     for (uint32_t r : main_.ring) {
@@ -671,8 +671,6 @@ class Builder {
   std::vector<uint8_t> locked_;
   std::vector<uint8_t> blocked_;   // > 0: refused; waits for this many connectivity changes next to it
   std::vector<uint8_t> refusals_;  // times refused when popped (saturates at 255)
-  std::vector<uint32_t> unblock_visit_;  // one change per removal for each vertex next to it
-  uint32_t unblock_generation_ = 0;
   std::vector<uint8_t> stale_;  // CostRefresh::lazy: the heap key predates a change in the stencil
   static constexpr uint32_t kNone = UINT32_MAX;
   uint32_t prepared_ = kNone;   // the vertex whose successful attempt() the scratch below holds

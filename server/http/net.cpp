@@ -26,7 +26,6 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <cstdio>
-#include <cstring>
 #include <mutex>
 #include <thread>
 #include <unordered_map>
@@ -130,7 +129,7 @@ class Server {
 //
 // Beast's websocket stream writes one message per async_write and reports it only when the
 // kernel has taken all of it; the session then makes the next one. bench_serve measured where that
-// leaves a fresh connection (server/README.md, "Where the gap to nginx lay"): nginx hands a whole
+// leaves a fresh connection (server/README.md, "How the messages are written"): nginx hands a whole
 // file to the kernel in one go while the new connection's window is still small, and the kernel
 // then transmits the rest from inside the client's reads, on one core, with no wakeups; a
 // WebSocket stream that waits for each message's completion before the next pushes its later
@@ -148,15 +147,12 @@ class Server {
 // written). The two never interleave on the wire: Beast's write waits while one of the session's
 // frames is part-written, and the session starts no frame while Beast's is, or while one waits.
 
-// One of the session's messages as a frame: the WebSocket header and the batch header (binary) in
-// `head`, or the text; then the payload, a view of the mapping.
+// One of the session's messages as a frame: the WebSocket frame header, then the message as
+// StreamCursor made it (its batch header or its text, then its payload, a view of the mapping).
 struct OutFrame {
-  std::array<uint8_t, kWebSocketFrameHeaderMax + kBatchHeaderMax> head{};
-  size_t head_size = 0;
-  std::string text;
-  std::span<const uint8_t> payload;
-  uint64_t message_bytes = 0, records = 0, chunks = 0;
-  bool base = false;
+  std::array<uint8_t, kWebSocketFrameHeaderMax> ws{};
+  size_t ws_size = 0;
+  StreamCursor::Message msg;
 };
 
 // The session's side of write_frames().
@@ -188,11 +184,10 @@ class MappedStream {
   // call at a time; the source (the session) is kept alive until then.
   void write_frames(std::shared_ptr<FrameSource> source) {
     src_ = std::move(source);
-    if (!non_blocking_set_) {
+    if (!next_.socket().non_blocking()) {  // sendfile follows the socket's own mode
       beast::error_code ec;
       next_.socket().non_blocking(true, ec);
       if (ec) return finish(ec);
-      non_blocking_set_ = true;
     }
     continue_frames();
   }
@@ -246,34 +241,45 @@ class MappedStream {
   // As much of the current frame as the socket takes now: 1 all of it, 0 would block, -1 error.
   int send_frame_part() {
     const int sock = next_.socket().native_handle();
-    const size_t head = cur_.head_size + cur_.text.size();
+    const StreamCursor::Message& m = cur_.msg;
+    // Before the payload: the frame header, then the batch header or the text.
+    const std::span<const uint8_t> parts[2] = {
+        {cur_.ws.data(), cur_.ws_size},
+        m.binary ? std::span<const uint8_t>(m.header.data(), m.header_size)
+                 : std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(m.text.data()), m.text.size())};
+    const size_t head = parts[0].size() + parts[1].size();
     while (head_sent_ < head) {
       iovec iov[2];
-      size_t n = 0;
-      if (head_sent_ < cur_.head_size) iov[n++] = iovec{cur_.head.data() + head_sent_, cur_.head_size - head_sent_};
-      const size_t text_from = head_sent_ > cur_.head_size ? head_sent_ - cur_.head_size : 0;
-      if (text_from < cur_.text.size()) iov[n++] = iovec{cur_.text.data() + text_from, cur_.text.size() - text_from};
+      size_t n = 0, skip = head_sent_;
+      for (const auto& part : parts) {
+        if (skip >= part.size()) {
+          skip -= part.size();
+          continue;
+        }
+        iov[n++] = iovec{const_cast<uint8_t*>(part.data() + skip), part.size() - skip};
+        skip = 0;
+      }
       msghdr mh{};
       mh.msg_iov = iov;
       mh.msg_iovlen = n;
       // MSG_MORE: the headers leave in one segment with the payload.
-      const ssize_t r = ::sendmsg(sock, &mh, MSG_NOSIGNAL | MSG_DONTWAIT | (cur_.payload.empty() ? 0 : MSG_MORE));
+      const ssize_t r = ::sendmsg(sock, &mh, MSG_NOSIGNAL | MSG_DONTWAIT | (m.payload.empty() ? 0 : MSG_MORE));
       if (r < 0) {
         if (errno == EINTR) continue;
         return errno == EAGAIN || errno == EWOULDBLOCK ? 0 : -1;
       }
       head_sent_ += size_t(r);
     }
-    const bool mapped = fd_ >= 0 && cur_.payload.data() >= map_.data() &&
-                        cur_.payload.data() + cur_.payload.size() <= map_.data() + map_.size();
-    while (payload_sent_ < cur_.payload.size()) {
-      const size_t left = cur_.payload.size() - payload_sent_;
+    const std::span<const uint8_t> payload = m.payload;
+    const bool mapped = fd_ >= 0 && payload.data() >= map_.data() && payload.data() + payload.size() <= map_.data() + map_.size();
+    while (payload_sent_ < payload.size()) {
+      const size_t left = payload.size() - payload_sent_;
       ssize_t r;
       if (mapped) {
-        off_t off = off_t(cur_.payload.data() - map_.data()) + off_t(payload_sent_);
+        off_t off = off_t(payload.data() - map_.data()) + off_t(payload_sent_);
         r = ::sendfile(sock, fd_, &off, left);
       } else {
-        r = ::send(sock, cur_.payload.data() + payload_sent_, left, MSG_NOSIGNAL | MSG_DONTWAIT);
+        r = ::send(sock, payload.data() + payload_sent_, left, MSG_NOSIGNAL | MSG_DONTWAIT);
       }
       if (r < 0) {
         if (errno == EINTR) continue;
@@ -366,7 +372,6 @@ class MappedStream {
   beast::tcp_stream next_;
   std::span<const uint8_t> map_;
   int fd_ = -1;
-  bool non_blocking_set_ = false;
   // The session's frames.
   std::shared_ptr<FrameSource> src_;  // while write_frames runs
   OutFrame cur_;
@@ -537,27 +542,19 @@ class WebSocketSession : public Session, public FrameSource, public std::enable_
       return false;
     }
     if (!m) return false;  // paused or done: a client message or stop() will pump again
-    f.message_bytes = m->bytes();
-    f.records = m->records;
-    f.chunks = m->chunks;
-    f.base = m->base;
-    f.head_size = websocket_frame_header(f.head.data(), m->binary, f.message_bytes);
-    if (m->binary) {
-      std::memcpy(f.head.data() + f.head_size, m->header.data(), m->header_size);
-      f.head_size += m->header_size;
-      f.payload = m->payload;
-      f.text.clear();
-    } else {
-      f.text = std::move(m->text);
-      f.payload = {};
-    }
+    f.msg = std::move(*m);
+    f.ws_size = websocket_frame_header(f.ws.data(), f.msg.binary, f.msg.bytes());
     return true;
   }
 
   void frame_written(const OutFrame& f) override {
-    bytes_sent_ += f.message_bytes;
-    srv_.metrics().ws_sent(f.message_bytes, f.records, f.chunks);
-    if (f.base) srv_.metrics().ws_time_to_base(seconds_since(start_));
+    count_sent(f.msg.bytes(), f.msg.records, f.msg.chunks);
+    if (f.msg.base) srv_.metrics().ws_time_to_base(seconds_since(start_));
+  }
+
+  void count_sent(uint64_t bytes, uint64_t records, uint64_t chunks) {
+    bytes_sent_ += bytes;
+    srv_.metrics().ws_sent(bytes, records, chunks);
   }
 
   void frames_finished(beast::error_code ec) override {
@@ -577,8 +574,7 @@ class WebSocketSession : public Session, public FrameSource, public std::enable_
       if (why_.empty()) why_ = "write failed: " + ec.message();
       return;
     }
-    bytes_sent_ += n;
-    srv_.metrics().ws_sent(n, 0, 0);
+    count_sent(n, 0, 0);
     pump();
   }
 

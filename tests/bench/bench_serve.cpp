@@ -344,6 +344,11 @@ int main(int argc, char** argv) {
   std::vector<int> clients = {1, 8, 32, 64};
   double seconds = 3;
   bool nginx = true, streams_only = false, have_out_dir = false;
+  auto usage = [] {
+    std::fprintf(stderr, "usage: bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx] [--streams-only]\n"
+                         "  --streams-only: the WebSocket and nginx stream rows only (no /mesh, pieces or wrk rows)\n");
+    return 2;
+  };
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
@@ -361,15 +366,10 @@ int main(int argc, char** argv) {
       have_out_dir = true;
     } else {
       std::fprintf(stderr, "bench_serve: unknown argument '%s'\n", a.c_str());
-      lodglobe.clear();
-      break;
+      return usage();
     }
   }
-  if (lodglobe.empty() || lod.empty()) {
-    std::fprintf(stderr, "usage: bench_serve OUT_DIR --lodglobe PATH --lod FILE.lod [--clients 1,8,32,64] [--seconds S] [--no-nginx] [--streams-only]\n"
-                         "  --streams-only: the WebSocket and nginx stream rows only (no /mesh, pieces or wrk rows)\n");
-    return 2;
-  }
+  if (lodglobe.empty() || lod.empty()) return usage();
   signal(SIGPIPE, SIG_IGN);
   setvbuf(stdout, nullptr, _IOLBF, 0);
   fs::create_directories(out_dir);

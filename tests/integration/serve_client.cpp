@@ -425,7 +425,7 @@ void send_all(int fd, const std::string& bytes) {
 
 // A small client frame (masked, as RFC 6455 requires of clients): a control frame or a short text
 // message (payload <= 125).
-void send_control(int fd, uint8_t opcode, const std::string& payload) {
+void send_frame(int fd, uint8_t opcode, const std::string& payload) {
   const uint8_t key[4] = {0x5a, 0x17, 0xc3, 0x81};
   std::string f;
   f += char(0x80 | opcode);
@@ -552,7 +552,7 @@ void slow_parse(SlowStream& s, const LodFile& f) {
     const char* payload = s.buf.data() + at + head;
     at += head + size_t(len);
     if (op == 0x9) {  // ping
-      send_control(s.fd, 0xA, std::string(payload, size_t(len)));
+      send_frame(s.fd, 0xA, std::string(payload, size_t(len)));
       continue;
     }
     if (op == 0xA) {  // pong: the answers to our pings, in order
@@ -639,7 +639,7 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
     SlowStream& r = ss[size_t(trickle)];
     r.retarget = true;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    send_control(r.fd, 0x1, json{{"target", {{"vertices", f.m()}}}}.dump());
+    send_frame(r.fd, 0x1, json{{"target", {{"vertices", f.m()}}}}.dump());
   }
   std::printf("slow-readers: stalled %d streams open (SO_RCVBUF %d, MSS %d), %d of them reading %d B every 100 ms; waiting for %s\n",
               count, kSlowRcvbuf, kSlowMss, trickle, kTrickleBytes, go_file.c_str());
@@ -655,7 +655,7 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
       SlowStream& t = ss[size_t(i)];
       // A few pings while the server's frame is part-written: its pongs must wait for that frame
       // (and come between whole frames), or the frames after them would not parse.
-      if (t.pings < kStalledPings) send_control(t.fd, 0x9, std::to_string(t.pings++));
+      if (t.pings < kStalledPings) send_frame(t.fd, 0x9, std::to_string(t.pings++));
       (void)slow_read(t, f, kTrickleBytes);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -711,7 +711,7 @@ int slow_readers(const std::string& host, const std::string& port, const std::st
     else std::printf("FAIL: slow stream %d: %s\n", i, s.error.c_str());
     if (!s.closed) {
       try {
-        send_control(s.fd, 0x8, std::string("\x03\xe8", 2));  // close 1000
+        send_frame(s.fd, 0x8, std::string("\x03\xe8", 2));  // close 1000
       } catch (const std::exception&) {
       }
     }
