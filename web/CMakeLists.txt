@@ -21,7 +21,7 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
   add_custom_command(
     OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
     COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs
-            ${LODGLOBE_EMXX} -std=c++20 -O2 -fwasm-exceptions -DNDEBUG -DEIGEN_DONT_VECTORIZE
+            ${LODGLOBE_EMXX} -std=c++20 -O3 -fwasm-exceptions -DNDEBUG -DEIGEN_DONT_VECTORIZE
             -I${PROJECT_SOURCE_DIR}/codec/include -I/usr/include/eigen3 -I${_inc}
             ${_wasm_sources}
             -sMODULARIZE=1 -sEXPORT_ES6=1 -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1

@@ -81,7 +81,7 @@ console.log(`  navigation → base mesh drawn      ${fig.base_shown_ms.toFixed(0
 // Where the start-up time went (ms since navigation): the page's steps, the worker's, the first draws.
 const t = base.timings, w = t.worker ?? {};
 const at = (x) => (x == null ? '–' : Math.round(x));
-console.log(`    page: script ${at(t.scriptStartMs)}, data sets ${at(t.datasetsMs)}, metadata ${at(t.detailMs)}, view ready ${at(t.viewAllocatedMs)}, first update ${at(t.firstUpdateMs)}`);
+console.log(`    page: script ${at(t.scriptStartMs)}, view module ${at(t.viewModuleMs)}, view created ${at(t.viewCreatedMs)}, shader compiled ${at(t.compiledMs)}, data sets ${at(t.datasetsMs)}, metadata ${at(t.detailMs)}, view ready ${at(t.viewAllocatedMs)}, first update ${at(t.firstUpdateMs)}`);
 console.log(`    worker: started ${at(w.workerStarted)}, wasm ${at(w.wasmLoaded)}, draco ${at(w.dracoLoaded)}, open ${at(w.open)}, hello ${at(w.hello)}, base received ${at(w.baseReceived)}, decoded ${at(w.baseDecoded)}, posted ${at(w.baseUpdatePosted)}`);
 console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
 console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
@@ -120,12 +120,13 @@ requestAnimationFrame(() => {
 });
 </script>`;
 const floorUrl = `${server.url}/__bench_web_floor.html`;
-const loads = [], floors = [];
+const loads = [], floors = [], loadTimings = [];
 for (let i = 0; i < Number(args.loads ?? 7); ++i) {
   const p = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   await p.goto(`${server.url}/?dataset=${id}&target=v:${info.m}`);
   const s = await waitFor('the base mesh', async () => { const x = await p.evaluate(() => window.lodglobe.state()); return x.timings.baseShownMs && x; }, 60000, 20);
   loads.push(s.timings.baseShownMs);
+  loadTimings.push({ ...s.timings, firstDraw: s.firstRenders?.[0]?.[1] });
   await p.close();
   const f = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   await f.route(floorUrl, (route) => route.fulfill({ contentType: 'text/html', body: FLOOR_HTML }));  // never reaches the server
@@ -142,6 +143,14 @@ const floorSorted = [...floors].sort((a, b) => a - b);
 fig.floor_median_ms = floorSorted[floorSorted.length >> 1] ?? 0;
 if (loads.length) {
   console.log(`  navigation → base mesh drawn, ${loads.length} more page loads: median ${fig.base_shown_median_ms.toFixed(0)} ms, min ${fig.base_shown_min_ms.toFixed(0)}, max ${fig.base_shown_max_ms.toFixed(0)} (${loads.map((x) => x.toFixed(0)).join(' ')})`);
+  // Each step's median over the loads (ms since navigation): where the first render's time goes,
+  // steadier than the single cold load's breakdown above.
+  const med = (get) => {
+    const xs = loadTimings.map(get).filter((x) => x != null).sort((a, b) => a - b);
+    return xs.length ? Math.round(xs[xs.length >> 1]) : '–';
+  };
+  console.log(`    medians — page: script ${med((x) => x.scriptStartMs)}, view module ${med((x) => x.viewModuleMs)}, view created ${med((x) => x.viewCreatedMs)}, shader compiled ${med((x) => x.compiledMs)}, metadata ${med((x) => x.detailMs)}, view ready ${med((x) => x.viewAllocatedMs)}, first update ${med((x) => x.firstUpdateMs)}, first draw ${med((x) => x.firstDraw)} ms long`);
+  console.log(`      worker: started ${med((x) => x.worker?.workerStarted)}, wasm ${med((x) => x.worker?.wasmLoaded)}, draco ${med((x) => x.worker?.dracoLoaded)}, open ${med((x) => x.worker?.open)}, hello ${med((x) => x.worker?.hello)}, base received ${med((x) => x.worker?.baseReceived)}, decoded ${med((x) => x.worker?.baseDecoded)}, posted ${med((x) => x.worker?.baseUpdatePosted)}`);
   console.log(`  the floor, loaded after each: a bare WebGL2 page's first frame of 8,000 triangles: median ${fig.floor_median_ms.toFixed(0)} ms, min ${floorSorted[0].toFixed(0)}, max ${floorSorted.at(-1).toFixed(0)} (${floors.map((x) => x.toFixed(0)).join(' ')}); target for the client: 300 ms`);
 }
 const csv = path.join(out, 'bench_web.csv');

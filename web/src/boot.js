@@ -27,6 +27,13 @@
   if (page.get('dataset')) early(`/datasets/${encodeURIComponent(page.get('dataset'))}`);
   try {
     boot.canvas = document.createElement('canvas');
+    // Made at the size the view will give it (style.css: #view is the window less the 300 px
+    // panel; the view's pixel ratio), so that its drawing buffer is allocated once: resizing it
+    // when the view took it over cost the main thread ~28 ms on SwiftShader. A different size
+    // only costs that resize.
+    const ratio = Math.min(2, window.devicePixelRatio || 1);
+    boot.canvas.width = Math.floor(Math.max(1, window.innerWidth - 300) * ratio);
+    boot.canvas.height = Math.floor(Math.max(1, window.innerHeight) * ratio);
     boot.gl = boot.canvas.getContext('webgl2', {
       alpha: false, depth: true, stencil: false, antialias: page.get('aa') === '1', premultipliedAlpha: true,
       preserveDrawingBuffer: false, powerPreference: 'default', failIfMajorPerformanceCaveat: false,

@@ -10,8 +10,16 @@ import { Messages } from './ui/messages.js';
 // The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
 // index.html preloads it.
 const viewModule = import('./view/globe_view.js');
+// Start-up marks taken before `app` exists (ms since navigation; bench_web prints them).
+const startMarks = {};
 // The view (its WebGL context and shader) is set up as soon as it has loaded, data set or not.
-const viewCreated = viewModule.then(({ GlobeView }) => new GlobeView(document.getElementById('view'), () => saveUrl()));
+const viewCreated = viewModule.then(({ GlobeView }) => {
+  startMarks.viewModuleMs = performance.now();
+  const view = new GlobeView(document.getElementById('view'), () => saveUrl());
+  startMarks.viewCreatedMs = performance.now();
+  view.compiling?.then(() => { startMarks.compiledMs = performance.now(); });
+  return view;
+});
 viewCreated.catch(() => {});  // reported where it is awaited
 
 const $ = (id) => document.getElementById(id);
@@ -307,7 +315,7 @@ window.lodglobe = {
       // Milliseconds since navigation started (performance.now()'s origin).
       timings: {
         baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt, firstUpdateMs: app.firstUpdateAt,
-        ...app.marks,
+        ...startMarks, ...app.marks,
         worker: Object.fromEntries(Object.entries(worker?.marks ?? {}).map(([k, t]) => [k, t - performance.timeOrigin])),
       },
       framesRendered: app.view?.framesRendered ?? 0,
