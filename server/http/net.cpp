@@ -10,6 +10,8 @@
 // Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
 // only moves bytes, enforces limits and time, and keeps the books.
 #include <sys/sendfile.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <sys/socket.h>
 #include <sys/uio.h>
 
@@ -136,8 +138,9 @@ class Server {
 // batches itself. So the session's messages (hello, base, batches, done) do not go through Beast:
 // write_frames() takes them from a FrameSource one after another and writes each as one
 // WebSocket frame (server frames are unmasked: FIN, opcode, minimal length, then the bytes) with
-// sendmsg for the headers and sendfile(2) from the data set's file for the payload, as long as the
-// socket takes them, and waits for writability only when it does not. Nothing is copied or queued
+// sendmsg for the headers and sendfile(2) from the data set's file for the payload, under TCP_CORK
+// while the run lasts, as long as the socket takes them, and waits for writability only when it
+// does not. Nothing is copied or queued
 // in the process: the source makes a message only when the previous one is wholly in the kernel,
 // so a client message (pause, target) applies from the next message the kernel has not taken,
 // as before. A session holds one frame header (<= 542 bytes) and one small JSON string at most.
@@ -209,6 +212,7 @@ class MappedStream {
  private:
   void finish(beast::error_code ec) {
     frame_open_ = false;
+    cork(false);  // what is queued leaves now
     auto s = std::move(src_);
     s->frames_finished(ec);
   }
@@ -221,6 +225,7 @@ class MappedStream {
           return;
         }
         if (!src_->next_frame(cur_)) return finish({});
+        cork(true);
         frame_open_ = true;
         head_sent_ = payload_sent_ = 0;
       }
@@ -236,6 +241,15 @@ class MappedStream {
       frame_open_ = false;
       src_->frame_written(cur_);
     }
+  }
+
+  // TCP_CORK while a run of frames is written: the kernel sends full segments instead of one (or
+  // two) per frame and sendfile call; finish() uncorks, so the last frame of a run leaves at once.
+  void cork(bool on) {
+    if (corked_ == on) return;
+    const int v = on ? 1 : 0;
+    ::setsockopt(next_.socket().native_handle(), IPPROTO_TCP, TCP_CORK, &v, sizeof v);  // a hint: failure is harmless
+    corked_ = on;
   }
 
   // As much of the current frame as the socket takes now: 1 all of it, 0 would block, -1 error.
@@ -376,6 +390,7 @@ class MappedStream {
   std::shared_ptr<FrameSource> src_;  // while write_frames runs
   OutFrame cur_;
   bool frame_open_ = false;           // cur_ is part-written
+  bool corked_ = false;               // TCP_CORK is set (a run of frames is being written)
   bool frames_paused_ = false;        // write_frames waits for Beast's frame
   size_t head_sent_ = 0, payload_sent_ = 0;
   // Beast's frames.

@@ -49,6 +49,12 @@ mkdir -p "$WORK/data" "$WORK/web/js"
   "$LODGLOBE" build --grid "$DATA/etopo20.cdf" --icosphere 5 --keep-isovalue 0 --base-vertices 500 \
     --quiet --out "$WORK/data/tiny.lod" >/dev/null
 check "build the tiny data set" test -s "$WORK/data/tiny.lod"
+# A data set whose base mesh (93 KB) is larger than the socket takes in one go on a fresh
+# connection (tiny.lod's frames are all small): its frame's payload is sent from the file from an
+# offset into it (server/http/net.cpp, send_frame_part).
+"$LODGLOBE" build --grid "$DATA/etopo20.cdf" --icosphere 6 --base-vertices 12000 --quiet --out "$WORK/data/bigbase.lod" >/dev/null
+BIGBASE=$("$LODGLOBE" info "$WORK/data/bigbase.lod" | sed -n 's/^ *base mesh *\([0-9]*\) bytes.*/\1/p')
+check "the big-base data set's base is over 64 KiB ($BIGBASE bytes)" [ "${BIGBASE:-0}" -gt 65536 ]
 echo "not a lod file" >"$WORK/data/broken.lod"
 echo '<!doctype html><title>globe</title>' >"$WORK/web/index.html"
 echo 'export const x = 1;' >"$WORK/web/js/app.mjs"
@@ -76,7 +82,7 @@ N=$(sed 's/.*"n":\([0-9]*\).*/\1/' "$WORK/body")
 M=$(sed 's/.*"m":\([0-9]*\).*/\1/' "$WORK/body")
 echo "  tiny: n = $N, m = $M"
 get /api/v1/datasets/nope
-check "unknown id: 404 JSON" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body' && grep -q 'served: tiny' '$WORK/body'"
+check "unknown id: 404 JSON" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body' && grep -q 'served: bigbase, tiny' '$WORK/body'"
 get /api/v1/nothing; check "unknown API path: 404" [ "$code" = 404 ]
 
 # /mesh = lodglobe extract, byte for byte. After the middle count, the next ones start at the chunk
@@ -179,6 +185,10 @@ check "raw ../ request refused" bash -c "! curl -s --path-as-is '${URL}../secret
 rc=$?
 check "websocket stream checks ($(tail -1 "$WORK/ws.out"))" [ $rc -eq 0 ]
 grep FAIL "$WORK/ws.out"
+"$CLIENT" stream "$HOST" "$PORT" bigbase "$WORK/data/bigbase.lod" >"$WORK/big.out" 2>&1
+rc=$?
+check "a base over 64 KiB streams and decodes ($(tail -1 "$WORK/big.out"))" [ $rc -eq 0 ]
+grep FAIL "$WORK/big.out"
 WSH=(-H "Connection: Upgrade" -H "Upgrade: websocket" -H "Sec-WebSocket-Version: 13" -H "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==")
 get /api/v1/datasets/nope/stream "${WSH[@]}"
 check "stream of an unknown id: 404 JSON, no upgrade" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body'"
