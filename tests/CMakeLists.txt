@@ -16,6 +16,7 @@ add_executable(lodglobe_unit_tests
   unit/test_lod_file.cpp
   unit/test_draco_io.cpp
   unit/test_mesh_formats.cpp
+  unit/test_indexed_heap.cpp
 )
 # lodglobe_http, not lodglobe_serve: the unit tests need no sockets, hence no Beast (server/CMakeLists.txt).
 # zlib: the glb tests inflate the texture's PNG and check its chunks' CRCs.

@@ -2,6 +2,11 @@
 // a sift instead of a new entry (a lazy-deletion queue grows to ~40 stale entries per removal, and
 // its cache misses dominated the builder's queue time). Keys compare by tier, cost, then order;
 // remaining ties by the id, so the pop order is a pure function of the keys.
+//
+// Each slot holds its key beside its id (24 bytes): a sift compares the keys of neighbouring slots,
+// which are then in the same cache lines, instead of following every id to a key array indexed by
+// vertex (two scattered reads per level, a third of the builder's time spent in the queue's
+// updates). It also takes 4 bytes less per vertex than ids, positions and a key array.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -16,21 +21,22 @@ class IndexedHeap {
     uint64_t order = 0;  // among equal costs (the builder's spatial order, or 0)
   };
 
-  explicit IndexedHeap(size_t n) : pos_(n, kAbsent), keys_(n) {}
+  explicit IndexedHeap(size_t n) : pos_(n, kAbsent) {}
 
   bool empty() const { return heap_.empty(); }
   size_t size() const { return heap_.size(); }
   bool contains(uint32_t v) const { return pos_[v] != kAbsent; }
-  uint32_t top() const { return heap_.front(); }
+  uint32_t top() const { return heap_.front().v; }
 
   void set(uint32_t v, Key k) {
-    keys_[v] = k;
+    const Slot s{k.cost, k.order, k.tier, v};
     if (pos_[v] == kAbsent) {
       pos_[v] = uint32_t(heap_.size());
-      heap_.push_back(v);
+      heap_.push_back(s);
       up(pos_[v]);
     } else {
       const uint32_t i = pos_[v];
+      heap_[i] = s;
       up(i);
       down(pos_[v]);
     }
@@ -39,61 +45,66 @@ class IndexedHeap {
   void erase(uint32_t v) {
     const uint32_t i = pos_[v];
     if (i == kAbsent) return;
-    const uint32_t last = heap_.back();
+    const Slot last = heap_.back();
     heap_.pop_back();
     pos_[v] = kAbsent;
-    if (last == v) return;
+    if (last.v == v) return;
     heap_[i] = last;
-    pos_[last] = i;
+    pos_[last.v] = i;
     up(i);
-    down(pos_[last]);
+    down(pos_[last.v]);
   }
 
   uint32_t pop() {
-    const uint32_t v = heap_.front();
+    const uint32_t v = heap_.front().v;
     erase(v);
     return v;
   }
 
  private:
   static constexpr uint32_t kAbsent = UINT32_MAX;
-  bool less(uint32_t a, uint32_t b) const {
-    const Key &ka = keys_[a], &kb = keys_[b];
-    if (ka.tier != kb.tier) return ka.tier < kb.tier;
-    if (ka.cost != kb.cost) return ka.cost < kb.cost;
-    if (ka.order != kb.order) return ka.order < kb.order;
-    return a < b;
+  struct Slot {
+    double cost;
+    uint64_t order;
+    uint32_t tier;
+    uint32_t v;
+  };
+  static bool less(const Slot& a, const Slot& b) {
+    if (a.tier != b.tier) return a.tier < b.tier;
+    if (a.cost != b.cost) return a.cost < b.cost;
+    if (a.order != b.order) return a.order < b.order;
+    return a.v < b.v;
   }
   void up(uint32_t i) {
-    const uint32_t v = heap_[i];
+    const Slot s = heap_[i];
     while (i > 0) {
       const uint32_t p = (i - 1) / 2;
-      if (!less(v, heap_[p])) break;
+      if (!less(s, heap_[p])) break;
       heap_[i] = heap_[p];
-      pos_[heap_[i]] = i;
+      pos_[heap_[i].v] = i;
       i = p;
     }
-    heap_[i] = v;
-    pos_[v] = i;
+    heap_[i] = s;
+    pos_[s.v] = i;
   }
   void down(uint32_t i) {
     const uint32_t n = uint32_t(heap_.size());
-    const uint32_t v = heap_[i];
+    const Slot s = heap_[i];
     for (;;) {
       uint32_t c = 2 * i + 1;
       if (c >= n) break;
       if (c + 1 < n && less(heap_[c + 1], heap_[c])) ++c;
-      if (!less(heap_[c], v)) break;
+      if (!less(heap_[c], s)) break;
       heap_[i] = heap_[c];
-      pos_[heap_[i]] = i;
+      pos_[heap_[i].v] = i;
       i = c;
     }
-    heap_[i] = v;
-    pos_[v] = i;
+    heap_[i] = s;
+    pos_[s.v] = i;
   }
 
-  std::vector<uint32_t> heap_, pos_;
-  std::vector<Key> keys_;
+  std::vector<Slot> heap_;
+  std::vector<uint32_t> pos_;
 };
 
 }  // namespace lodglobe
