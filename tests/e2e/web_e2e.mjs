@@ -69,6 +69,10 @@ await checks.step('base mesh', async () => {
   await page.waitForTimeout(300);
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(px.coloured > 0.05 * px.total, 'base mesh rendered (coloured pixels)', `${px.coloured} of ${px.total}`);
+  // The panel is laid out only after the first frame (main.js, revealPanel): it must be shown now.
+  const panel = await page.evaluate(() => ({ starting: document.getElementById('panel').classList.contains('starting'),
+    width: document.getElementById('st-vertices').getBoundingClientRect().width }));
+  checks.ok(!panel.starting && panel.width > 0, 'the panel is shown once the base is drawn', JSON.stringify(panel));
   await page.screenshot({ path: path.join(shots, 'base.png') });
   const s = await state(true);
   const server0 = await fetchMesh('tiny', m);
@@ -202,6 +206,10 @@ await checks.step('unknown data set', async () => {
   await page.goto(`${base}/?dataset=no-such-set`);
   const msg = await waitFor('the message', async () => (await state()).messages.find((x) => x.key === 'dataset'), 10000);
   checks.ok(/not on this server/.test(msg.text) && /tiny/.test(msg.text), 'unknown data set is reported with the available ones', msg.text);
+  // No picture is coming: the panel (with the data set picker) is shown at once, not after the fallback.
+  const shown = await waitFor('the panel', () => page.evaluate(() => !document.getElementById('panel').classList.contains('starting')), 800, 50)
+    .catch(() => false);
+  checks.ok(shown, 'the panel with the picker is shown when the data set is missing');
   // The page asks for the URL's data set at once (beside the list), and the server's 404 for it is
   // the right answer: Chromium logs it as a console error, which is no fault of the page.
   const mine = pageErrors.splice(before);

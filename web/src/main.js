@@ -31,6 +31,13 @@ const app = {
   completeAt: null, startedAt: performance.now(), fatal: null, marks: {},
 };
 
+// The side panel's contents are laid out only once the globe's first frame is drawn (style.css:
+// #panel.starting): its first layout took 30-40 ms of the main thread on this VM, in the frames that
+// the base mesh waited behind. Also revealed when start-up ends without a picture (an error, no data
+// set) and, whatever happens, after two seconds.
+function revealPanel() { document.getElementById('panel').classList.remove('starting'); }
+setTimeout(revealPanel, 2000);
+
 function saveUrl() {
   writeUrlState({
     dataset: app.dataset,
@@ -215,7 +222,7 @@ async function start() {
       if (!app.firstUpdateAt) {
         app.firstUpdateAt = performance.now();
         // The base is on screen once the frame after this update has been drawn.
-        app.view.afterNextRender = () => { app.baseShownAt = performance.now(); };
+        app.view.afterNextRender = () => { app.baseShownAt = performance.now(); revealPanel(); };
       }
       onStatus(u.status);
     },
@@ -328,4 +335,4 @@ window.lodglobe = {
   hoverAt,
 };
 
-start();
+start().finally(() => { if (!app.viewReady) revealPanel(); });  // no picture coming: show the picker
