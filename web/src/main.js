@@ -6,6 +6,7 @@ import { StreamClient } from './stream_client.js';
 import { ProgressPanel } from './ui/progress_panel.js';
 import { drawLegend } from './ui/legend.js';
 import { Messages } from './ui/messages.js';
+import { formatCount } from './ui/format.js';
 
 // The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
 // index.html preloads it.
@@ -106,7 +107,7 @@ function applyCompare() {
 
 function describe(d) {
   const meta = d.metadata;
-  return `${meta.name ?? d.id}: ${d.n.toLocaleString()} vertices (base ${d.m.toLocaleString()}), ` +
+  return `${meta.name ?? d.id}: ${formatCount(d.n)} vertices (base ${formatCount(d.m)}), ` +
     `${(d.bytes / 1e6).toFixed(2)} MB, ${meta.stream.domain}${meta.units ? `, ${meta.units}` : ''}`;
 }
 
@@ -250,7 +251,7 @@ async function start() {
     return;
   }
   const select = $('dataset');
-  for (const d of list) select.append(new Option(`${d.name ?? d.id} (${d.n.toLocaleString()} vertices)`, d.id));
+  for (const d of list) select.append(new Option(`${d.name ?? d.id} (${formatCount(d.n)} vertices)`, d.id));
   if (!list.length) {
     messages.show('datasets', 'error', 'This server has no data sets (lodglobe serve --data DIR: no valid .lod in DIR).');
     return;

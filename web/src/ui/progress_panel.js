@@ -2,6 +2,7 @@
 // the current vertex count (from the metadata's error curve), and the error-vs-vertices curve
 // (SVG, log-log) with the current position and the target marked.
 import { errorAt } from '../error_curve.js';
+import { formatCount } from './format.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 const W = 260, H = 130, PAD = { l: 38, r: 8, t: 8, b: 22 };
@@ -53,8 +54,8 @@ export class ProgressPanel {
       t.textContent = text;
       svg.append(t);
     };
-    label(PAD.l, H - 6, this.m.toLocaleString(), 'start');
-    label(W - PAD.r, H - 6, this.n.toLocaleString(), 'end');
+    label(PAD.l, H - 6, formatCount(this.m), 'start');
+    label(W - PAD.r, H - 6, formatCount(this.n), 'end');
     label((W + PAD.l) / 2, H - 6, 'vertices');
     label(PAD.l - 3, PAD.t + 8, (10 ** s.y1).toExponential(0), 'end');
     label(PAD.l - 3, H - PAD.b, (10 ** s.y0).toExponential(0), 'end');
@@ -65,13 +66,13 @@ export class ProgressPanel {
 
   update(st) {
     const f = this.fields;
-    f.vertices.textContent = `${st.vertices.toLocaleString()} / ${this.n.toLocaleString()}`;
+    f.vertices.textContent = `${formatCount(st.vertices)} / ${formatCount(this.n)}`;
     f.bytes.textContent = bytesText(st.bytes);
-    f.rate.textContent = `${Math.round(st.recordsPerSecond).toLocaleString()} /s (decoder ${Math.round(st.decodeRecordsPerSecond).toLocaleString()} /s)`;
+    f.rate.textContent = `${formatCount(Math.round(st.recordsPerSecond))} /s (decoder ${formatCount(Math.round(st.decodeRecordsPerSecond))} /s)`;
     const e = st.complete ? 0 : errorAt(this.curve, st.vertices);
     this.error = e;
     f.error.textContent = e == null ? '–' : st.complete ? '0 (complete)' : e.toExponential(3);
-    f.target.textContent = st.targetVertices.toLocaleString();
+    f.target.textContent = formatCount(st.targetVertices);
     if (this.marker && this.curve.length >= 2) {
       const s = this.scales();
       const shown = errorAt(this.curve, st.vertices);
