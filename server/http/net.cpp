@@ -142,7 +142,8 @@ class Server {
 // while the run lasts, as long as the socket takes them, and waits for writability only when it
 // does not. Nothing is copied or queued in the process: the source makes a message only when the
 // previous one is wholly in the kernel, so a client message (pause, target) applies from the next
-// message the kernel has not taken, as before. A session holds one frame header (<= 542 bytes) and one small JSON string at most.
+// message the kernel has not taken, as before. A session holds one frame header (<= 542 bytes)
+// and one small JSON string at most.
 //
 // Beast still writes through here: the handshake response, pings, pongs, close frames (each at most
 // 127 bytes, one write_some) and the session's error message (only while no frames are being

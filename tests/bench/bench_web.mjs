@@ -79,10 +79,20 @@ await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.jpg`),
 console.log(`bench_web: ETOPO5 level ${level}, n = ${fig.n.toLocaleString()}, base m = ${fig.m.toLocaleString()}, stream ${(fig.stream_bytes / 1e6).toFixed(2)} MB`);
 console.log(`  navigation → base mesh drawn      ${fig.base_shown_ms.toFixed(0)} ms`);
 // Where the start-up time went (ms since navigation): the page's steps, the worker's, the first draws.
-const t = base.timings, w = t.worker ?? {};
-const at = (x) => (x == null ? '–' : Math.round(x));
-console.log(`    page: script ${at(t.scriptStartMs)}, view module ${at(t.viewModuleMs)}, view created ${at(t.viewCreatedMs)}, shader compiled ${at(t.compiledMs)}, data sets ${at(t.datasetsMs)}, metadata ${at(t.detailMs)}, view ready ${at(t.viewAllocatedMs)}, first update ${at(t.firstUpdateMs)}`);
-console.log(`    worker: started ${at(w.workerStarted)}, wasm ${at(w.wasmLoaded)}, draco ${at(w.dracoLoaded)}, open ${at(w.open)}, hello ${at(w.hello)}, base received ${at(w.baseReceived)}, decoded ${at(w.baseDecoded)}, posted ${at(w.baseUpdatePosted)}`);
+// The marks of window.lodglobe.state().timings, [label, key], for this line and the medians below.
+const PAGE_STEPS = [['script', 'scriptStartMs'], ['view module', 'viewModuleMs'], ['view created', 'viewCreatedMs'],
+  ['shader compiled', 'compiledMs'], ['data sets', 'datasetsMs'], ['metadata', 'detailMs'], ['view ready', 'viewAllocatedMs'],
+  ['first update', 'firstUpdateMs']];
+const WORKER_STEPS = [['started', 'workerStarted'], ['wasm', 'wasmLoaded'], ['draco', 'dracoLoaded'], ['open', 'open'],
+  ['hello', 'hello'], ['base received', 'baseReceived'], ['decoded', 'baseDecoded'], ['posted', 'baseUpdatePosted']];
+// "label ms, label ms, ..." with value(key) for each step ('–' when a mark is missing).
+const listSteps = (steps, value) => steps.map(([label, key]) => {
+  const x = value(key);
+  return `${label} ${x == null ? '–' : Math.round(x)}`;
+}).join(', ');
+const t = base.timings;
+console.log(`    page: ${listSteps(PAGE_STEPS, (k) => t[k])}`);
+console.log(`    worker: ${listSteps(WORKER_STEPS, (k) => t.worker?.[k])}`);
 console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
 console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
 console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
@@ -147,10 +157,10 @@ if (loads.length) {
   // steadier than the single cold load's breakdown above.
   const med = (get) => {
     const xs = loadTimings.map(get).filter((x) => x != null).sort((a, b) => a - b);
-    return xs.length ? Math.round(xs[xs.length >> 1]) : '–';
+    return xs.length ? xs[xs.length >> 1] : null;
   };
-  console.log(`    medians — page: script ${med((x) => x.scriptStartMs)}, view module ${med((x) => x.viewModuleMs)}, view created ${med((x) => x.viewCreatedMs)}, shader compiled ${med((x) => x.compiledMs)}, metadata ${med((x) => x.detailMs)}, view ready ${med((x) => x.viewAllocatedMs)}, first update ${med((x) => x.firstUpdateMs)}, first draw ${med((x) => x.firstDraw)} ms long`);
-  console.log(`      worker: started ${med((x) => x.worker?.workerStarted)}, wasm ${med((x) => x.worker?.wasmLoaded)}, draco ${med((x) => x.worker?.dracoLoaded)}, open ${med((x) => x.worker?.open)}, hello ${med((x) => x.worker?.hello)}, base received ${med((x) => x.worker?.baseReceived)}, decoded ${med((x) => x.worker?.baseDecoded)}, posted ${med((x) => x.worker?.baseUpdatePosted)}`);
+  console.log(`    medians — page: ${listSteps([...PAGE_STEPS, ['first draw', 'firstDraw']], (k) => med((x) => x[k]))} ms long`);
+  console.log(`      worker: ${listSteps(WORKER_STEPS, (k) => med((x) => x.worker?.[k]))}`);
   console.log(`  the floor, loaded after each: a bare WebGL2 page's first frame of 8,000 triangles: median ${fig.floor_median_ms.toFixed(0)} ms, min ${floorSorted[0].toFixed(0)}, max ${floorSorted.at(-1).toFixed(0)} (${floors.map((x) => x.toFixed(0)).join(' ')}); target for the client: 300 ms`);
 }
 const csv = path.join(out, 'bench_web.csv');

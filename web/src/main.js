@@ -11,14 +11,13 @@ import { formatCount } from './ui/format.js';
 // The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
 // index.html preloads it.
 const viewModule = import('./view/globe_view.js');
-// Start-up marks taken before `app` exists (ms since navigation; bench_web prints them).
-const startMarks = {};
 // The view (its WebGL context and shader) is set up as soon as it has loaded, data set or not.
+// (The callback runs after this module's top level, so `app` below exists by then.)
 const viewCreated = viewModule.then(({ GlobeView }) => {
-  startMarks.viewModuleMs = performance.now();
+  app.marks.viewModuleMs = performance.now();
   const view = new GlobeView(document.getElementById('view'), () => saveUrl());
-  startMarks.viewCreatedMs = performance.now();
-  view.compiling?.then(() => { startMarks.compiledMs = performance.now(); });
+  app.marks.viewCreatedMs = performance.now();
+  view.compiling?.then(() => { app.marks.compiledMs = performance.now(); });
   return view;
 });
 viewCreated.catch(() => {});  // reported where it is awaited
@@ -36,7 +35,7 @@ const app = {
 // #panel.starting): its first layout took 30-40 ms of the main thread on this VM, in the frames that
 // the base mesh waited behind. Also revealed when start-up ends without a picture (an error, no data
 // set) and, whatever happens, after two seconds.
-function revealPanel() { document.getElementById('panel').classList.remove('starting'); }
+function revealPanel() { $('panel').classList.remove('starting'); }
 setTimeout(revealPanel, 2000);
 
 function saveUrl() {
@@ -323,7 +322,7 @@ window.lodglobe = {
       // Milliseconds since navigation started (performance.now()'s origin).
       timings: {
         baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt, firstUpdateMs: app.firstUpdateAt,
-        ...startMarks, ...app.marks,
+        ...app.marks,
         worker: Object.fromEntries(Object.entries(worker?.marks ?? {}).map(([k, t]) => [k, t - performance.timeOrigin])),
       },
       framesRendered: app.view?.framesRendered ?? 0,

@@ -63,12 +63,15 @@ class IndexedHeap {
 
  private:
   static constexpr uint32_t kAbsent = UINT32_MAX;
+  // Key's fields and the id, ordered so that the slot has no padding (a Key member plus the id
+  // would take 32 bytes).
   struct Slot {
     double cost;
     uint64_t order;
     uint32_t tier;
     uint32_t v;
   };
+  static_assert(sizeof(Slot) == 24);
   static bool less(const Slot& a, const Slot& b) {
     if (a.tier != b.tier) return a.tier < b.tier;
     if (a.cost != b.cost) return a.cost < b.cost;

@@ -68,7 +68,7 @@ export class ProgressPanel {
     const f = this.fields;
     f.vertices.textContent = `${formatCount(st.vertices)} / ${formatCount(this.n)}`;
     f.bytes.textContent = bytesText(st.bytes);
-    f.rate.textContent = `${formatCount(Math.round(st.recordsPerSecond))} /s (decoder ${formatCount(Math.round(st.decodeRecordsPerSecond))} /s)`;
+    f.rate.textContent = `${formatCount(st.recordsPerSecond)} /s (decoder ${formatCount(st.decodeRecordsPerSecond)} /s)`;
     const e = st.complete ? 0 : errorAt(this.curve, st.vertices);
     this.error = e;
     f.error.textContent = e == null ? '–' : st.complete ? '0 (complete)' : e.toExponential(3);
