@@ -90,6 +90,9 @@ class LatticeLocator {
         for (uint32_t w : neighbours[frontier[i]]) {
           if (w == UINT32_MAX || seen[w] == epoch) continue;
           seen[w] = epoch;
+          // Its neighbours are read in the next ring: their row of the 16 MB (level 8) table is
+          // fetched now, while this ring is walked.
+          __builtin_prefetch(&neighbours[w]);
           next[n_next++] = w;
           if (!present[w]) absent[n_absent++] = w;
         }

@@ -116,8 +116,11 @@ struct LocalOperator::Factors {
       for (int i = 0; i < border.l(); ++i) xr[i] = r[i];
     });
   }
+  // x = U1^-1 b for a b that is zero outside the ring's rows (only b[0..l) is read): the null
+  // vector's right-hand side -Ucf[:, 0] (the fine hat of M meets only the ring's coarse hats) and
+  // the [D d_r; 0] of the synthesis are.
   void u1_solve(const double* b, double* x) const {
-    border.solve(b, x, [this](const double* r, double* xr) { u1.solve(r, xr); });
+    border.solve_ring(b, x, [this](const double* r, double* xr) { u1.solve(r, xr); });
   }
   void u1_solve_transpose(const double* b, double* x) const {
     border.solve(b, x, [this](const double* r, double* xr) { u1.solve_transpose(r, xr); });

@@ -26,6 +26,31 @@ inline double dot(const double* a, const double* b, int n) {
   return (s0 + s1) + (s2 + s3);
 }
 
+// dot(a0, b0, n) and dot(a1, b1, n) in one loop, each summed exactly as dot() sums it (the same
+// bits): at these lengths (mostly under 16) the loop's own overhead and the final reductions cost
+// as much as the products, and two independent sums also fill the pipeline better.
+inline void dot2(const double* a0, const double* b0, const double* a1, const double* b1, int n, double& r0,
+                 double& r1) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0, t0 = 0, t1 = 0, t2 = 0, t3 = 0;
+  int p = 0;
+  for (; p + 4 <= n; p += 4) {
+    s0 += a0[p] * b0[p];
+    t0 += a1[p] * b1[p];
+    s1 += a0[p + 1] * b0[p + 1];
+    t1 += a1[p + 1] * b1[p + 1];
+    s2 += a0[p + 2] * b0[p + 2];
+    t2 += a1[p + 2] * b1[p + 2];
+    s3 += a0[p + 3] * b0[p + 3];
+    t3 += a1[p + 3] * b1[p + 3];
+  }
+  for (; p < n; ++p) {
+    s0 += a0[p] * b0[p];
+    t0 += a1[p] * b1[p];
+  }
+  r0 = (s0 + s1) + (s2 + s3);
+  r1 = (t0 + t1) + (t2 + t3);
+}
+
 // A = L L^T for a symmetric positive definite A (lower triangle used). L is kept by rows, so that
 // both the factorisation and the two triangular solves run along contiguous memory.
 class Cholesky {
@@ -41,7 +66,14 @@ class Cholesky {
       const double d = std::sqrt(d2);
       l_(j, j) = d;
       const double inv = 1.0 / d;
-      for (int i = j + 1; i < n; ++i) l_(i, j) = (a(i, j) - dot(l_.data() + size_t(i) * size_t(n), lj, j)) * inv;
+      int i = j + 1;
+      for (; i + 2 <= n; i += 2) {  // two rows per pass (dot2)
+        double d0, d1;
+        dot2(row(i), lj, row(i + 1), lj, j, d0, d1);
+        l_(i, j) = (a(i, j) - d0) * inv;
+        l_(i + 1, j) = (a(i + 1, j) - d1) * inv;
+      }
+      if (i < n) l_(i, j) = (a(i, j) - dot(row(i), lj, j)) * inv;
     }
     return true;
   }
@@ -55,6 +87,16 @@ class Cholesky {
     const int n = int(l_.rows());
     for (int i = 0; i < n; ++i) x[i] = (x[i] - dot(l_.data() + size_t(i) * size_t(n), x, i)) / l_(i, i);
   }
+  // x0 = L^-1 x0 and x1 = L^-1 x1, each with the bits of forward_in_place.
+  void forward_in_place2(double* x0, double* x1) const {
+    const int n = int(l_.rows());
+    for (int i = 0; i < n; ++i) {
+      double d0, d1;
+      dot2(row(i), x0, row(i), x1, i, d0, d1);
+      x0[i] = (x0[i] - d0) / l_(i, i);
+      x1[i] = (x1[i] - d1) / l_(i, i);
+    }
+  }
   // x = L^-T x.
   void backward_in_place(double* x) const {
     const int n = int(l_.rows());
@@ -67,6 +109,7 @@ class Cholesky {
   }
 
  private:
+  const double* row(int i) const { return l_.data() + size_t(i) * size_t(l_.cols()); }
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> l_;
 };
 
@@ -158,7 +201,9 @@ class SharedBorder {
     s_ = n - l;
     if (!o_.compute(m.bottomRightCorner(s_, s_))) return false;
     y_ = m.bottomLeftCorner(s_, l_);
-    for (int j = 0; j < l_; ++j) o_.forward_in_place(y_.col(j).data());
+    int c = 0;  // two columns per pass (forward_in_place2)
+    for (; c + 2 <= l_; c += 2) o_.forward_in_place2(y_.col(c).data(), y_.col(c + 1).data());
+    if (c < l_) o_.forward_in_place(y_.col(c).data());
     p_.resize(l_, l_);
     for (int j = 0; j < l_; ++j)
       for (int i = j; i < l_; ++i) p_(i, j) = p_(j, i) = dot(y_.col(i).data(), y_.col(j).data(), s_);
@@ -180,16 +225,32 @@ class SharedBorder {
     o_.forward_in_place(z_.data());
     for (int i = 0; i < l_; ++i) r_[i] = b[i] - dot(y_.col(i).data(), z_.data(), s_);
     solve_s(r_.data(), x);
+    back_substitute(z_.data(), x);
+  }
+  // The same for a right-hand side that is zero outside its first l entries (only those are read):
+  // z = 0 and r = b_r, so the forward solve and the l dot products are skipped — every right-hand
+  // side of the local problem's U1 solves is such (codec/src/local_analysis.cpp). Gives the same
+  // bits as solve() with the zeros written out. b and x may alias.
+  template <class SolveS>
+  void solve_ring(const double* b, double* x, SolveS&& solve_s) const {
+    for (int i = 0; i < l_; ++i) r_[i] = b[i];
+    solve_s(r_.data(), x);
+    for (int i = 0; i < s_; ++i) z_[i] = 0.0;
+    back_substitute(z_.data(), x);
+  }
+
+ private:
+  // x_s = L^-T (z - Y x_r), x_r = x[0..l).
+  void back_substitute(const double* z, double* x) const {
     double* xs = x + l_;
     for (int i = 0; i < s_; ++i) {
-      double v = z_[i];
+      double v = z[i];
       for (int j = 0; j < l_; ++j) v -= y_(i, j) * x[j];
       xs[i] = v;
     }
     o_.backward_in_place(xs);
   }
 
- private:
   int l_ = 0, s_ = 0;
   Cholesky o_;
   Eigen::MatrixXd y_, p_;  // Y (s x l), P (l x l)

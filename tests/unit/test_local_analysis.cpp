@@ -2,6 +2,7 @@
 // scalar products, a global L2 projection solved from scratch for optimality.
 #include <catch2/catch.hpp>
 
+#include <cstring>
 #include <random>
 
 #include "lodglobe/local_analysis.hpp"
@@ -317,6 +318,30 @@ TEST_CASE("small dense solvers: Cholesky, LU and the shared-border elimination m
     CHECK(close(x, want_other));
     border.solve(b.data(), x.data(), [&](const double* r, double* xr) { s_other.solve_transpose(r, xr); });
     CHECK(close(x, want_other_t));
+    // A right-hand side that is zero past the ring (the local problem's U1 solves): solve_ring
+    // reads only b[0..l), matches Eigen, and gives solve()'s bits.
+    Eigen::VectorXd b_ring = b;
+    b_ring.tail(n - l).setZero();
+    Eigen::VectorXd junk = b;  // solve_ring must not read past l: garbage there
+    junk.tail(n - l).setConstant(1e300);
+    const Eigen::VectorXd want_ring = other.fullPivLu().solve(b_ring);
+    Eigen::VectorXd x_full(n);
+    border.solve(b_ring.data(), x_full.data(), [&](const double* r, double* xr) { s_other.solve(r, xr); });
+    border.solve_ring(junk.data(), x.data(), [&](const double* r, double* xr) { s_other.solve(r, xr); });
+    CHECK(close(x, want_ring));
+    CHECK(std::memcmp(x.data(), x_full.data(), sizeof(double) * size_t(n)) == 0);
+    // In place, as the synthesis calls it.
+    x = b_ring;
+    border.solve_ring(x.data(), x.data(), [&](const double* r, double* xr) { s_other.solve(r, xr); });
+    CHECK(std::memcmp(x.data(), x_full.data(), sizeof(double) * size_t(n)) == 0);
+    // dot2 is two dot()s, bit for bit, at every length up to n.
+    for (int len = 0; len <= n; ++len) {
+      double d0 = 0, d1 = 0;
+      dense::dot2(g.data(), b.data(), g.data() + n, b_ring.data(), len, d0, d1);
+      const double e0 = dense::dot(g.data(), b.data(), len), e1 = dense::dot(g.data() + n, b_ring.data(), len);
+      CHECK(std::memcmp(&d0, &e0, sizeof d0) == 0);
+      CHECK(std::memcmp(&d1, &e1, sizeof d1) == 0);
+    }
   }
   // Not positive definite: refused, not a wrong answer.
   Eigen::MatrixXd bad = Eigen::MatrixXd::Identity(6, 6);

@@ -73,22 +73,23 @@ class LocalIndex {
   LocalIndex() { rehash(128); }
   int get(uint32_t v) const {
     for (uint32_t s = slot0(v);; s = (s + 1) & mask_) {
-      if (keys_[s] == v) return vals_[s];
-      if (keys_[s] == kNoKey) return kAbsent;
+      const Slot e = slots_[s];
+      if (e.key == v) return e.value;
+      if (e.key == kNoKey) return kAbsent;
     }
   }
   void set(uint32_t v, int value) {
-    if (2 * (used_.size() + 1) > keys_.size()) rehash(2 * keys_.size());
+    if (2 * (used_.size() + 1) > slots_.size()) rehash(2 * slots_.size());
     uint32_t s = slot0(v);
-    while (keys_[s] != kNoKey && keys_[s] != v) s = (s + 1) & mask_;
-    if (keys_[s] == kNoKey) {
-      keys_[s] = v;
+    while (slots_[s].key != kNoKey && slots_[s].key != v) s = (s + 1) & mask_;
+    if (slots_[s].key == kNoKey) {
+      slots_[s].key = v;
       used_.push_back(s);
     }
-    vals_[s] = value;
+    slots_[s].value = value;
   }
   void clear() {
-    for (uint32_t s : used_) keys_[s] = kNoKey;
+    for (uint32_t s : used_) slots_[s].key = kNoKey;
     used_.clear();
   }
 
@@ -96,17 +97,20 @@ class LocalIndex {
   static constexpr uint32_t kNoKey = UINT32_MAX;
   uint32_t slot0(uint32_t v) const { return (v * 0x9E3779B1u) >> shift_; }
   void rehash(size_t size) {
-    std::vector<std::pair<uint32_t, int>> old;
-    for (uint32_t s : used_) old.push_back({keys_[s], vals_[s]});
-    keys_.assign(size, kNoKey);
-    vals_.assign(size, kAbsent);
+    std::vector<Slot> old;
+    for (uint32_t s : used_) old.push_back(slots_[s]);
+    slots_.assign(size, Slot{});
     used_.clear();
     mask_ = uint32_t(size - 1);
     shift_ = 32 - std::countr_zero(uint32_t(size));
-    for (const auto& [k, v] : old) set(k, v);
+    for (const Slot& e : old) set(e.key, e.value);
   }
-  std::vector<uint32_t> keys_;
-  std::vector<int> vals_;
+  // Key and value side by side: a probe reads one 8-byte slot.
+  struct Slot {
+    uint32_t key = kNoKey;
+    int value = kAbsent;
+  };
+  std::vector<Slot> slots_;
   std::vector<uint32_t> used_;
   uint32_t mask_ = 0;
   int shift_ = 32;
