@@ -65,7 +65,7 @@ test-asan: configure-asan
 # Rebuilt when missing, unreadable (e.g. an older format) or made with other options than these:
 # the options of the build that made it are kept beside it in $(DEMO_LOD).args (the server loads
 # only .lod files), so a file from an older demo is replaced instead of being served for ever.
-DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --locks tiered --base-vertices 4000 \
+DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 \
   --max-error 0.5 --cost l2 --cost-refresh lazy --k 1
 .PHONY: demo-data
 demo-data: build

@@ -87,7 +87,7 @@ ARG DATA_GRID=/usr/share/ferret-vis/data/etopo5.cdf:ROSE
 ARG DATA_LEVEL=8
 ARG DATA_ID=etopo5-l8
 # The demo's method (Makefile, demo-data: the exact-L2 cost, K = 1), stored losslessly.
-ARG DATA_FLAGS="--keep-isovalue 0 --locks tiered --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1"
+ARG DATA_FLAGS="--keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1"
 USER root
 # Same input, same bytes (server/README.md): the layer is rebuilt only when the binary or an argument changes.
 RUN mkdir -p /out/data \

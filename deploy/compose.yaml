@@ -29,7 +29,7 @@ services:
           mv "/data/.$$id.tmp" "/data/$$id.lod"
           echo "$$id: built"
         }
-        build etopo5-l8 --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 8 --keep-isovalue 0 --locks tiered --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1
+        build etopo5-l8 --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 8 --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1
         build coads-sst-jun-l6 --grid /usr/share/ferret-vis/data/coads_climatology.cdf:SST:6 --icosphere 6 --base-vertices 2000
     volumes:
       - data:/data

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -29,6 +30,7 @@ struct BuildArgs {
   int threads = 0;         // BuildOptions::threads
   std::vector<double> isovalues;
   long long base_vertices = 0;
+  std::string unlock_below;  // BuildOptions::unlock_below (N) or unlock_below_factor (Fx)
   unsigned long long seed = 1;
   double max_missing = 0.5;
   bool quiet = false;
@@ -130,6 +132,24 @@ int run_build(const BuildArgs& a) {
   opt.lock_mode = parse_lock_mode(a.locks);
   opt.keep_isovalues = a.isovalues;
   opt.base_vertices = size_t(a.base_vertices);
+  if (!a.unlock_below.empty()) {
+    const std::string& u = a.unlock_below;
+    const bool factor = u.back() == 'x';
+    const std::string number = factor ? u.substr(0, u.size() - 1) : u;
+    size_t used = 0;
+    double x = -1;
+    try {
+      x = std::stod(number, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (number.empty() || used != number.size() || !(x >= 0) || !std::isfinite(x) || (!factor && (x != std::floor(x) || x > 1e12)))
+      throw InputError("--unlock-below must be a vertex count (e.g. 60000) or a multiple of the locked vertices (e.g. 2x), got '" + u + "'");
+    if (x > 0 && a.isovalues.empty() && a.keep_property.empty())
+      throw InputError("--unlock-below ends the feature locks, but there are none: give --keep-isovalue or --keep-property");
+    if (factor) opt.unlock_below_factor = x;
+    else opt.unlock_below = size_t(x);
+  }
   const bool tty = !a.quiet && isatty(2);
   const auto tb = std::chrono::steady_clock::now();
   if (tty)
@@ -157,7 +177,7 @@ int run_build(const BuildArgs& a) {
   meta["cost_refresh"] = to_string(h.refresh);
   meta["order_bins"] = a.order_bins;
   meta["locks"] = {{"mode", to_string(h.lock_mode)}, {"isovalues", h.keep_isovalues},
-                   {"mask", !mesh.keep.empty()}, {"locked", stats.locked}};
+                   {"mask", !mesh.keep.empty()}, {"locked", stats.locked}, {"unlock_below", h.unlock_below}};
   LodWriteOptions wo;
   wo.stream.chunk_records = a.chunk_records;
   wo.stream.max_error = a.max_error;
@@ -216,6 +236,10 @@ Run add_build(CLI::App& app) {
                 "together and cost fewer bits (default 1; 0: exact cost order, the paper's)");
   c->add_option("--keep-isovalue", a->isovalues, "keep vertices whose 1-ring crosses this value (repeatable; 0 = coastlines)");
   c->add_option("--locks", a->locks, "strict (locked vertices are never removed) or tiered (removed after all others)");
+  c->add_option("--unlock-below", a->unlock_below,
+                "N or Fx: the feature locks hold while the mesh has more than N vertices (Fx: F times the locked "
+                "ones), then every vertex competes by cost (default: to the end); with tiered locks, a small base "
+                "that is not the features alone");
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
   c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
   c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");

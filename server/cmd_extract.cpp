@@ -95,6 +95,8 @@ int print_info(const InfoArgs& a, const LodFile& f) {
   if (md.value("cost_refresh", std::string()) == "lazy") std::printf(" (lazy refresh)");
   if (md.contains("locks") && md["locks"].is_object()) {
     std::printf(", locks %s", md["locks"].value("mode", std::string("-")).c_str());
+    if (const uint64_t u = md["locks"].value("unlock_below", uint64_t(0)); u > 0)
+      std::printf(" (unlocked below %llu vertices)", static_cast<unsigned long long>(u));
     if (md["locks"].contains("isovalues"))
       for (const auto& v : md["locks"]["isovalues"]) std::printf(", keep isovalue %g", v.get<double>());
   }

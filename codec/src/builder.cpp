@@ -277,6 +277,13 @@ class Builder {
       if (mesh_.is_boundary(VH(int(v)))) locked_[v] = 2;  // boundary: always kept (domain never shrinks)
       if (mesh_.valence(VH(int(v))) == 0) locked_[v] = 2;  // isolated vertex: nothing to remove
     }
+    if (!(opt.unlock_below_factor >= 0) || !std::isfinite(opt.unlock_below_factor))
+      throw InputError("the unlock factor must be a finite number, 0 or more");
+    {
+      const size_t features = size_t(std::count(locked_.begin(), locked_.end(), uint8_t(1)));
+      unlock_below_ = std::max(opt.unlock_below, size_t(std::llround(opt.unlock_below_factor * double(features))));
+      if (features == 0) unlock_below_ = 0;  // nothing to unlock
+    }
     blocked_.assign(n, 0);
     refusals_.assign(n, 0);
     stale_.assign(n, 0);
@@ -305,6 +312,7 @@ class Builder {
     h.cost = opt_.cost;
     h.refresh = opt_.refresh;
     h.lock_mode = opt_.lock_mode;
+    h.unlock_below = unlock_below_;
     h.keep_isovalues = opt_.keep_isovalues;
     h.positions = in_.positions;
     h.original_values = in_.values;
@@ -321,8 +329,19 @@ class Builder {
     const size_t planned = n > floor_count ? n - floor_count : 0;
     auto last_report = t0;
     size_t rejected = 0, stale_pops = 0, removed_at_sweep = SIZE_MAX;
+    bool unlocked = false;
     for (;;) {
       if (alive <= floor_count) break;
+      if (!unlocked && alive <= unlock_below_) {
+        // Down to BuildOptions::unlock_below: the feature locks end (boundary vertices stay), and
+        // the vertices they held are costed and queued like every other.
+        unlocked = true;
+        for (uint32_t v = 0; v < n; ++v)
+          if (locked_[v] == 1) {
+            locked_[v] = 0;
+            refresh(v);
+          }
+      }
       if (heap_.empty()) {
         // Nothing queued: the vertices still waiting after refusals get one more look each on the
         // mesh as it is now (block_after_refusal's wait may outlast the removals left near them);
@@ -669,6 +688,7 @@ class Builder {
   const OMeshView view_{mesh_, pos_};  // what the stencil gatherer and the raw neighbour walks read
   std::vector<double> values_;
   std::vector<uint8_t> locked_;
+  size_t unlock_below_ = 0;  // the feature locks end when the mesh is down to this (0: never)
   std::vector<uint8_t> blocked_;   // > 0: refused; waits for this many connectivity changes next to it
   std::vector<uint8_t> refusals_;  // times refused when popped (saturates at 255)
   std::vector<uint8_t> stale_;  // CostRefresh::lazy: the heap key predates a change in the stencil

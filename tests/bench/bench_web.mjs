@@ -8,6 +8,7 @@
 //        --chromium /usr/bin/chromium --out build/bench [--level 8] [--lod FILE] [--loads 7]
 import fs from 'node:fs';
 import path from 'node:path';
+import { execFileSync } from 'node:child_process';
 import { parseArgs, buildLod, startServer, launchBrowser, waitFor } from '../e2e/harness.mjs';
 
 const args = parseArgs(process.argv.slice(2));
@@ -18,12 +19,19 @@ fs.mkdirSync(data, { recursive: true });
 // The demo's hierarchy (Makefile, demo-data): what a user of `make demo` streams.
 const lod = path.join(data, `etopo5-l${level}-l2-k1.lod`);
 if (args.lod) fs.copyFileSync(args.lod, lod);
-if (!fs.existsSync(lod)) {
+const demoArgs = ['--grid', '/usr/share/ferret-vis/data/etopo5.cdf:ROSE', '--icosphere', String(level),
+  '--keep-isovalue', '0', '--locks', 'tiered', '--unlock-below', '2x', '--base-vertices', '4000', '--max-error', '0.5',
+  '--cost', 'l2', '--cost-refresh', 'lazy', '--k', '1'];
+// Rebuilt when missing or made with other options (an older demo's file), unless given with --lod.
+const madeWith = (file) => {
+  try {
+    return JSON.parse(execFileSync(args.lodglobe, ['info', '--json', file], { encoding: 'utf8' })).command ?? '';
+  } catch { return ''; }
+};
+if (!args.lod && !(fs.existsSync(lod) && madeWith(lod).includes(` ${demoArgs.join(' ')} `))) {
   console.log(`building ${lod} (ETOPO5, icosphere level ${level}, as make demo does; minutes at level 8)`);
   const t0 = Date.now();
-  buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/etopo5.cdf:ROSE', '--icosphere', String(level),
-    '--keep-isovalue', '0', '--locks', 'tiered', '--base-vertices', '4000', '--max-error', '0.5',
-    '--cost', 'l2', '--cost-refresh', 'lazy', '--k', '1'], lod);
+  buildLod(args.lodglobe, demoArgs, lod);
   console.log(`  built in ${((Date.now() - t0) / 1000).toFixed(1)} s`);
 }
 const id = path.basename(lod, '.lod');

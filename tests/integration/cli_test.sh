@@ -37,6 +37,19 @@ check "build --cost l2 --cost-refresh lazy exits 0" [ $? -eq 0 ]
 "$LODGLOBE" info --json "$WORK/lazy.lod" >"$WORK/lazy.json"
 check "its metadata names the cost and the refresh" grep -q '"cost_refresh": "lazy"' "$WORK/lazy.json"
 
+# --unlock-below: the coastline locks hold down to 1,000 vertices, then every vertex competes.
+"$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered --unlock-below 1000 \
+  --base-vertices 300 --out "$WORK/u.lod" >/dev/null 2>&1
+check "build --unlock-below exits 0" [ $? -eq 0 ]
+"$LODGLOBE" info --json "$WORK/u.lod" >"$WORK/u.json"
+check "its metadata records unlock_below" grep -q '"unlock_below": 1000' "$WORK/u.json"
+check "info says where the locks end" bash -c "'$LODGLOBE' info '$WORK/u.lod' | grep -q 'locks tiered (unlocked below 1000 vertices)'"
+check "a different hierarchy from plain tiered" bash -c "! cmp -s '$WORK/u.lod' '$WORK/first.lod'"
+"$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered --unlock-below 2x \
+  --base-vertices 300 --out "$WORK/u2.lod" >/dev/null 2>&1
+locked=$("$LODGLOBE" info --json "$WORK/u2.lod" | python3 -c 'import json,sys; print(json.load(sys.stdin)["locks"]["locked"])' 2>/dev/null)
+check "--unlock-below 2x: twice the locked count ($locked)" bash -c "'$LODGLOBE' info --json '$WORK/u2.lod' | grep -q '\"unlock_below\": $((2 * ${locked:-0}))'"
+
 "$LODGLOBE" info "$WORK/a.lod" >"$WORK/info.out"
 check "info names the data" grep -q "ROSE" "$WORK/info.out"
 check "info gives n and m" grep -q "n = 2562 (full), m = 300 (base)" "$WORK/info.out"
@@ -72,6 +85,9 @@ expect_exit2 "missing file" "no such file|cannot open" build --grid /nonexistent
 expect_exit2 "not netCDF" "netcdf|not a" build --grid "$WORK/m.ply" --icosphere 3 --out "$WORK/x.lod"
 expect_exit2 "unknown variable lists the available" "available: ROSE" build --grid "$DATA/etopo60.cdf:FOO" --icosphere 3 --out "$WORK/x.lod"
 expect_exit2 "bad level" "level" build --grid "$DATA/etopo60.cdf" --icosphere 12 --out "$WORK/x.lod"
+expect_exit2 "--unlock-below without locks" "there are none.*--keep-isovalue" build --grid "$DATA/etopo60.cdf" --icosphere 3 --unlock-below 100 --out "$WORK/x.lod"
+expect_exit2 "negative --unlock-below" "unlock-below must be a vertex count" build --grid "$DATA/etopo60.cdf" --icosphere 3 --keep-isovalue 0 --unlock-below -5 --out "$WORK/x.lod"
+expect_exit2 "--unlock-below not a number" "e.g. 2x.*got 'lots'" build --grid "$DATA/etopo60.cdf" --icosphere 3 --keep-isovalue 0 --unlock-below lots --out "$WORK/x.lod"
 expect_exit2 "no input" "exactly one" build --out "$WORK/x.lod"
 expect_exit2 "draco speed out of range" "out of range.*0 \(smallest\)" extract "$WORK/a.lod" --vertices 1000 --draco-speed 11 --out "$WORK/x.drc"
 expect_exit2 "draco speed for a PLY" "applies to drc and glb" extract "$WORK/a.lod" --vertices 1000 --draco-speed 3 --out "$WORK/x.ply"

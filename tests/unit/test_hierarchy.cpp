@@ -202,6 +202,67 @@ TEST_CASE("locked vertices: strict never removes them, tiered removes them last"
   CHECK(unlocked_after * 4 < tiered.removal_count() - first_locked);
 }
 
+TEST_CASE("unlock_below: the locks hold above the count, every vertex competes below it") {
+  const ScalarMesh mesh = test_sphere(4);
+  const size_t n = mesh.vertex_count();
+  BuildOptions opt;
+  opt.keep_isovalues = {0.0};
+  opt.lock_mode = LockMode::tiered;
+  opt.base_vertices = 150;
+  const auto locks = isovalue_locks(mesh, opt.keep_isovalues);
+  const size_t locked = size_t(std::count(locks.begin(), locks.end(), uint8_t(1)));
+  REQUIRE(locked > 150);
+  REQUIRE(locked < n / 3);
+  const Hierarchy tiered = build_hierarchy(mesh, opt);
+  opt.unlock_below = 2 * locked;
+  const Hierarchy unlocked = build_hierarchy(mesh, opt);
+  CHECK(unlocked.unlock_below == 2 * locked);
+  CHECK(unlocked.m() == 150);
+  {  // the same count given as a multiple of the feature-locked vertices
+    BuildOptions by_factor = opt;
+    by_factor.unlock_below = 0;
+    by_factor.unlock_below_factor = 2;
+    const Hierarchy f = build_hierarchy(mesh, by_factor);
+    CHECK(f.unlock_below == 2 * locked);
+    CHECK(f.removed == unlocked.removed);
+  }
+  // Every removal made while the mesh had more than unlock_below vertices is of an unlocked one:
+  // all the meshes above the count hold every feature vertex; those removals are tiered's own.
+  const size_t above = n - opt.unlock_below;
+  for (size_t r = 0; r < above; ++r) REQUIRE(locks[unlocked.removed[r]] == 0);
+  CHECK(std::equal(unlocked.removed.begin(), unlocked.removed.begin() + ptrdiff_t(above), tiered.removed.begin()));
+  // Below it both kinds go: the base is not mostly the features (tiered's is, but for vertices
+  // that could not be removed), and it approximates the field better with fewer vertices.
+  auto unlocked_in_base = [&](const Hierarchy& h) {
+    size_t c = 0;
+    for (uint32_t v : h.base_vertices) c += locks[v] ? 0 : 1;
+    return c;
+  };
+  INFO("unlocked base vertices: tiered " << unlocked_in_base(tiered) << ", unlock_below " << unlocked_in_base(unlocked));
+  CHECK(unlocked_in_base(unlocked) > 2 * unlocked_in_base(tiered));
+  CHECK(unlocked_in_base(unlocked) * 2 > unlocked.m());
+  const L2ErrorMeter meter(mesh);
+  REQUIRE(unlocked.m() <= tiered.m());  // (tiered stops a little above 150 here: the rest wait)
+  const double e_tiered = meter.relative_error(reconstruct(tiered, tiered.m())),
+               e_unlocked = meter.relative_error(reconstruct(unlocked, unlocked.m()));
+  INFO("relative L2 at the base: tiered " << e_tiered << ", unlock_below " << e_unlocked);
+  CHECK(e_unlocked < 0.8 * e_tiered);
+  // Still exact on the way back up.
+  const auto back = refine_all_checked(unlocked, 4);
+  double err = 0;
+  for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+  CHECK(err <= 1e-9 * range_of(mesh.values));
+  // Unlocked from the start: the hierarchy of no locks at all.
+  opt.unlock_below = n;
+  const Hierarchy from_start = build_hierarchy(mesh, opt);
+  BuildOptions none = opt;
+  none.keep_isovalues.clear();
+  none.unlock_below = 0;
+  const Hierarchy no_locks = build_hierarchy(mesh, none);
+  CHECK(from_start.removed == no_locks.removed);
+  CHECK(from_start.base_vertices == no_locks.base_vertices);
+}
+
 TEST_CASE("the paper's cost on a hand-computed example") {
   // M at the origin with value 10; neighbours at distances 1, 2, 2, 3 with values 0, 4, 8, 20.
   // dmax = 3, weights 1+3-d = 3, 2, 2, 1 (sum 8): average = (0*3 + 4*2 + 8*2 + 20*1)/8 = 5.5.

@@ -44,6 +44,14 @@ struct BuildOptions {
   CostRefresh refresh = CostRefresh::eager;
   std::vector<double> keep_isovalues;  // lock vertices whose closed 1-ring crosses one of these
   LockMode lock_mode = LockMode::strict;
+  // Feature locks hold while the mesh has more than this many vertices; from there on every vertex
+  // competes by cost (0: they hold to the end). With tiered locks, every mesh above the count
+  // keeps the whole feature set, and the coarse meshes below it are not made of feature vertices
+  // alone (codec/README.md, "Feature locks").
+  size_t unlock_below = 0;
+  // The same count given as a multiple of the feature-locked vertices (0: not used; with both, the
+  // larger holds): 2 keeps the features whole down to twice their own count, at any level.
+  double unlock_below_factor = 0;
   size_t base_vertices = 0;           // stop at this many vertices (0: as few as allowed)
   // Removal order among near-equal costs. 0: exact cost order (the paper's). B > 0: costs are
   // compared in bins of 2^(1/B) (a factor 2 at B = 1, 1.19 at B = 4), and within a bin vertices go
@@ -75,6 +83,7 @@ struct Hierarchy {
   CostKind cost = CostKind::paper;
   CostRefresh refresh = CostRefresh::eager;
   LockMode lock_mode = LockMode::strict;
+  size_t unlock_below = 0;  // where the feature locks ended (BuildOptions::unlock_below*; 0: never)
   std::vector<double> keep_isovalues;
 
   // Of the input, by original vertex id.

@@ -7,5 +7,5 @@ metadata:
   name: lodglobe-datasets
 data:
   datasets.txt: |
-    etopo5-l8 --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 8 --keep-isovalue 0 --locks tiered --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1
+    etopo5-l8 --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 8 --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1
     coads-sst-jun-l6 --grid /usr/share/ferret-vis/data/coads_climatology.cdf:SST:6 --icosphere 6 --base-vertices 2000
