@@ -252,6 +252,19 @@ TEST_CASE("unlock_below: the locks hold above the count, every vertex competes b
   double err = 0;
   for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
   CHECK(err <= 1e-9 * range_of(mesh.values));
+  // Strict locks end the same way: none goes above the count, some below it (strict alone: none).
+  {
+    BuildOptions strict = opt;
+    strict.lock_mode = LockMode::strict;
+    const Hierarchy hs = build_hierarchy(mesh, strict);
+    size_t features_removed = 0;
+    for (size_t r = 0; r < hs.removal_count(); ++r) {
+      if (r < above) REQUIRE(locks[hs.removed[r]] == 0);
+      features_removed += locks[hs.removed[r]];
+    }
+    CHECK(features_removed > locked / 2);
+    CHECK(hs.m() < locked);
+  }
   // Unlocked from the start: the hierarchy of no locks at all.
   opt.unlock_below = n;
   const Hierarchy from_start = build_hierarchy(mesh, opt);
