@@ -281,7 +281,9 @@ class Builder {
       throw InputError("the unlock factor must be a finite number, 0 or more");
     {
       const size_t features = size_t(std::count(locked_.begin(), locked_.end(), uint8_t(1)));
-      unlock_below_ = std::max(opt.unlock_below, size_t(std::llround(opt.unlock_below_factor * double(features))));
+      // (A factor beyond n / features unlocks from the start, as a count beyond n does.)
+      const double by_factor = std::min(double(n), opt.unlock_below_factor * double(features));
+      unlock_below_ = std::max(opt.unlock_below, size_t(std::llround(by_factor)));
       if (features == 0) unlock_below_ = 0;  // nothing to unlock
     }
     blocked_.assign(n, 0);
