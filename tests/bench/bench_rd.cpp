@@ -168,12 +168,21 @@ struct Built {
   BuildStats stats;
 };
 
-// The three ways of treating the coastline: the paper's strict locks, tiered locks (coastal vertices
-// go last), and none at all — the fair comparison with a uniform mesh, which keeps no coastline.
-enum class Locks { strict = 0, tiered = 1, none = 2 };
-const char* to_string(Locks l) { return l == Locks::strict ? "strict" : (l == Locks::tiered ? "tiered" : "none"); }
-constexpr Locks kAllLocks[] = {Locks::strict, Locks::tiered, Locks::none};
-const char* label(Locks l) { return l == Locks::strict ? "strict locks" : (l == Locks::tiered ? "tiered locks" : "no locks"); }
+// The ways of treating the coastline: the paper's strict locks, tiered locks (coastal vertices go
+// last), none at all — the fair comparison with a uniform mesh, which keeps no coastline — and tiered
+// locks that end at twice the coastline's count (`--unlock-below 2x`, the demo's: every mesh above
+// it keeps the whole coastline, the coarse ones are not the coastline alone).
+enum class Locks { strict = 0, tiered = 1, none = 2, tiered_2x = 3 };
+constexpr int kLockKinds = 4;
+const char* to_string(Locks l) {
+  const char* names[] = {"strict", "tiered", "none", "tiered2x"};
+  return names[int(l)];
+}
+constexpr Locks kAllLocks[] = {Locks::strict, Locks::tiered, Locks::none, Locks::tiered_2x};
+const char* label(Locks l) {
+  const char* labels[] = {"strict locks", "tiered locks", "no locks", "tiered locks ending at 2x"};
+  return labels[int(l)];
+}
 
 Built build(const ScalarMesh& mesh, int k, CostKind cost, Locks locks, const std::string& label,
             CostRefresh refresh = CostRefresh::eager) {
@@ -183,6 +192,7 @@ Built build(const ScalarMesh& mesh, int k, CostKind cost, Locks locks, const std
   o.refresh = refresh;
   if (locks != Locks::none) o.keep_isovalues = {0.0};  // the coastline
   o.lock_mode = locks == Locks::strict ? LockMode::strict : LockMode::tiered;
+  if (locks == Locks::tiered_2x) o.unlock_below_factor = 2;
   auto last = std::chrono::steady_clock::now();
   o.progress = [&](size_t done, size_t planned) {
     if (seconds_since(last) < 10) return;
@@ -204,7 +214,7 @@ void write_curve_csv(const std::string& path, const std::vector<CurvePoint>& c, 
   }
 }
 
-using Curves = std::vector<CurvePoint>[3];  // by Locks
+using Curves = std::vector<CurvePoint>[kLockKinds];  // by Locks
 
 // The exact-L2 cost (lazy refresh: the same errors as eager at a third of the analyses, see
 // codec/README.md) without locks, the fair match for a uniform mesh, which keeps no coastline: its
@@ -225,9 +235,9 @@ std::vector<CurvePoint> l2cost_curve(const ScalarMesh& mesh, const L2ErrorMeter&
 // refresh and no locks.
 void print_curves(const std::string& title, const Curves& curves, const std::vector<CurvePoint>& l2cost, size_t n) {
   std::printf("\n%s — relative L2 error ||F - F_N|| / ||F|| (n = %zu)\n", title.c_str(), n);
-  std::printf("  %-7s %10s | %-11s %-11s %7s\n", "locks", "vertices", "L2 method", "sub-sample", "sub/L2");
+  std::printf("  %-8s %10s | %-11s %-11s %7s\n", "locks", "vertices", "L2 method", "sub-sample", "sub/L2");
   auto row = [](const char* name, const CurvePoint& p) {
-    std::printf("  %-7s %10zu | %-11s %-11s %7s\n", name, p.vertices, fmt(p.l2).c_str(), fmt(p.sub).c_str(),
+    std::printf("  %-8s %10zu | %-11s %-11s %7s\n", name, p.vertices, fmt(p.l2).c_str(), fmt(p.sub).c_str(),
                 p.l2 > 0 ? fmt(p.sub / p.l2, "%.2f").c_str() : "-");
   };
   for (Locks l : kAllLocks)
@@ -254,7 +264,7 @@ void plot(const std::string& dir, const std::string& name, const std::string& ti
     << "set title '" << title << "'\n"
     << "lim(x, y) = (x < " << n << " ? y : 1/0)\n"
     << "plot ";
-  const char* colours[] = {"#7b2cbf", "#1f77b4", "#2ca02c"};
+  const char* colours[] = {"#7b2cbf", "#1f77b4", "#2ca02c", "#ff7f0e"};
   for (Locks l : kAllLocks) {
     const std::string csv = dir + "/" + name + "_" + to_string(l) + ".csv";
     const std::string lc = std::string(" lc rgb '") + colours[int(l)] + "'";
@@ -377,26 +387,28 @@ int main(int argc, char** argv) {
 
     std::ofstream f(args.out + "/rd_uniform.csv");
     f << "level,vertices,uniform_error,l2_strict,l2_tiered,l2_none,sub_none,ratio_l2_strict,ratio_l2_tiered,"
-         "ratio_l2_none,l2cost_none,ratio_l2cost_none\n";
+         "ratio_l2_none,l2cost_none,ratio_l2cost_none,l2_tiered2x,ratio_l2_tiered2x\n";
     std::printf("\nUniform vertex set (nested icosphere levels, sub-sampled) against the hierarchy at the same counts\n");
-    std::printf("  %5s %8s | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s\n", "level", "vertices",
-                "uniform", "L2 strict", "L2 tiered", "L2 none", "sub none", "s/unif", "t/unif", "n/unif", "l2c none",
-                "l/unif");
+    std::printf("  %5s %8s | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s | %-10s %-6s\n", "level",
+                "vertices", "uniform", "L2 strict", "L2 tiered", "L2 none", "sub none", "s/unif", "t/unif", "n/unif",
+                "l2c none", "l/unif", "L2 t2x", "2/unif");
     for (const Uniform& u : uniform) {
       const double ls = interpolate(curves[0], u.vertices, false), lt = interpolate(curves[1], u.vertices, false),
                    ln = interpolate(curves[2], u.vertices, false), sn = interpolate(curves[2], u.vertices, true);
       const double lc = l2cost.empty() ? NAN : interpolate(l2cost, u.vertices, false);
-      std::printf("  %5d %8zu | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s\n", u.level, u.vertices,
-                  fmt(u.error).c_str(), fmt(ls).c_str(), fmt(lt).c_str(), fmt(ln).c_str(), fmt(sn).c_str(),
+      const double l2x = interpolate(curves[int(Locks::tiered_2x)], u.vertices, false);
+      std::printf("  %5d %8zu | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s | %-10s %-6s\n", u.level,
+                  u.vertices, fmt(u.error).c_str(), fmt(ls).c_str(), fmt(lt).c_str(), fmt(ln).c_str(), fmt(sn).c_str(),
                   fmt(ls / u.error, "%.3f").c_str(), fmt(lt / u.error, "%.3f").c_str(), fmt(ln / u.error, "%.3f").c_str(),
-                  fmt(lc).c_str(), fmt(lc / u.error, "%.3f").c_str());
-      char b[400];
-      std::snprintf(b, sizeof b, "%d,%zu,%.8e,%.8e,%.8e,%.8e,%.8e,%.6f,%.6f,%.6f,%.8e,%.6f\n", u.level, u.vertices,
-                    u.error, ls, lt, ln, sn, ls / u.error, lt / u.error, ln / u.error, lc, lc / u.error);
+                  fmt(lc).c_str(), fmt(lc / u.error, "%.3f").c_str(), fmt(l2x).c_str(), fmt(l2x / u.error, "%.3f").c_str());
+      char b[480];
+      std::snprintf(b, sizeof b, "%d,%zu,%.8e,%.8e,%.8e,%.8e,%.8e,%.6f,%.6f,%.6f,%.8e,%.6f,%.8e,%.6f\n", u.level, u.vertices,
+                    u.error, ls, lt, ln, sn, ls / u.error, lt / u.error, ln / u.error, lc, lc / u.error, l2x, l2x / u.error);
       f << b;
     }
     std::printf("  (L2 .../unif: the hierarchy's L2 error over the uniform mesh's; < 1: the hierarchy wins. L2 strict,\n"
-                "   tiered, none: the paper's cost (1); l2c none: the exact-L2 cost, lazy refresh, no locks)\n");
+                "   tiered, none, t2x (tiered ending at twice the locked count): the paper's cost (1); l2c none: the\n"
+                "   exact-L2 cost, lazy refresh, no locks)\n");
     f.close();
     if (plots)
       plot(args.out, "rd_sphere", "ETOPO5 on the level-" + std::to_string(args.level) + " icosphere, K = 2",
