@@ -60,7 +60,7 @@ class Cholesky {
     const int n = int(a.rows());
     l_.resize(n, n);
     for (int j = 0; j < n; ++j) {
-      const double* lj = l_.data() + size_t(j) * size_t(n);
+      const double* lj = row(j);
       const double d2 = a(j, j) - dot(lj, lj, j);
       if (!(d2 > 0)) return false;
       const double d = std::sqrt(d2);
@@ -85,7 +85,7 @@ class Cholesky {
   // x = L^-1 x.
   void forward_in_place(double* x) const {
     const int n = int(l_.rows());
-    for (int i = 0; i < n; ++i) x[i] = (x[i] - dot(l_.data() + size_t(i) * size_t(n), x, i)) / l_(i, i);
+    for (int i = 0; i < n; ++i) x[i] = (x[i] - dot(row(i), x, i)) / l_(i, i);
   }
   // x0 = L^-1 x0 and x1 = L^-1 x1, each with the bits of forward_in_place.
   void forward_in_place2(double* x0, double* x1) const {
@@ -103,7 +103,7 @@ class Cholesky {
     for (int i = n - 1; i >= 0; --i) {
       const double xi = x[i] / l_(i, i);
       x[i] = xi;
-      const double* li = l_.data() + size_t(i) * size_t(n);
+      const double* li = row(i);
       for (int p = 0; p < i; ++p) x[p] -= li[p] * xi;
     }
   }

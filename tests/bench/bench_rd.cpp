@@ -393,10 +393,10 @@ int main(int argc, char** argv) {
                 "vertices", "uniform", "L2 strict", "L2 tiered", "L2 none", "sub none", "s/unif", "t/unif", "n/unif",
                 "l2c none", "l/unif", "L2 t2x", "2/unif");
     for (const Uniform& u : uniform) {
-      const double ls = interpolate(curves[0], u.vertices, false), lt = interpolate(curves[1], u.vertices, false),
-                   ln = interpolate(curves[2], u.vertices, false), sn = interpolate(curves[2], u.vertices, true);
+      auto at = [&](Locks l, bool sub) { return interpolate(curves[int(l)], u.vertices, sub); };
+      const double ls = at(Locks::strict, false), lt = at(Locks::tiered, false), ln = at(Locks::none, false),
+                   sn = at(Locks::none, true), l2x = at(Locks::tiered_2x, false);
       const double lc = l2cost.empty() ? NAN : interpolate(l2cost, u.vertices, false);
-      const double l2x = interpolate(curves[int(Locks::tiered_2x)], u.vertices, false);
       std::printf("  %5d %8zu | %-10s | %-10s %-10s %-10s %-10s | %-6s %-6s %-6s | %-10s %-6s | %-10s %-6s\n", u.level,
                   u.vertices, fmt(u.error).c_str(), fmt(ls).c_str(), fmt(lt).c_str(), fmt(ln).c_str(), fmt(sn).c_str(),
                   fmt(ls / u.error, "%.3f").c_str(), fmt(lt / u.error, "%.3f").c_str(), fmt(ln / u.error, "%.3f").c_str(),

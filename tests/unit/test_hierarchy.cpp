@@ -31,6 +31,13 @@ double range_of(const std::vector<double>& v) {
   return *std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end());
 }
 
+// max_i |a_i - b_i|: how far a refinement back up ended from the input's values.
+double max_abs_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  double d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
 // The refiner's face-across answers against a search of every face for the reversed edge: the
 // number of edges where they differ.
 size_t across_mismatches(const Refiner& r) {
@@ -85,8 +92,7 @@ TEST_CASE("planar hierarchy: all the way down and back up is exact, every mesh v
     CHECK(h.m() >= 92);
     CHECK(h.m() <= 92 + 20);
     const auto back = refine_all_checked(h, 1);
-    double err = 0;
-    for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+    const double err = max_abs_difference(back, mesh.values);
     CHECK(err <= 1e-9 * range_of(mesh.values));
   }
 }
@@ -105,8 +111,7 @@ TEST_CASE("sphere hierarchy: exact reconstruction, Euler characteristic 2 throug
     CHECK(h.m() == 150);
     // Every insertion validated for the default cost; every 7th for the others (time).
     const auto back = refine_all_checked(h, cost == CostKind::paper ? 1 : 7);
-    double err = 0;
-    for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+    const double err = max_abs_difference(back, mesh.values);
     CHECK(err <= 1e-9 * range_of(mesh.values));
   }
 }
@@ -249,8 +254,7 @@ TEST_CASE("unlock_below: the locks hold above the count, every vertex competes b
   CHECK(e_unlocked < 0.8 * e_tiered);
   // Still exact on the way back up.
   const auto back = refine_all_checked(unlocked, 4);
-  double err = 0;
-  for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+  const double err = max_abs_difference(back, mesh.values);
   CHECK(err <= 1e-9 * range_of(mesh.values));
   // Strict locks end the same way: none goes above the count, some below it (strict alone: none).
   {
@@ -313,8 +317,7 @@ TEST_CASE("spatial order among near-equal costs: exact, deterministic, and conse
   CHECK(hb.removed != he.removed);  // the option changes the order
   // Still the same method: every insertion valid, the way back up exact.
   const auto back = refine_all_checked(hb, 1);
-  double err = 0;
-  for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+  const double err = max_abs_difference(back, mesh.values);
   CHECK(err <= 1e-9 * range_of(mesh.values));
   // What it is for: consecutive removals lie closer together (mean angle between them).
   auto mean_step = [&](const Hierarchy& h) {
@@ -356,8 +359,7 @@ TEST_CASE("lazy cost refresh: exact, deterministic, as good as eager at a fracti
   CHECK(sl.stale_pops > 0);         // some costs were deferred and recomputed at the top
   CHECK(hl.removed != he.removed);  // so the order differs
   const auto back = refine_all_checked(hl, 7);
-  double err = 0;
-  for (size_t v = 0; v < back.size(); ++v) err = std::max(err, std::abs(back[v] - mesh.values[v]));
+  const double err = max_abs_difference(back, mesh.values);
   CHECK(err <= 1e-9 * range_of(mesh.values));
   // What it must keep: the error at every intermediate resolution, within 10 % of the exact greedy
   // order's, and well below the paper's cost (which orders by a local residual, blind to area).
