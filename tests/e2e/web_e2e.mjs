@@ -137,6 +137,36 @@ await checks.step('pause, server killed, resume', async () => {
   await page.selectOption('#compare', 'off');
 });
 
+await checks.step('a lower target decodes again from the base', async () => {
+  const before = await state();
+  const low = Math.round((m + mid) / 2);
+  await page.selectOption('#target-kind', 'v');
+  await page.fill('#target-value', String(low));
+  await page.click('#target-go');
+  const s = await waitFor(`the lower target ${low}`, atVertices(low), 30000);
+  checks.ok(before.worker.complete && s.worker.rewinds === before.worker.rewinds + 1 && !s.worker.complete,
+    'a target below the vertices present starts again from the base', `rewinds ${before.worker.rewinds} → ${s.worker.rewinds}`);
+  const vs = await state(true);
+  const serverLow = await fetchMesh('tiny', low);
+  const d = maxDifference(vs.worker.values, serverLow.values);
+  checks.ok(d <= 1e-9 * range, `after it the values equal /mesh?vertices=${low}`, `max |difference| ${d}`);
+  checks.ok(vs.worker.bytes === before.worker.bytes, 'nothing is downloaded again', `${before.worker.bytes} → ${vs.worker.bytes} bytes`);
+  checks.ok(vs.stateText === 'at target' && Number(vs.shownVertices.split('/')[0].replace(/[^0-9]/g, '')) === low,
+    'the panel shows the lower count, at target', `${vs.shownVertices}, ${vs.stateText}`);
+  await page.waitForTimeout(300);
+  const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
+  checks.ok(px.coloured > 0.05 * px.total, 'the coarser mesh is drawn', `${px.coloured} of ${px.total}`);
+  // And back to n from the chunks kept: complete again, the same values, still nothing downloaded.
+  await page.fill('#target-value', String(n));
+  await page.click('#target-go');
+  const full = await waitFor('the complete stream again', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
+  const fv = await state(true);
+  const serverFull = await fetchMesh('tiny', n);
+  const df = maxDifference(fv.worker.values, serverFull.values);
+  checks.ok(full.worker.vertices === n && df <= 1e-9 * range && fv.worker.bytes === before.worker.bytes,
+    'up again to n from the kept chunks: complete, values equal /mesh?vertices=n', `max |difference| ${df}, ${fv.worker.bytes} bytes`);
+});
+
 await checks.step('compare mode', async () => {
   await page.goto(`${base}/?dataset=tiny&target=v:${mid}`);
   await waitFor('the target', atVertices(mid), 30000);

@@ -131,8 +131,12 @@ function onStatus(st) {
   app.status = st;
   app.panel.update(st);
   if (st.complete && !app.completeAt) app.completeAt = performance.now();
-  if (st.atTarget && !st.paused) $('st-state').textContent = st.complete ? 'complete' : 'at target';
-  else if (st.paused) $('st-state').textContent = 'paused';
+  const where = $('st-state');
+  if (st.atTarget && !st.paused) where.textContent = st.complete ? 'complete' : 'at target';
+  else if (st.paused) where.textContent = 'paused';
+  // On its way to a new target (a higher one, or a lower one decoded again from the base); the
+  // connection's own states (connecting, lost, failed) stay until it reports again.
+  else if (['complete', 'at target', 'paused'].includes(where.textContent)) where.textContent = 'refining';
 }
 
 async function hoverAt(clientX, clientY) {

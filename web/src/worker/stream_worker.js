@@ -25,7 +25,9 @@ const s = {
   params: null,        // the metadata's "stream" object
   curve: [],
   baseSet: false,
-  chunks: new Map(),   // received, not yet begun: index → bytes
+  base: null,          // the decoded base mesh, kept with every chunk: a lower target rewinds
+  chunks: new Map(),   // every chunk received: index → bytes (a rewind decodes them again)
+  rewinds: 0,
   receivedRecords: 0,  // every record below this has been received (chunks arrive in order)
   finalReceived: false,
   targetVertices: 0,
@@ -68,6 +70,17 @@ function schedulePump() {
   pumpChannel.port2.postMessage(null);
 }
 
+// A target below the vertices present: the decoder starts again from the base and decodes the
+// chunks it kept up to the target (records only add vertices; a coarser mesh is an earlier state of
+// the same sequence, so the values at N are again exactly the server's /mesh?vertices=N). Nothing is
+// downloaded again; at level 8 the whole stream kept is 1.3 MB. The GPU mirror starts over with the
+// decoder, so the next update rewrites every buffer range in use and draws only the new slot count.
+function rewind() {
+  s.refiner.init(s.params);
+  s.refiner.setBase(s.base.positions, s.base.values, s.base.triangles);
+  s.rewinds += 1;
+}
+
 // One slice of decoding: records up to the target, then the final corrections when the target is n.
 function pump() {
   s.pumpScheduled = false;
@@ -76,6 +89,10 @@ function pump() {
   const start = performance.now();
   let applied = 0, changed = false, more = false;
   try {
+    if (s.targetVertices < r.vertices) {
+      rewind();
+      changed = true;
+    }
     while (performance.now() - start < SLICE_MS) {
       const v = r.vertices, want = s.targetVertices - v;
       if (!r.inChunk) {
@@ -83,12 +100,10 @@ function pump() {
           const index = Math.floor((v - m) / perChunk);
           const bytes = s.chunks.get(index);
           if (!bytes) break;
-          s.chunks.delete(index);
           r.beginChunk(index, bytes);
         } else if (v === n && s.targetVertices === n && !r.complete) {
           const bytes = s.chunks.get(chunkCount() - 1);
           if (!bytes) break;
-          s.chunks.delete(chunkCount() - 1);
           r.beginChunk(chunkCount() - 1, bytes);
           r.step(1);  // the final chunk: every correction at once
           changed = true;
@@ -143,6 +158,7 @@ function status() {
     lastFrom: s.connection?.lastFrom ?? null,
     paused: s.paused,
     recordsApplied: s.recordsApplied,
+    rewinds: s.rewinds,
     finalValuesSource: s.finalValuesSource,  // compare mode's values: 'decoder' or 'server' (null: none yet)
     ...rates(),
     marks,
@@ -174,6 +190,7 @@ const handlers = {
       const base = await decodeBaseMesh(bytes);
       mark('baseDecoded');
       s.refiner.setBase(base.positions, base.values, base.triangles);
+      s.base = base;
       s.baseSet = true;
       postUpdate();
       mark('baseUpdatePosted');
@@ -183,10 +200,7 @@ const handlers = {
     }
   },
   onChunk(chunk) {
-    const applied = s.refiner?.vertices - s.params.m;
-    const isFinal = chunk.index === chunkCount() - 1;
-    if (isFinal) s.finalReceived = true;
-    else if (chunk.firstRecord + chunk.recordCount <= Math.max(applied, 0) && !s.refiner.inChunk) return;
+    if (chunk.index === chunkCount() - 1) s.finalReceived = true;
     s.receivedRecords = Math.max(s.receivedRecords, chunk.firstRecord + chunk.recordCount);
     if (!s.chunks.has(chunk.index)) s.chunks.set(chunk.index, chunk.bytes);
     schedulePump();
