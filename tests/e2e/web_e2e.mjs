@@ -138,8 +138,11 @@ await checks.step('pause, server killed, resume', async () => {
 });
 
 await checks.step('a lower target decodes again from the base', async () => {
-  const before = await state();
+  // A fresh page whose stream completes, compare mode never asked for.
+  await page.goto(`${base}/?dataset=tiny`);
+  const before = await waitFor('the complete stream', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
   const low = Math.round((m + mid) / 2);
+  const serverFull0 = await fetchMesh('tiny', n);
   await page.selectOption('#target-kind', 'v');
   await page.fill('#target-value', String(low));
   await page.click('#target-go');
@@ -156,6 +159,14 @@ await checks.step('a lower target decodes again from the base', async () => {
   await page.waitForTimeout(300);
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(px.coloured > 0.05 * px.total, 'the coarser mesh is drawn', `${px.coloured} of ${px.total}`);
+  // Compare mode at the lower count: the values the complete decoder held, kept across the rewind.
+  await page.selectOption('#compare', 'final');
+  await waitFor('the final values', async () => (await state()).finalValuesLoaded, 20000);
+  const c = await state(true);
+  const dc = maxDifference(c.worker.finalValues, serverFull0.values.slice(0, low));
+  checks.ok(c.worker.finalValuesSource === 'decoder' && dc === 0,
+    'compare mode after the rewind: the complete decoder\'s values, kept', `source ${c.worker.finalValuesSource}, max |difference| ${dc}`);
+  await page.selectOption('#compare', 'off');
   // And back to n from the chunks kept: complete again, the same values, still nothing downloaded.
   await page.fill('#target-value', String(n));
   await page.click('#target-go');

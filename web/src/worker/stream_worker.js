@@ -38,6 +38,7 @@ const s = {
   recent: [],          // [time, records] of the last slices, for the current rate
   finalValues: null,   // Float64Array(n): the full-resolution values, fetched for compare mode
   finalValuesSource: null,  // where they came from: 'decoder' (the stream was complete) or 'server'
+  finalValuesPosted: false, // handed to the view (compare mode asked for them)
   lastSync: 0,
   unsynced: false,     // records applied since the last update was posted
 };
@@ -76,6 +77,8 @@ function schedulePump() {
 // downloaded again; at level 8 the whole stream kept is 1.3 MB. The GPU mirror starts over with the
 // decoder, so the next update rewrites every buffer range in use and draws only the new slot count.
 function rewind() {
+  // A complete decoder holds the full-resolution values compare mode shows: keep them first.
+  if (s.refiner.complete && !s.finalValues) keepFinalValues(s.refiner.values(), 'decoder');
   s.refiner.init(s.params);
   s.refiner.setBase(s.base.positions, s.base.values, s.base.triangles);
   s.rewinds += 1;
@@ -239,22 +242,28 @@ async function open({ apiBase, wsBase, dataset, target }) {
   s.connection.open(target);
 }
 
-// Keeps compare mode's values (doubles, stream order) and hands the view its float copy.
-function setFinalValues(values, source) {
+// Compare mode's values (doubles, stream order), kept; the view gets its float copy once asked.
+function keepFinalValues(values, source) {
   s.finalValues = values;
   s.finalValuesSource = source;
-  const floats = Float32Array.from(values);
+}
+
+function postFinalValues() {
+  s.finalValuesPosted = true;
+  const floats = Float32Array.from(s.finalValues);
   post({ type: 'finalValues', values: floats }, [floats.buffer]);
 }
 
 // n comes with the request: compare mode may be asked for (from the URL) before the hello.
 async function fetchFinalValues(n) {
-  if (s.finalValues || s.fetchingFinal) return;
+  if (s.finalValuesPosted || s.fetchingFinal) return;
   // A complete stream: the decoder itself holds the full-resolution values, the very doubles the
   // server's format=values sends (the wasm refiner is the native one, bit for bit), so compare mode
   // needs no request; at level 8 the server's first answer takes 8-11 s (it decodes the stream).
-  if (s.refiner?.complete && s.refiner.vertices === n) {
-    setFinalValues(s.refiner.values(), 'decoder');
+  // (Or it was complete before a lower target rewound it: rewind() kept them.)
+  if (!s.finalValues && s.refiner?.complete && s.refiner.vertices === n) keepFinalValues(s.refiner.values(), 'decoder');
+  if (s.finalValues) {
+    postFinalValues();
     return;
   }
   s.fetchingFinal = true;
@@ -265,7 +274,8 @@ async function fetchFinalValues(n) {
     if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
     const bytes = await response.arrayBuffer();
     if (bytes.byteLength !== 8 * n) throw new Error(`${bytes.byteLength} bytes for ${n} values`);
-    setFinalValues(new Float64Array(bytes), 'server');
+    keepFinalValues(new Float64Array(bytes), 'server');
+    postFinalValues();
   } catch (e) {
     post({ type: 'warning', message: `compare mode: the full-resolution values did not load (${e.message})` });
   } finally {
