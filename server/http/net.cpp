@@ -183,6 +183,14 @@ class MappedStream {
     fd_ = fd;
   }
 
+  // The handshake response is held with the first run of frames: the client then wakes once for
+  // the 101, the hello and the base together. The run's finish() sends it (or the kernel, 200 ms
+  // later, if no frame follows; a failed handshake closes the socket, which sends it too).
+  void hold_handshake() {
+    cork(true);
+    hold_handshake_ = true;
+  }
+
   // Writes source's frames until it has no more (or an error), then calls frames_finished. One
   // call at a time; the source (the session) is kept alive until then.
   void write_frames(std::shared_ptr<FrameSource> source) {
@@ -370,6 +378,10 @@ class MappedStream {
       if (waiting_) --s_.beast_waiting_;
       waiting_ = false;
       s_.beast_frame_open_ = false;
+      if (!s_.src_) {  // no run of the session's frames is being written
+        if (s_.hold_handshake_) s_.hold_handshake_ = false;  // the 101: it waits for the first run
+        else s_.cork(false);  // anything else Beast writes between runs leaves now
+      }
       if (s_.frames_paused_ && s_.beast_waiting_ == 0) {
         s_.frames_paused_ = false;
         net::post(s_.next_.get_executor(), [&s = s_, keep = s_.src_] { s.continue_frames(); });
@@ -391,6 +403,7 @@ class MappedStream {
   OutFrame cur_;
   bool frame_open_ = false;           // cur_ is part-written
   bool corked_ = false;               // TCP_CORK is set (a run of frames is being written)
+  bool hold_handshake_ = false;       // the next Beast write is the handshake response: keep it corked
   bool frames_paused_ = false;        // write_frames waits for Beast's frame
   size_t head_sent_ = 0, payload_sent_ = 0;
   // Beast's frames.
@@ -451,6 +464,7 @@ class WebSocketSession : public Session, public FrameSource, public std::enable_
     ws_.auto_fragment(false);
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& r) { r.set(http::field::server, "lodglobe/" LODGLOBE_VERSION); }));
+    ws_.next_layer().hold_handshake();
     ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));
   }
 
