@@ -105,6 +105,14 @@ struct Slices {
   }
 };
 
+// A process's anonymous resident memory (RssAnon: its heap and stacks, not the mapped files) in KiB.
+double anon_rss_kib(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("RssAnon:", 0) == 0) return std::stod(line.substr(8));
+  return 0;
+}
+
 // A process's peak resident set (VmHWM) in MiB, and its reset to the current RSS (clear_refs 5).
 double peak_rss_mib(pid_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/status");
@@ -155,17 +163,14 @@ struct WsResult {
   bool ok = false;
 };
 
-// One whole stream, read as lean as the static-file client below: the upgrade done by hand on a
-// plain socket, frames parsed in place and payloads dropped, so that the WebSocket rows measure the
-// server and not a client's copies into message buffers. Counts payload bytes and the records named
-// by each binary message's header (u32 at offset 12); answers pings; ends at the "done" message with
-// a close frame.
-WsResult stream_once(const std::string& port, const std::string& target) {
-  WsResult r;
-  const auto t0 = Clock::now();
-  try {
-    static thread_local net::io_context ioc;  // one per client thread, as the HTTP clients have
-    tcp::socket s(ioc);
+// A stream read as lean as the static-file client below: the upgrade done by hand on a plain
+// socket, frames parsed in place and payloads dropped, so that the WebSocket rows measure the server
+// and not a client's copies into message buffers. Counts payload bytes and the records named by each
+// binary message's header (u32 at offset 12) into r; answers pings; returns at the "done" message
+// (throws on a failure).
+void stream_until_done(tcp::socket& s, const std::string& port, const std::string& target, WsResult& r,
+                       Clock::time_point t0) {
+  {
     s.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), uint16_t(std::stoi(port))));
     const std::string upgrade = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + port +
                                 "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: "
@@ -227,6 +232,17 @@ WsResult stream_once(const std::string& port, const std::string& target) {
       }
       if (op == 1 || op == 2 || op == 0) r.bytes += len;
     }
+  }
+}
+
+// One whole stream, ended with a close frame.
+WsResult stream_once(const std::string& port, const std::string& target) {
+  WsResult r;
+  const auto t0 = Clock::now();
+  try {
+    static thread_local net::io_context ioc;  // one per client thread, as the HTTP clients have
+    tcp::socket s(ioc);
+    stream_until_done(s, port, target, r, t0);
     const uint8_t close[] = {0x88, 0x82, 0, 0, 0, 0, 0x03, 0xe8};  // 1000, masked with a zero key
     net::write(s, net::buffer(close));
     r.ok = true;
@@ -473,6 +489,44 @@ int main(int argc, char** argv) {
     }
   } else {
     std::printf("\n(nginx not installed or --no-nginx: apt-get install nginx-light for the side-by-side rows)\n");
+  }
+
+  // Memory per idle WebSocket session, first (the heap is smallest now, so little of what the
+  // sessions take comes from memory an earlier row freed): K sessions that took the hello and the
+  // base (?fraction=0: the stream is done at the base) and stay open, the server's anonymous memory
+  // before and after. Target <= 64 KiB per session.
+  {
+    rlimit nofile{};
+    getrlimit(RLIMIT_NOFILE, &nofile);
+    const int k = int(std::min<rlim_t>(500, nofile.rlim_cur > 200 ? nofile.rlim_cur - 100 : 100));
+    net::io_context ioc;
+    std::vector<tcp::socket> idle;
+    const double before = anon_rss_kib(srv.pid);
+    int failed = 0;
+    for (int i = 0; i < k; ++i) {
+      WsResult r;
+      idle.emplace_back(ioc);
+      try {
+        stream_until_done(idle.back(), port, "/api/v1/datasets/" + id + "/stream?fraction=0", r, Clock::now());
+      } catch (const std::exception&) {
+        failed++;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // every session has settled
+    const double after = anon_rss_kib(srv.pid);
+    const double per = (after - before) / double(k - failed);
+    std::printf("\nIdle WebSocket sessions: %d open, each after the hello and the base (?fraction=0)%s\n"
+                "  idle_ws_sessions       lodglobe %4d sessions  server anonymous memory %.0f -> %.0f KiB: %.1f KiB per session"
+                " (target <= 64 KiB)\n",
+                k - failed, failed ? "  ERRORS" : "", k - failed, before, after, per);
+    std::ofstream(fs::path(out_dir) / "bench_serve_idle.csv")
+        << "sessions,failed,server_anon_kib_before,server_anon_kib_after,kib_per_session\n"
+        << k - failed << "," << failed << "," << before << "," << after << "," << per << "\n";
+    for (auto& s : idle) {
+      beast::error_code ec;
+      s.close(ec);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
 
   std::printf("\nWebSocket: N clients at once, each streaming the whole data set (hello, base, every chunk, done) again and again\n"
