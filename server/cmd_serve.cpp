@@ -22,6 +22,7 @@ struct ServeArgs {
   long long max_connections = 1024;
   double request_timeout = 10, keepalive_timeout = 30, ws_idle_timeout = 60, shutdown_timeout = 5;
   long long header_limit = 8192, body_limit = 16384, ws_message_limit = 4096;
+  bool warm = false;
 };
 
 std::chrono::milliseconds ms(double seconds, const char* flag) {
@@ -84,6 +85,7 @@ int run_serve(const ServeArgs& a) {
   c.header_limit = size_t(a.header_limit);
   c.body_limit = size_t(a.body_limit);
   c.ws_message_limit = size_t(a.ws_message_limit);
+  c.warm_values = a.warm;
   return serve::run_server(c);
 }
 
@@ -101,6 +103,10 @@ Run add_serve(CLI::App& app) {
   c->add_option("--keyframe-mb", a->keyframe_mb,
                  "budget in MiB of the meshes kept at chunk boundaries, from which /mesh decodes (default 128; 0: from the base)")
       ->envname("LODGLOBE_KEYFRAME_MB");
+  c->add_flag("--warm", a->warm,
+              "decode each data set's full-resolution values in the background at start, at the lowest CPU priority, so "
+              "that compare mode's first request is answered from the cache (without: it decodes them, seconds at level 8)")
+      ->envname("LODGLOBE_WARM");
   c->add_option("--max-connections", a->max_connections, "open connections beyond this get 503 (default 1024)")
       ->envname("LODGLOBE_MAX_CONNECTIONS");
   c->add_option("--request-timeout", a->request_timeout, "seconds for a whole request head to arrive (default 10)")

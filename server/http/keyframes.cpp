@@ -37,7 +37,8 @@ void KeyframeCache::keep_locked(const std::string& id, uint64_t vertices, std::s
   trim_locked();
 }
 
-ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices) {
+ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices,
+                                  const std::atomic<bool>* cancel) {
   const uint64_t m = lod.m(), n = lod.n();
   if (vertices < m || vertices > n) return lod.mesh_at(vertices);  // its range error
   const uint64_t cr = lod.params().chunk_records;
@@ -62,7 +63,10 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
   StreamDecoder dec = from ? StreamDecoder(lod.params()) : lod.decoder();
   if (from) dec.restore(from->mesh, from->lattice_ids);
   const uint64_t start = dec.vertex_count();
-  auto chunk = [&](size_t i) { return lod.file().chunk_bytes(i); };
+  auto chunk = [&](size_t i) {
+    if (cancel && cancel->load(std::memory_order_relaxed)) throw DecodeCancelled();
+    return lod.file().chunk_bytes(i);
+  };
   if (keeping && boundary > start && boundary < n) {
     auto keep_here = [&](uint64_t at) {
       dec.refine_to(at, chunk);

@@ -15,6 +15,8 @@
 // made the mesh would have (codec's test "starting at chunk i from the mesh at its start equals
 // sequential decoding"), so the result is byte for byte LodDataset::mesh_at (test_serve checks it).
 #pragma once
+#include <atomic>
+#include <stdexcept>
 #include <cstdint>
 #include <list>
 #include <map>
@@ -27,6 +29,10 @@
 
 namespace lodglobe::serve {
 
+struct DecodeCancelled : std::runtime_error {
+  DecodeCancelled() : std::runtime_error("decoding cancelled (the server is stopping)") {}
+};
+
 class KeyframeCache {
  public:
   explicit KeyframeCache(size_t budget_bytes = 128u << 20) : budget_(budget_bytes) {}
@@ -34,8 +40,10 @@ class KeyframeCache {
 
   // lod.mesh_at(vertices), from the nearest kept keyframe at or below `vertices`; keeps the chunk
   // boundary just below `vertices` when it is past that keyframe. `id` names the data set (the
-  // cache is shared). Thread-safe; decoding runs outside the lock. Throws as mesh_at does.
-  ScalarMesh mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices);
+  // cache is shared). Thread-safe; decoding runs outside the lock. Throws as mesh_at does, and
+  // DecodeCancelled between chunks once *cancel is set (the keyframes kept so far stay).
+  ScalarMesh mesh_at(const std::string& id, const LodDataset& lod, uint64_t vertices,
+                     const std::atomic<bool>* cancel = nullptr);
 
   struct Stats {
     uint64_t hits = 0;       // decodes that started at a keyframe

@@ -9,7 +9,10 @@
 // scheduler-lock handoffs between the threads on every completion); separate contexts do not.
 // Request logic lives in router.cpp and the stream protocol in stream_protocol.cpp; this file
 // only moves bytes, enforces limits and time, and keeps the books.
+#include <sys/resource.h>
 #include <sys/sendfile.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <sys/socket.h>
@@ -119,6 +122,10 @@ class Server {
   std::vector<net::executor_work_guard<net::io_context::executor_type>> keep_running_;
   size_t next_context_ = 0;  // the listener's round-robin position (touched only by the listener)
   net::thread_pool compute_;  // mesh_at and encoders: never on the network threads
+  // ServerConfig::warm_values: started by the loader once the data is in, joined in run().
+  std::thread warm_;
+  std::atomic<bool> warm_cancel_{false};
+  void warm_values();
   Router router_;
   tcp::acceptor acceptor_;
   net::signal_set signals_;
@@ -890,6 +897,7 @@ int Server::run() {
     metrics_.datasets_failed = catalog_.failed();
     catalog_.mark_ready();
     log_json({{"type", "ready"}, {"datasets", catalog_.all().size()}, {"failed", catalog_.failed()}});
+    if (cfg_.warm_values && !stopping_ && !catalog_.all().empty()) warm_ = std::thread([this] { warm_values(); });
   });
   signals_.async_wait([this](beast::error_code e, int sig) {
     if (!e) begin_shutdown(sig);
@@ -901,7 +909,9 @@ int Server::run() {
   contexts_[0]->run();
   for (auto& t : pool) t.join();
   compute_.stop();
-  compute_.join();
+  compute_.join();  // the loader has finished: warm_ is set if it was started
+  warm_cancel_ = true;
+  if (warm_.joinable()) warm_.join();
   log_json({{"type", "exit"}, {"status", 0}});
   return 0;
 }
@@ -932,8 +942,31 @@ void Server::on_accept(beast::error_code ec, tcp::socket socket) {
   if (!stopping_) accept();
 }
 
+// Compare mode asks for a data set's values at n, and the first answer decodes the whole stream
+// (4 s for the demo's level-8 file): done here once per data set ahead of time, at the lowest CPU
+// priority (a thread's nice value on Linux), so that streams, /mesh requests and a browser on the
+// same machine come first. Stops between two chunks when the server does.
+void Server::warm_values() {
+  ::setpriority(PRIO_PROCESS, id_t(::syscall(SYS_gettid)), 19);  // a hint: failure is harmless
+  for (const auto& d : catalog_.all()) {
+    if (warm_cancel_) break;
+    const auto t0 = Clock::now();
+    try {
+      const size_t bytes = router_.warm_values(*d, warm_cancel_);
+      log_json({{"type", "warm"}, {"dataset", d->id}, {"vertices", d->n()}, {"bytes", bytes},
+                {"ms", std::llround(seconds_since(t0) * 1000)}});
+    } catch (const DecodeCancelled&) {
+      log_json({{"type", "warm"}, {"dataset", d->id}, {"status", "cancelled"}});
+      break;
+    } catch (const std::exception& e) {
+      log_json({{"type", "warm"}, {"dataset", d->id}, {"error", e.what()}});
+    }
+  }
+}
+
 void Server::begin_shutdown(int signal) {
   stopping_ = true;
+  warm_cancel_ = true;
   const auto deadline = Clock::now() + cfg_.shutdown_timeout;
   log_json({{"type", "shutdown"}, {"signal", signal == SIGTERM ? "SIGTERM" : "SIGINT"}, {"sessions", session_count()},
             {"deadline_ms", cfg_.shutdown_timeout.count()}});

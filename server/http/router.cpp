@@ -318,6 +318,36 @@ HttpResponse Router::piece(const Dataset& d, const HttpRequest& req, std::span<c
   return r;
 }
 
+std::string Router::mesh_key(const Dataset& d, uint64_t n, const MeshFormatInfo& f, bool gz) {
+  return d.id + '\n' + std::to_string(n) + '\n' + f.name + (gz ? "\ngz" : "");
+}
+
+MeshCache::Compute Router::mesh_compute(const Dataset& d, uint64_t n, const MeshFormatInfo& f, bool gz,
+                                        const std::atomic<bool>* cancel) const {
+  return [lod = d.lod, n, f, gz, keyframes = &catalog_.keyframes(), id = d.id, cancel]() -> Blob {
+    std::string body = encode_mesh_for_http(keyframes->mesh_at(id, *lod, n, cancel), f);
+    if (gz) body = gzip_compress(body);
+    return std::make_shared<const std::string>(std::move(body));
+  };
+}
+
+size_t Router::warm_values(const Dataset& d, const std::atomic<bool>& cancel) const {
+  const auto f = find_mesh_format("values");
+  const uint64_t n = d.n();
+  size_t bytes = 0;
+  std::exception_ptr failed;
+  const auto outcome = cache_.get(
+      mesh_key(d, n, *f, f->compressible), mesh_compute(d, n, *f, f->compressible, &cancel),
+      [&](Blob blob, std::exception_ptr error) {
+        if (error) failed = error;
+        else bytes = blob->size();
+      },
+      [](std::function<void()> run) { run(); });  // here, on this thread
+  // Joined: a request computing the same key on the compute pool; its answer is the same.
+  if (failed) std::rethrow_exception(failed);
+  return outcome == MeshCache::Outcome::hit ? 0 : bytes;
+}
+
 void Router::mesh(const Dataset& d, const HttpRequest& req, const Query& query, std::function<void(HttpResponse)> done) const {
   if (auto bad = check_params(query, {"vertices", "error", "fraction", "format"})) return done(std::move(*bad));
   const std::string* by = nullptr;
@@ -356,17 +386,8 @@ void Router::mesh(const Dataset& d, const HttpRequest& req, const Query& query, 
     head.status = 304;
     return done(std::move(head));
   }
-  const std::string key = d.id + '\n' + std::to_string(n) + '\n' + fmt->name + (gz ? "\ngz" : "");
-  auto lod = d.lod;
-  MeshFormatInfo f = *fmt;
-  KeyframeCache* keyframes = &catalog_.keyframes();
   cache_.get(
-      key,
-      [lod, n, f, gz, keyframes, id = d.id]() -> Blob {
-        std::string body = encode_mesh_for_http(keyframes->mesh_at(id, *lod, n), f);
-        if (gz) body = gzip_compress(body);
-        return std::make_shared<const std::string>(std::move(body));
-      },
+      mesh_key(d, n, *fmt, gz), mesh_compute(d, n, *fmt, gz, nullptr),
       [head = std::move(head), done = std::move(done)](Blob blob, std::exception_ptr error) mutable {
         if (error) {
           try {

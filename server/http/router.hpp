@@ -2,6 +2,7 @@
 // Beast session (net.cpp) turns a parsed request into an HttpRequest, and writes the HttpResponse
 // back. Unit tests drive it directly.
 #pragma once
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -15,6 +16,7 @@
 
 #include "catalog.hpp"
 #include "mesh_cache.hpp"
+#include "mesh_encode.hpp"
 #include "metrics.hpp"
 
 namespace lodglobe::serve {
@@ -80,9 +82,18 @@ class Router {
 
   const Catalog& catalog() const { return catalog_; }
 
+  // Computes, on the calling thread, what compare mode asks for first: the data set's values at n
+  // (/mesh?vertices=n&format=values, gzip as browsers accept it) into the /mesh cache, leaving the
+  // decoder's keyframes on the way for every later /mesh. Returns the body's size, 0 if it was
+  // cached already; throws DecodeCancelled once *cancel is set, or what mesh_at throws.
+  size_t warm_values(const Dataset& d, const std::atomic<bool>& cancel) const;
+
  private:
   void mesh(const Dataset& d, const HttpRequest& req, const std::vector<std::pair<std::string, std::string>>& query,
             std::function<void(HttpResponse)> done) const;
+  static std::string mesh_key(const Dataset& d, uint64_t n, const MeshFormatInfo& f, bool gz);
+  MeshCache::Compute mesh_compute(const Dataset& d, uint64_t n, const MeshFormatInfo& f, bool gz,
+                                  const std::atomic<bool>* cancel) const;
   HttpResponse piece(const Dataset& d, const HttpRequest& req, std::span<const uint8_t> bytes, std::string etag) const;
   HttpResponse static_file(const HttpRequest& req, const std::string& path) const;
 

@@ -18,6 +18,11 @@ struct ServerConfig {
   size_t cache_bytes = 256u << 20;
   size_t keyframe_bytes = 128u << 20;       // decoder keyframes for /mesh (keyframes.hpp)
   size_t max_connections = 1024;
+  // --warm: once the data is loaded, each data set's values at n (what compare mode asks for
+  // first) are decoded into the /mesh cache by a thread of the lowest CPU priority (stopped at
+  // shutdown). Off by default: with the browser on the same machine (make demo) it took CPU from
+  // the page's first seconds (server/README.md).
+  bool warm_values = false;
   std::chrono::milliseconds request_timeout{10'000};   // whole request head, and each response write
   std::chrono::milliseconds keepalive_timeout{30'000}; // idle between requests on one connection
   std::chrono::milliseconds ws_idle_timeout{60'000};   // no frame from the client (pings are sent at half)

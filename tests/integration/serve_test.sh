@@ -62,7 +62,7 @@ printf '\0asm\1\0\0\0' >"$WORK/web/refiner.wasm"
 echo 'secret' >"$WORK/secret.txt"
 ln -s "$WORK/secret.txt" "$WORK/web/link.txt"
 
-start_server "$WORK/log" --data "$WORK/data" --listen 127.0.0.1:0 --web "$WORK/web" --threads 2 \
+LODGLOBE_WARM=1 start_server "$WORK/log" --data "$WORK/data" --listen 127.0.0.1:0 --web "$WORK/web" --threads 2 \
   --request-timeout 1 --shutdown-timeout 3 --cache-mb 16
 MAIN_PID=$SPID
 HOST=127.0.0.1
@@ -78,9 +78,24 @@ check "list has tiny, not broken" bash -c "grep -q '\"id\":\"tiny\"' '$WORK/body
 get /api/v1/datasets/tiny
 check "detail 200" [ "$code" = 200 ]
 check "detail has the error curve" grep -q '"error_curve":\[{' "$WORK/body"
+
 N=$(sed 's/.*"n":\([0-9]*\).*/\1/' "$WORK/body")
 M=$(sed 's/.*"m":\([0-9]*\).*/\1/' "$WORK/body")
 echo "  tiny: n = $N, m = $M"
+
+# The background warm-up (--warm, here from LODGLOBE_WARM): each data set's values at n decoded into the
+# /mesh cache once, logged; compare mode's first request (format=values at n, gzip as browsers send
+# it) is then a cache hit: hits + 1, misses unchanged.
+warmed() { grep '"type":"warm"' "$WORK/log" | grep -q '"dataset":"tiny"'; }
+for _ in $(seq 100); do warmed && break; sleep 0.1; done
+check "warm: the values at n decoded in the background, logged" bash -c \
+  "grep '\"type\":\"warm\"' '$WORK/log' | grep '\"dataset\":\"tiny\"' | grep -q '\"bytes\":[1-9]'"
+metric() { curl -s "${URL}metrics" | sed -n "s/^$1 //p"; }
+hits0=$(metric lodglobe_mesh_cache_hits_total); misses0=$(metric lodglobe_mesh_cache_misses_total)
+get "/api/v1/datasets/tiny/mesh?vertices=$N&format=values" -H 'Accept-Encoding: gzip'
+hits1=$(metric lodglobe_mesh_cache_hits_total); misses1=$(metric lodglobe_mesh_cache_misses_total)
+check "warm: compare mode's first request is a cache hit ($hits0 -> $hits1 hits, $misses0 -> $misses1 misses)" \
+  bash -c "[ $code = 200 ] && [ $hits1 -eq $((hits0 + 1)) ] && [ $misses1 -eq $misses0 ]"
 get /api/v1/datasets/nope
 check "unknown id: 404 JSON" bash -c "[ $code = 404 ] && grep -q '\"error\"' '$WORK/body' && grep -q 'served: bigbase, tiny' '$WORK/body'"
 get /api/v1/nothing; check "unknown API path: 404" [ "$code" = 404 ]
@@ -296,6 +311,8 @@ LODGLOBE_DATA="$WORK/data" LODGLOBE_LISTEN=not-an-address LODGLOBE_MAX_CONNECTIO
 SECOND=$SPID
 P2=$(echo "$URL" | sed 's/.*:\([0-9]*\)\/$/\1/')
 check "configured from the environment, --listen wins" grep -q '"max_connections":2' "$WORK/log2"
+sleep 0.3
+check "without --warm: no background warm-up" bash -c "! grep -q '\"type\":\"warm\"' '$WORK/log2'"
 "$CLIENT" hold "$HOST" "$P2" tiny >"$WORK/hold1.out" 2>&1 & H1=$!
 "$CLIENT" hold "$HOST" "$P2" tiny >"$WORK/hold2.out" 2>&1 & H2=$!
 for _ in $(seq 50); do

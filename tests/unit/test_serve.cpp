@@ -1,5 +1,6 @@
 // The server's socket-free parts: the mesh cache (LRU in bytes, single-flight), byte ranges,
 // ETag matching, Accept-Encoding, static path resolution, WebSocket frame headers. (Sockets: tests/integration/serve_test.sh.)
+#include <atomic>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -206,6 +207,19 @@ TEST_CASE("keyframes: a request from the base also keeps boundaries at doubling 
     const uint64_t decoded = kc.stats().records_decoded - before;
     CHECK(decoded <= std::max<uint64_t>(cr, (v + 1) / 2));
   }
+}
+
+TEST_CASE("keyframes: a decode stops between chunks once cancelled, and what it kept stays exact", "[serve]") {
+  const lodglobe::testing::TempDir dir("keyframes-cancel");
+  const lodglobe::LodDataset lod = small_lod(dir, false);
+  const uint64_t m = lod.m(), n = lod.n();
+  KeyframeCache kc(64u << 20);
+  std::atomic<bool> cancel{true};
+  CHECK_THROWS_AS(kc.mesh_at("small", lod, n, &cancel), DecodeCancelled);
+  CHECK(kc.stats().records_decoded == 0);
+  cancel = false;
+  CHECK(same_mesh(kc.mesh_at("small", lod, n, &cancel), lod.mesh_at(n)));
+  CHECK(same_mesh(kc.mesh_at("small", lod, m + 1, &cancel), lod.mesh_at(m + 1)));
 }
 
 TEST_CASE("keyframes: the byte budget bounds what is kept, and 0 keeps nothing", "[serve]") {

@@ -95,6 +95,10 @@ spec:
               value: "4096"
             - name: LODGLOBE_SHUTDOWN_TIMEOUT
               value: "20"
+            # Compare mode's first request per data set answered from the cache: the values at n
+            # decoded at start at the lowest CPU priority (server/README.md, --warm).
+            - name: LODGLOBE_WARM
+              value: "1"
           ports:
             - name: http
               containerPort: 8080
