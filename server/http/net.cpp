@@ -944,8 +944,9 @@ void Server::on_accept(beast::error_code ec, tcp::socket socket) {
 
 // Compare mode asks for a data set's values at n, and the first answer decodes the whole stream
 // (4 s for the demo's level-8 file): done here once per data set ahead of time, at the lowest CPU
-// priority (a thread's nice value on Linux), so that streams, /mesh requests and a browser on the
-// same machine come first. Stops between two chunks when the server does.
+// priority (a thread's nice value on Linux), so that the server's streams and /mesh requests come
+// first. (A browser on the same machine, in another session, still shares the cores with it: why
+// --warm is off by default.) Stops between two chunks when the server does.
 void Server::warm_values() {
   ::setpriority(PRIO_PROCESS, id_t(::syscall(SYS_gettid)), 19);  // a hint: failure is harmless
   for (const auto& d : catalog_.all()) {
