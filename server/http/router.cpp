@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <future>
 #include <iterator>
 
 #include "gzip.hpp"
@@ -334,18 +335,22 @@ MeshCache::Compute Router::mesh_compute(const Dataset& d, uint64_t n, const Mesh
 size_t Router::warm_values(const Dataset& d, const std::atomic<bool>& cancel) const {
   const auto f = find_mesh_format("values");
   const uint64_t n = d.n();
-  size_t bytes = 0;
-  std::exception_ptr failed;
+  // Shared with the continuation: when a /mesh request is already computing the same key on the
+  // compute pool, this call joins it and the continuation runs later, on that thread.
+  auto result = std::make_shared<std::promise<size_t>>();
+  std::future<size_t> bytes = result->get_future();
   const auto outcome = cache_.get(
       mesh_key(d, n, *f, f->compressible), mesh_compute(d, n, *f, f->compressible, &cancel),
-      [&](Blob blob, std::exception_ptr error) {
-        if (error) failed = error;
-        else bytes = blob->size();
+      [result](Blob blob, std::exception_ptr error) {
+        if (error) result->set_exception(error);
+        else result->set_value(blob->size());
       },
-      [](std::function<void()> run) { run(); });  // here, on this thread
-  // Joined: a request computing the same key on the compute pool; its answer is the same.
-  if (failed) std::rethrow_exception(failed);
-  return outcome == MeshCache::Outcome::hit ? 0 : bytes;
+      [](std::function<void()> run) { run(); });  // a computation of its own runs here, on this thread
+  // A joined computation is waited for, but not past a shutdown (which may drop it unstarted).
+  while (bytes.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready)
+    if (cancel.load(std::memory_order_relaxed)) throw DecodeCancelled();
+  const size_t size = bytes.get();  // rethrows the computation's exception
+  return outcome == MeshCache::Outcome::hit ? 0 : size;
 }
 
 void Router::mesh(const Dataset& d, const HttpRequest& req, const Query& query, std::function<void(HttpResponse)> done) const {

@@ -57,6 +57,12 @@ const atVertices = (count) => async () => {
   const s = await state();
   return s.worker && s.worker.vertices === count && s.worker.atTarget && s;
 };
+const isComplete = async () => {
+  const s = await state();
+  return s.worker?.complete && s;
+};
+// The vertex count the panel shows ("2,562 / 2,562" → 2562).
+const shownCount = (s) => Number(s.shownVertices.split('/')[0].replace(/[^0-9]/g, ''));
 
 await checks.step('base mesh', async () => {
   await page.goto(`${base}/?dataset=tiny&target=v:${m}`);
@@ -113,14 +119,10 @@ await checks.step('pause, server killed, resume', async () => {
   await page.waitForTimeout(600);
   server = await startServer({ lodglobe: args.lodglobe, data, web: args.web, port, log: (s) => serverLog.push(s) });
   await page.click('#resume');
-  const s = await waitFor('the complete stream', async () => {
-    const st = await state();
-    return st.worker?.complete && st;
-  }, 60000);
+  const s = await waitFor('the complete stream', isComplete, 60000);
   checks.ok(s.worker.reconnects >= 1 && s.worker.lastFrom > 0, 'resumed with from = last record received', `reconnects ${s.worker.reconnects}, from ${s.worker.lastFrom}`);
   checks.ok(!s.messages.some((x) => x.key === 'connection'), 'the connection message is cleared');
-  const shown = Number(s.shownVertices.split('/')[0].replace(/[^0-9]/g, ''));
-  checks.ok(shown === n, 'the vertex count shown equals n', s.shownVertices);
+  checks.ok(shownCount(s) === n, 'the vertex count shown equals n', s.shownVertices);
   const full = await fetchMesh('tiny', n);
   const vs = await state(true);
   const d = maxDifference(vs.worker.values, full.values);
@@ -140,7 +142,7 @@ await checks.step('pause, server killed, resume', async () => {
 await checks.step('a lower target decodes again from the base', async () => {
   // A fresh page whose stream completes, compare mode never asked for.
   await page.goto(`${base}/?dataset=tiny`);
-  const before = await waitFor('the complete stream', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
+  const before = await waitFor('the complete stream', isComplete, 30000);
   const low = Math.round((m + mid) / 2);
   const serverFull0 = await fetchMesh('tiny', n);
   await page.selectOption('#target-kind', 'v');
@@ -154,7 +156,7 @@ await checks.step('a lower target decodes again from the base', async () => {
   const d = maxDifference(vs.worker.values, serverLow.values);
   checks.ok(d <= 1e-9 * range, `after it the values equal /mesh?vertices=${low}`, `max |difference| ${d}`);
   checks.ok(vs.worker.bytes === before.worker.bytes, 'nothing is downloaded again', `${before.worker.bytes} → ${vs.worker.bytes} bytes`);
-  checks.ok(vs.stateText === 'at target' && Number(vs.shownVertices.split('/')[0].replace(/[^0-9]/g, '')) === low,
+  checks.ok(vs.stateText === 'at target' && shownCount(vs) === low,
     'the panel shows the lower count, at target', `${vs.shownVertices}, ${vs.stateText}`);
   await page.waitForTimeout(300);
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
@@ -170,7 +172,7 @@ await checks.step('a lower target decodes again from the base', async () => {
   // And back to n from the chunks kept: complete again, the same values, still nothing downloaded.
   await page.fill('#target-value', String(n));
   await page.click('#target-go');
-  const full = await waitFor('the complete stream again', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
+  const full = await waitFor('the complete stream again', isComplete, 30000);
   const fv = await state(true);
   const serverFull = await fetchMesh('tiny', n);
   const df = maxDifference(fv.worker.values, serverFull.values);
@@ -235,7 +237,7 @@ await checks.step('error target and relief', async () => {
 
 await checks.step('flat view (planar data set)', async () => {
   await page.goto(`${base}/?dataset=plane`);
-  const s = await waitFor('the planar stream', async () => { const st = await state(); return st.worker?.complete && st; }, 30000);
+  const s = await waitFor('the planar stream', isComplete, 30000);
   await page.waitForTimeout(300);
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(s.worker.vertices === s.n && px.coloured > 0.05 * px.total, 'planar data set drawn flat and complete', `${px.coloured} px`);

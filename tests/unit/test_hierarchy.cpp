@@ -77,6 +77,11 @@ std::vector<double> refine_all_checked(const Hierarchy& h, size_t check_every) {
   return out;
 }
 
+// All the way back up (refine_all_checked): max |difference| from the input's values.
+double back_up_error(const Hierarchy& h, const std::vector<double>& input, size_t check_every) {
+  return max_abs_difference(refine_all_checked(h, check_every), input);
+}
+
 }  // namespace
 
 TEST_CASE("planar hierarchy: all the way down and back up is exact, every mesh valid") {
@@ -91,9 +96,7 @@ TEST_CASE("planar hierarchy: all the way down and back up is exact, every mesh v
     // whose removal would be numerically unstable remain.
     CHECK(h.m() >= 92);
     CHECK(h.m() <= 92 + 20);
-    const auto back = refine_all_checked(h, 1);
-    const double err = max_abs_difference(back, mesh.values);
-    CHECK(err <= 1e-9 * range_of(mesh.values));
+    CHECK(back_up_error(h, mesh.values, 1) <= 1e-9 * range_of(mesh.values));
   }
 }
 
@@ -110,9 +113,7 @@ TEST_CASE("sphere hierarchy: exact reconstruction, Euler characteristic 2 throug
     INFO("cost = " << to_string(cost));
     CHECK(h.m() == 150);
     // Every insertion validated for the default cost; every 7th for the others (time).
-    const auto back = refine_all_checked(h, cost == CostKind::paper ? 1 : 7);
-    const double err = max_abs_difference(back, mesh.values);
-    CHECK(err <= 1e-9 * range_of(mesh.values));
+    CHECK(back_up_error(h, mesh.values, cost == CostKind::paper ? 1 : 7) <= 1e-9 * range_of(mesh.values));
   }
 }
 
@@ -253,9 +254,7 @@ TEST_CASE("unlock_below: the locks hold above the count, every vertex competes b
   INFO("relative L2 at the base: tiered " << e_tiered << ", unlock_below " << e_unlocked);
   CHECK(e_unlocked < 0.8 * e_tiered);
   // Still exact on the way back up.
-  const auto back = refine_all_checked(unlocked, 4);
-  const double err = max_abs_difference(back, mesh.values);
-  CHECK(err <= 1e-9 * range_of(mesh.values));
+  CHECK(back_up_error(unlocked, mesh.values, 4) <= 1e-9 * range_of(mesh.values));
   // Strict locks end the same way: none goes above the count, some below it (strict alone: none).
   {
     BuildOptions strict = opt;
@@ -316,9 +315,7 @@ TEST_CASE("spatial order among near-equal costs: exact, deterministic, and conse
   CHECK(hb.m() == 150);
   CHECK(hb.removed != he.removed);  // the option changes the order
   // Still the same method: every insertion valid, the way back up exact.
-  const auto back = refine_all_checked(hb, 1);
-  const double err = max_abs_difference(back, mesh.values);
-  CHECK(err <= 1e-9 * range_of(mesh.values));
+  CHECK(back_up_error(hb, mesh.values, 1) <= 1e-9 * range_of(mesh.values));
   // What it is for: consecutive removals lie closer together (mean angle between them).
   auto mean_step = [&](const Hierarchy& h) {
     double sum = 0;
@@ -358,9 +355,7 @@ TEST_CASE("lazy cost refresh: exact, deterministic, as good as eager at a fracti
   CHECK(se.stale_pops == 0);
   CHECK(sl.stale_pops > 0);         // some costs were deferred and recomputed at the top
   CHECK(hl.removed != he.removed);  // so the order differs
-  const auto back = refine_all_checked(hl, 7);
-  const double err = max_abs_difference(back, mesh.values);
-  CHECK(err <= 1e-9 * range_of(mesh.values));
+  CHECK(back_up_error(hl, mesh.values, 7) <= 1e-9 * range_of(mesh.values));
   // What it must keep: the error at every intermediate resolution, within 10 % of the exact greedy
   // order's, and well below the paper's cost (which orders by a local residual, blind to area).
   BuildOptions paper = eager;

@@ -24,8 +24,7 @@ const s = {
   dataset: '',
   params: null,        // the metadata's "stream" object
   curve: [],
-  baseSet: false,
-  base: null,          // the decoded base mesh, kept with every chunk: a lower target rewinds
+  base: null,          // the decoded base mesh once it is set; kept with every chunk: a lower target rewinds
   chunks: new Map(),   // every chunk received: index → bytes (a rewind decodes them again)
   rewinds: 0,
   receivedRecords: 0,  // every record below this has been received (chunks arrive in order)
@@ -77,8 +76,7 @@ function schedulePump() {
 // downloaded again; at level 8 the whole stream kept is 1.3 MB. The GPU mirror starts over with the
 // decoder, so the next update rewrites every buffer range in use and draws only the new slot count.
 function rewind() {
-  // A complete decoder holds the full-resolution values compare mode shows: keep them first.
-  if (s.refiner.complete && !s.finalValues) keepFinalValues(s.refiner.values(), 'decoder');
+  keepCompleteValues();  // before the decoder that holds them starts over
   s.refiner.init(s.params);
   s.refiner.setBase(s.base.positions, s.base.values, s.base.triangles);
   s.rewinds += 1;
@@ -87,7 +85,7 @@ function rewind() {
 // One slice of decoding: records up to the target, then the final corrections when the target is n.
 function pump() {
   s.pumpScheduled = false;
-  if (!s.baseSet || s.paused) return;
+  if (!s.base || s.paused) return;
   const r = s.refiner, { m, n, chunk_records: perChunk } = s.params;
   const start = performance.now();
   let applied = 0, changed = false, more = false;
@@ -155,7 +153,7 @@ function status() {
     vertices: r?.vertices ?? 0,
     complete: r?.complete ?? false,
     targetVertices: s.targetVertices,
-    atTarget: s.baseSet && r.vertices >= s.targetVertices && (s.targetVertices < s.params.n || r.complete),
+    atTarget: !!s.base && r.vertices >= s.targetVertices && (s.targetVertices < s.params.n || r.complete),
     bytes: s.connection?.bytes ?? 0,
     reconnects: s.connection?.reconnects ?? 0,
     lastFrom: s.connection?.lastFrom ?? null,
@@ -186,7 +184,7 @@ const handlers = {
     post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
   },
   async onBase(bytes) {
-    if (s.baseSet || s.baseReceived) return;
+    if (s.base || s.baseReceived) return;
     s.baseReceived = true;
     mark('baseReceived');
     try {
@@ -194,7 +192,6 @@ const handlers = {
       mark('baseDecoded');
       s.refiner.setBase(base.positions, base.values, base.triangles);
       s.base = base;
-      s.baseSet = true;
       postUpdate();
       mark('baseUpdatePosted');
       schedulePump();
@@ -217,7 +214,7 @@ const handlers = {
   // Without the base (the drop came before it, or while Draco decoded it) start over: a resumed
   // stream carries no base.
   resumePoint() {
-    return { base: !s.baseSet && !s.baseReceived, from: s.receivedRecords };
+    return { base: !s.base && !s.baseReceived, from: s.receivedRecords };
   },
 };
 
@@ -248,6 +245,12 @@ function keepFinalValues(values, source) {
   s.finalValuesSource = source;
 }
 
+// A complete decoder holds the full-resolution values, the very doubles the server's format=values
+// sends (the wasm refiner is the native one, bit for bit): kept from it when none are yet.
+function keepCompleteValues() {
+  if (!s.finalValues && s.refiner?.complete) keepFinalValues(s.refiner.values(), 'decoder');
+}
+
 function postFinalValues() {
   s.finalValuesPosted = true;
   const floats = Float32Array.from(s.finalValues);
@@ -257,11 +260,9 @@ function postFinalValues() {
 // n comes with the request: compare mode may be asked for (from the URL) before the hello.
 async function fetchFinalValues(n) {
   if (s.finalValuesPosted || s.fetchingFinal) return;
-  // A complete stream: the decoder itself holds the full-resolution values, the very doubles the
-  // server's format=values sends (the wasm refiner is the native one, bit for bit), so compare mode
-  // needs no request; at level 8 the server's first answer takes 8-11 s (it decodes the stream).
-  // (Or it was complete before a lower target rewound it: rewind() kept them.)
-  if (!s.finalValues && s.refiner?.complete && s.refiner.vertices === n) keepFinalValues(s.refiner.values(), 'decoder');
+  // From a complete decoder (or one that was, before a lower target rewound it) compare mode needs
+  // no request; the server's first answer decodes the whole stream (4 s for the demo's level 8).
+  keepCompleteValues();
   if (s.finalValues) {
     postFinalValues();
     return;
@@ -284,7 +285,7 @@ async function fetchFinalValues(n) {
 }
 
 function hover({ id, origin, dir, lift }) {
-  const hit = s.baseSet ? s.refiner.raycast(origin, dir, lift) : null;
+  const hit = s.base ? s.refiner.raycast(origin, dir, lift) : null;
   if (!hit) {
     post({ type: 'hover', id, hit: null });
     return;
@@ -341,7 +342,7 @@ self.onmessage = ({ data: msg }) => {
     case 'compare': fetchFinalValues(msg.n); break;
     case 'state': {
       const st = status();
-      if (msg.values && s.baseSet) st.values = Array.from(s.refiner.values());
+      if (msg.values && s.base) st.values = Array.from(s.refiner.values());
       if (msg.values && s.finalValues) st.finalValues = Array.from(s.finalValues.subarray(0, st.vertices));
       post({ type: 'state', id: msg.id, state: st });
       break;
