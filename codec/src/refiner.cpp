@@ -21,6 +21,18 @@ void Refiner::ensure_storage(uint32_t v) {
   vfaces_.resize(n);
 }
 
+void Refiner::reserve(size_t vertices) {
+  vertices = std::min(vertices, capacity_);
+  positions_.reserve(vertices);
+  values_.reserve(vertices);
+  alive_.reserve(vertices);
+  vfaces_.reserve(vertices);
+  // A closed triangulated surface of V vertices has 2V - 4 faces; a planar one fewer.
+  faces_.reserve(2 * vertices);
+  face_alive_.reserve(2 * vertices);
+  across_.reserve(2 * vertices);
+}
+
 void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
                        std::span<const double> values, std::span<const Triangle> triangles) {
   // Storage for the highest id at once, with the headroom the next growth would add: a decoder

@@ -37,14 +37,7 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
     for (auto& nb : neighbours_) std::sort(nb.begin(), nb.end());
   }
   points_.resize(ico.positions.size());
-  // Grid position -> id: an open-addressing hash table at most half full (one or two cache
-  // misses a lookup; a decoder restored from a snapshot looks up every vertex it is given).
-  int table_bits = 1;
-  while ((size_t(1) << table_bits) < 2 * ico.positions.size()) ++table_bits;
-  table_shift_ = 64 - table_bits;
-  table_keys_.assign(size_t(1) << table_bits, kNoKey);
-  table_ids_.assign(size_t(1) << table_bits, 0);
-  for (size_t i = 0; i < ico.positions.size(); ++i) {
+  for (size_t i = 0; i < ico.positions.size(); ++i)
     for (int c = 0; c < 3; ++c) {
       // Exact: a power-of-two scaling of a float; the check guards the 2^-24 argument above.
       const double sc = ico.positions[i][c] * kLatticeScale;
@@ -52,19 +45,52 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
         throw InputError("lattice: a grid coordinate is not a multiple of 2^-24");
       points_[i][c] = int32_t(sc);
     }
-    const uint64_t key = grid_key(grid.quantize(ico.positions[i]));
-    size_t slot = size_t((key * 0x9E3779B97F4A7C15ull) >> table_shift_);
-    while (table_keys_[slot] != kNoKey) {
-      if (table_keys_[slot] == key)
-        throw InputError("lattice: two level-" + std::to_string(level) + " points snap to one grid point; use more --position-bits");
-      slot = (slot + 1) & (table_keys_.size() - 1);
+  // Two points can share a grid point only when they lie within a cell's diagonal (s sqrt 3, s the
+  // grid step) of each other, and the closest points of an icosphere are the ends of its shortest
+  // edge. When even that edge is longer than four diagonals, after snapping, they cannot; otherwise
+  // the table is built now, and it finds and reports any two that do. (Skipping the table spares a
+  // decoder 25 MB at level 8, and 80-100 ms of first touches on a VM where a page fault costs ~9 us.)
+  int64_t shortest = INT64_MAX;
+  for (uint32_t a = 0; a < points_.size(); ++a)
+    for (uint32_t b : neighbours_[a])
+      if (b != UINT32_MAX && b > a) shortest = std::min(shortest, squared_distance(points_[a], points_[b]));
+  const double diagonal = double(grid.delta()) * kLatticeScale * std::sqrt(3.0);
+  if (double(shortest) <= 16 * diagonal * diagonal) build_table();
+}
+
+int64_t LatticePoints::squared_distance(const LatticePoint& a, const LatticePoint& b) {
+  // |coordinates| <= 2^24: each square below 2^50, the sum exact in 64 bits.
+  const int64_t dx = int64_t(a[0]) - b[0], dy = int64_t(a[1]) - b[1], dz = int64_t(a[2]) - b[2];
+  return dx * dx + dy * dy + dz * dz;
+}
+
+void LatticePoints::build_table() const {
+  std::call_once(table_once_, [&] {
+    // An open-addressing hash table at most half full (one or two cache misses a look-up).
+    int table_bits = 1;
+    while ((size_t(1) << table_bits) < 2 * points_.size()) ++table_bits;
+    std::vector<uint64_t> keys(size_t(1) << table_bits, kNoKey);
+    std::vector<uint32_t> ids(size_t(1) << table_bits, 0);
+    const int shift = 64 - table_bits;
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const uint64_t key = grid_key(grid_.quantize(position(uint32_t(i))));
+      size_t slot = size_t((key * 0x9E3779B97F4A7C15ull) >> shift);
+      while (keys[slot] != kNoKey) {
+        if (keys[slot] == key)
+          throw InputError("lattice: two level-" + std::to_string(level_) + " points snap to one grid point; use more --position-bits");
+        slot = (slot + 1) & (keys.size() - 1);
+      }
+      keys[slot] = key;
+      ids[slot] = uint32_t(i);
     }
-    table_keys_[slot] = key;
-    table_ids_[slot] = uint32_t(i);
-  }
+    table_shift_ = shift;
+    table_keys_ = std::move(keys);
+    table_ids_ = std::move(ids);
+  });
 }
 
 int64_t LatticePoints::find(const Vec3& p) const {
+  build_table();
   const auto q = grid_.quantize(p);
   if (grid_.dequantize(q) != p) return -1;
   const uint64_t key = grid_key(q);
@@ -72,6 +98,36 @@ int64_t LatticePoints::find(const Vec3& p) const {
     if (table_keys_[slot] == key) return int64_t(table_ids_[slot]);
     if (table_keys_[slot] == kNoKey) return -1;
   }
+}
+
+int64_t LatticePoints::find_near(const Vec3& p, uint32_t hint) const {
+  LatticePoint x;
+  for (int c = 0; c < 3; ++c) {
+    const double sc = p[c] * kLatticeScale;
+    if (!(std::abs(sc) <= kLatticeScale) || sc != std::nearbyint(sc)) return -1;  // no point is there
+    x[c] = int32_t(sc);
+  }
+  if (points_.empty()) return -1;
+  uint32_t at = hint < points_.size() ? hint : 0;
+  int64_t best = squared_distance(points_[at], x);
+  for (uint32_t i = 0; i < 12 && i < points_.size(); ++i)
+    if (const int64_t d = squared_distance(points_[i], x); d < best) {
+      best = d;
+      at = i;
+    }
+  // Each step strictly decreases the distance, so the walk ends.
+  while (best > 0) {
+    uint32_t next = at;
+    for (uint32_t u : neighbours_[at])
+      if (u != UINT32_MAX)
+        if (const int64_t d = squared_distance(points_[u], x); d < best) {
+          best = d;
+          next = u;
+        }
+    if (next == at) return find(p);  // a local minimum other than p: not a point, or a detour needed
+    at = next;
+  }
+  return int64_t(at);
 }
 
 std::shared_ptr<const LatticePoints> LatticePoints::get(int level, const PositionGrid& grid) {

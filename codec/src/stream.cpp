@@ -299,7 +299,8 @@ std::unique_ptr<LatticeLocator> make_locator(const StreamParams& p, uint32_t cou
   for (uint32_t v = 0; v < count; ++v) {
     const Vec3& x = position(v);
     int64_t id = -1;
-    if (known.empty()) id = points->find(x);
+    // Draco's vertex order walks the base mesh: the previous vertex is a close start.
+    if (known.empty()) id = points->find_near(x, v > 0 ? ids[v - 1] : 0);
     else if (known[v] < points->size() && points->position(known[v]) == x) id = known[v];
     if (id < 0)
       throw StreamError("vertex " + std::to_string(v) + " is not a point of the level-" + std::to_string(p.lattice_level) +
@@ -462,7 +463,10 @@ void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
     throw StreamError("chunk " + std::to_string(index) + " is not the next chunk (decoder at record " +
                       std::to_string(next) + ")");
   }
-  if (index < record_chunks) ensure_lattice();
+  if (index < record_chunks) {
+    ensure_lattice();
+    refiner_->reserve(size_t(params_.n));
+  }
   chunk_ = std::make_unique<ChunkState>();
   chunk_->index = index;
   chunk_->final_chunk = index == record_chunks;

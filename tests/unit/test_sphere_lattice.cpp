@@ -21,10 +21,21 @@ TEST_CASE("lattice: the points are the snapped icosphere, found back from their 
     REQUIRE(lattice.position(i) == ico.positions[i]);
     REQUIRE(lattice.find(ico.positions[i]) == int64_t(i));
   }
+  // Found by the walk too, from any start: the previous point, the far side, the last id.
+  for (uint32_t i = 0; i < lattice.size(); ++i) {
+    REQUIRE(lattice.find_near(ico.positions[i], i > 0 ? i - 1 : 0) == int64_t(i));
+    REQUIRE(lattice.find_near(ico.positions[i], (i * 7919u) % lattice.size()) == int64_t(i));
+  }
+  CHECK(lattice.find_near(ico.positions[5], lattice.size() + 100) == 5);  // a hint out of range
   // A grid point that is not a lattice point, and a point off the grid.
   Vec3 off = grid.snap({0.6, 0.64, 0.48});
   CHECK(lattice.find(off) == -1);
   CHECK(lattice.find({0.1234567, 0.5, 0.5}) == -1);
+  CHECK(lattice.find_near(off, 0) == -1);
+  CHECK(lattice.find_near({0.1234567, 0.5, 0.5}, 0) == -1);
+  CHECK(lattice.find_near({2.0, 0.0, 0.0}, 0) == -1);
+  // A grid too coarse for the level: points would share grid points, which is reported at once.
+  CHECK_THROWS_WITH(LatticePoints(6, PositionGrid::for_sphere(6)), Catch::Contains("snap to one grid point"));
   // Only the sphere's grid carries a lattice.
   CHECK_FALSE(LatticePoints::grid_supported(PositionGrid::for_positions(ico.positions, 16)));
   CHECK_FALSE(LatticePoints::grid_supported(PositionGrid::for_sphere(22)));

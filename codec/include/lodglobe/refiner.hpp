@@ -71,6 +71,11 @@ class Refiner {
   }
   void set_value(uint32_t v, double x) { values_[v] = x; }  // v must be present
   size_t capacity() const { return capacity_; }
+  // Address space for `vertices` vertices (at most the capacity) and the faces of a closed mesh
+  // of that many, allocated at once but not touched: storage then grows into it as vertices
+  // arrive, without the copies of growing by halves (the pages are touched, and faulted in, only
+  // when used, so a coarse mesh costs no more memory than before).
+  void reserve(size_t vertices);
 
   size_t vertex_count() const { return alive_count_; }
   size_t triangle_count() const { return faces_.size() - free_faces_.size(); }

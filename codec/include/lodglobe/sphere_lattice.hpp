@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -44,8 +45,14 @@ class LatticePoints {
     const LatticePoint& q = points_[id];
     return {double(q[0]) / kLatticeScale, double(q[1]) / kLatticeScale, double(q[2]) / kLatticeScale};
   }
-  // The lattice id of a grid position, or -1 when p is not a lattice point.
+  // The lattice id of a grid position, or -1 when p is not a lattice point. The first call builds
+  // a lookup table of every point (25 MB at level 8): for the encoder, which looks up each vertex.
   int64_t find(const Vec3& p) const;
+  // The same for a few look-ups (a decoder's base vertices) without the table: a walk on the
+  // icosphere graph from `hint` (or the nearest icosahedron vertex), each step to the neighbour
+  // nearest p in exact integer distance; find() when the walk stops short of p. Successive
+  // look-ups of nearby points pass the previous answer as the hint.
+  int64_t find_near(const Vec3& p, uint32_t hint) const;
   // The point's neighbours in the level-L icosphere, ascending (5 or 6; unused slots hold
   // UINT32_MAX).
   const std::array<uint32_t, 6>& neighbours(uint32_t id) const { return neighbours_[id]; }
@@ -57,12 +64,17 @@ class LatticePoints {
   std::vector<LatticePoint> points_;
   std::vector<std::array<uint32_t, 6>> neighbours_;
   static constexpr uint64_t kNoKey = ~uint64_t(0);
+  static int64_t squared_distance(const LatticePoint& a, const LatticePoint& b);
   static uint64_t grid_key(const std::array<int32_t, 3>& q) {
     return uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42;
   }
-  int table_shift_ = 63;
-  std::vector<uint64_t> table_keys_;  // packed grid coordinates (kNoKey: empty slot)
-  std::vector<uint32_t> table_ids_;
+  // Grid position -> id, built by the first find() (or by the constructor when points might share
+  // a grid point, which it then reports).
+  void build_table() const;
+  mutable std::once_flag table_once_;
+  mutable int table_shift_ = 63;
+  mutable std::vector<uint64_t> table_keys_;  // packed grid coordinates (kNoKey: empty slot)
+  mutable std::vector<uint32_t> table_ids_;
 };
 
 // Which lattice points are present, with ranks among the absent ones (a Fenwick tree of absent

@@ -70,7 +70,7 @@ struct AnalysisFrame {
 class LocalIndex {
  public:
   static constexpr int kAbsent = -1;
-  LocalIndex() { rehash(128); }
+  LocalIndex() { rehash(1024); }
   int get(uint32_t v) const {
     for (uint32_t s = slot0(v);; s = (s + 1) & mask_) {
       const Slot e = slots_[s];
