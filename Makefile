@@ -65,6 +65,10 @@ test-asan: configure-asan
 # Rebuilt when missing, unreadable (e.g. an older format) or made with other options than these:
 # the options of the build that made it are kept beside it in $(DEMO_LOD).args (the server loads
 # only .lod files), so a file from an older demo is replaced instead of being served for ever.
+# Batch jobs ask glibc's malloc for transparent huge pages (where the kernel gives them on request,
+# /sys/kernel/mm/transparent_hugepage/enabled = madvise): a 4 KiB page fault costs ~9 us on this
+# VM, and a level-8 build or extract faults in hundreds of MB (server/README.md, "Huge pages").
+HUGE_PAGES ?= glibc.malloc.hugetlb=1
 DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 \
   --max-error 0.5 --cost l2 --cost-refresh lazy --k 1
 .PHONY: demo-data
@@ -74,7 +78,7 @@ demo-data: build
 	  echo "demo-data: $(DEMO_LOD) is up to date (made with: $(strip $(DEMO_ARGS)))"; \
 	else \
 	  rm -f $(DEMO_LOD).args && \
-	  $(BUILD)/server/lodglobe build $(DEMO_ARGS) --out $(DEMO_LOD) && \
+	  GLIBC_TUNABLES=$(HUGE_PAGES) $(BUILD)/server/lodglobe build $(DEMO_ARGS) --out $(DEMO_LOD) && \
 	  echo "$(strip $(DEMO_ARGS))" > $(DEMO_LOD).args; \
 	fi
 

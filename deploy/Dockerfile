@@ -91,7 +91,7 @@ ARG DATA_FLAGS="--keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertic
 USER root
 # Same input, same bytes (server/README.md): the layer is rebuilt only when the binary or an argument changes.
 RUN mkdir -p /out/data \
- && lodglobe build --grid "$DATA_GRID" --icosphere "$DATA_LEVEL" $DATA_FLAGS --quiet --out "/out/data/$DATA_ID.lod" \
+ && GLIBC_TUNABLES=glibc.malloc.hugetlb=1 lodglobe build --grid "$DATA_GRID" --icosphere "$DATA_LEVEL" $DATA_FLAGS --quiet --out "/out/data/$DATA_ID.lod" \
  && lodglobe info "/out/data/$DATA_ID.lod"
 
 FROM base AS runtime
