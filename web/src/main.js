@@ -227,6 +227,7 @@ async function start() {
         app.firstUpdateAt = performance.now();
         // The base is on screen once the frame after this update has been drawn.
         app.view.afterNextRender = () => { app.baseShownAt = performance.now(); revealPanel(); };
+        app.view.renderIfReady();
       }
       onStatus(u.status);
     },

@@ -238,6 +238,10 @@ export class GlobeView {
     return [{ x: 0, width: w, useFinal: this.compare === 'final' ? 1 : 0 }];
   }
 
+  renderIfReady() {
+    if (!this.compiling && this.slots > 0) this.render();
+  }
+
   render() {
     const started = performance.now();
     this.dirty = false;
