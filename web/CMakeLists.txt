@@ -63,6 +63,8 @@ if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/
   add_test(NAME web_colormaps COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_colormaps.mjs)
   # The page's count formatter against Intl.NumberFormat (plain node).
   add_test(NAME web_format COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_format.mjs)
+  # The panel's target box: counts, errors, typos (plain node).
+  add_test(NAME web_target_input COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_target_input.mjs)
 
   find_program(LODGLOBE_CHROMIUM chromium PATHS /usr/bin)
   if(LODGLOBE_CHROMIUM AND EXISTS ${_npm}/playwright-core/package.json)

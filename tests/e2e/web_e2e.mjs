@@ -99,6 +99,16 @@ await checks.step('target', async () => {
   await page.waitForTimeout(200);
   await page.screenshot({ path: path.join(shots, 'midway.png') });
   checks.ok(new URL(page.url()).searchParams.get('target') === `v:${mid}`, 'the target is in the URL', page.url());
+  // A typo is reported, and the target stays (it used to mean 'all of them').
+  await page.fill('#target-value', 'lots');
+  await page.click('#target-go');
+  await page.waitForTimeout(500);
+  const typo = await page.evaluate(() => ({ text: document.querySelector('#messages [data-key="target"]')?.textContent ?? '',
+    shown: !document.getElementById('messages').hidden }));
+  const after = await state();
+  checks.ok(typo.shown && /"lots" is not a vertex count/.test(typo.text) && after.worker.vertices === mid &&
+    after.worker.targetVertices === mid && new URL(page.url()).searchParams.get('target') === `v:${mid}`,
+  'a target that is not a number is reported and changes nothing', `${JSON.stringify(typo)}, ${after.worker.vertices} / ${after.worker.targetVertices}`);
 });
 
 await checks.step('pause, server killed, resume', async () => {

@@ -7,6 +7,7 @@ import { ProgressPanel } from './ui/progress_panel.js';
 import { drawLegend } from './ui/legend.js';
 import { Messages } from './ui/messages.js';
 import { formatCount } from './ui/format.js';
+import { parseTargetInput } from './ui/target_input.js';
 
 // The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
 // index.html preloads it.
@@ -167,9 +168,14 @@ async function hoverAt(clientX, clientY) {
 
 function wireControls() {
   $('target-go').onclick = () => {
-    const kind = $('target-kind').value, v = Number($('target-value').value);
-    app.target = $('target-value').value === '' || !Number.isFinite(v) ? { vertices: app.detail.n }
-      : kind === 'v' ? { vertices: Math.round(v) } : { error: v };
+    const read = parseTargetInput($('target-kind').value, $('target-value').value, app.detail);
+    if (read.problem) {
+      messages.show('target', 'error', read.problem);  // the target stays as it was
+      return;
+    }
+    if (read.note) messages.show('target', 'info', read.note);
+    else messages.clear('target');
+    app.target = read.target;
     app.client.setTarget(app.target);
     saveUrl();
   };
