@@ -21,21 +21,9 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
                      std::to_string(kMaxIcosphereLevel));
   if (!grid_supported(grid))
     throw InputError("lattice: the position grid is not the sphere's grid with at most 21 bits");
-  ScalarMesh ico = make_icosphere(level);
+  IcosphereGraph ico = make_icosphere_graph(level);
   snap_positions(ico.positions, grid);
-  // Each undirected edge is a -> b in one triangle and b -> a in the other: collecting the targets
-  // of every directed edge gives each point each neighbour once.
-  neighbours_.assign(ico.positions.size(), {UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX});
-  {
-    std::vector<uint8_t> degree(ico.positions.size(), 0);
-    for (const Triangle& t : ico.triangles)
-      for (int i = 0; i < 3; ++i) {
-        const uint32_t a = t[i], b = t[(i + 1) % 3];
-        if (degree[a] >= 6) throw std::logic_error("lattice: an icosphere vertex with more than 6 neighbours");
-        neighbours_[a][degree[a]++] = b;
-      }
-    for (auto& nb : neighbours_) std::sort(nb.begin(), nb.end());
-  }
+  neighbours_ = std::move(ico.neighbours);
   points_.resize(ico.positions.size());
   for (size_t i = 0; i < ico.positions.size(); ++i)
     for (int c = 0; c < 3; ++c) {

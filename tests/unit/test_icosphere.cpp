@@ -98,3 +98,33 @@ TEST_CASE("icosphere rejects levels outside 0..11", "[icosphere]") {
   CHECK_THROWS_WITH(make_icosphere(12), Catch::Contains("0..11"));
   CHECK_THROWS_AS(icosphere_vertex_count(40), InputError);
 }
+
+TEST_CASE("icosphere graph: the same vertices, and each one's neighbours as the triangles give them", "[icosphere]") {
+  for (int level = 0; level <= 6; ++level) {
+    const ScalarMesh mesh = make_icosphere(level);
+    const IcosphereGraph g = make_icosphere_graph(level);
+    REQUIRE(g.positions == mesh.positions);
+    // Independently: the set of other corners of every triangle around each vertex.
+    std::vector<std::vector<uint32_t>> expected(mesh.vertex_count());
+    for (const Triangle& t : mesh.triangles)
+      for (int i = 0; i < 3; ++i) {
+        expected[t[i]].push_back(t[(i + 1) % 3]);
+        expected[t[i]].push_back(t[(i + 2) % 3]);
+      }
+    REQUIRE(g.neighbours.size() == mesh.vertex_count());
+    size_t pentagons = 0;
+    for (size_t v = 0; v < expected.size(); ++v) {
+      auto& e = expected[v];
+      std::sort(e.begin(), e.end());
+      e.erase(std::unique(e.begin(), e.end()), e.end());
+      std::vector<uint32_t> got;
+      for (uint32_t u : g.neighbours[v])
+        if (u != UINT32_MAX) got.push_back(u);
+      REQUIRE(std::is_sorted(g.neighbours[v].begin(), g.neighbours[v].end()));
+      REQUIRE(got == e);
+      pentagons += got.size() == 5;
+    }
+    CHECK(pentagons == 12);  // the icosahedron's own vertices, at every level
+  }
+  CHECK_THROWS_AS(make_icosphere_graph(12), InputError);
+}
