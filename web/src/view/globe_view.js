@@ -238,8 +238,13 @@ export class GlobeView {
     return [{ x: 0, width: w, useFinal: this.compare === 'final' ? 1 : 0 }];
   }
 
+  // Draws now when there is something to draw (the base's update: see main.js), and counts it as the
+  // data's draw, so the next animation frame does not draw the same again.
   renderIfReady() {
-    if (!this.compiling && this.slots > 0) this.render();
+    if (this.compiling || this.slots === 0) return;
+    this.render();
+    this.dataDirty = false;
+    this.lastDataRender = performance.now();
   }
 
   render() {
