@@ -51,7 +51,9 @@ const state = () => page.evaluate(() => window.lodglobe.state());
 const t0 = Date.now();
 await page.goto(`${server.url}/?dataset=${id}`);
 const base = await waitFor('the base mesh', async () => { const s = await state(); return s.timings.baseShownMs && s; }, 60000, 20);
-const done = await waitFor('the refined globe', async () => { const s = await state(); return s.worker?.complete && s; }, 600000, 200);
+// Refined when the page has drawn the frame with the final update (completeShownMs); completeMs is
+// when it learnt that the worker was complete.
+const done = await waitFor('the refined globe', async () => { const s = await state(); return s.worker?.complete && s.timings.completeShownMs && s; }, 600000, 50);
 const wallS = (Date.now() - t0) / 1000;
 // The animation-frame timestamps while refining; the intervals between them are the frame times.
 const stamps = await page.evaluate(([from, to]) => window.__frames.filter((t) => t >= from && t <= to),
@@ -70,6 +72,7 @@ const fig = {
   stream_bytes: info.bytes,
   base_shown_ms: base.timings.baseShownMs,
   complete_ms: done.timings.completeMs,
+  complete_shown_ms: done.timings.completeShownMs,
   refine_s: refineS,
   records,
   records_per_s_wall: records / refineS,
@@ -102,7 +105,7 @@ const t = base.timings;
 console.log(`    page: ${listSteps(PAGE_STEPS, (k) => t[k])}`);
 console.log(`    worker: ${listSteps(WORKER_STEPS, (k) => t.worker?.[k])}`);
 console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
-console.log(`  navigation → fully refined        ${(fig.complete_ms / 1000).toFixed(2)} s`);
+console.log(`  navigation → fully refined        ${(fig.complete_shown_ms / 1000).toFixed(2)} s (drawn; the page knew it complete at ${(fig.complete_ms / 1000).toFixed(2)} s)`);
 console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
 console.log(`    longest frames [end, ms]: ${JSON.stringify(longFrames)}; GPU buffer growths [at, vertices, slots]: ${JSON.stringify(done.growths ?? [])}; complete at ${Math.round(fig.complete_ms)}`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);

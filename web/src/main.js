@@ -29,7 +29,7 @@ const url = readUrlState();
 const app = {
   dataset: null, detail: null, status: null, target: parseTarget(url.target), view: null, client: null,
   hello: null, done: null, finalValues: null, hover: null, baseShownAt: null, firstUpdateAt: null,
-  completeAt: null, startedAt: performance.now(), fatal: null, marks: {},
+  completeAt: null, completeShownAt: null, startedAt: performance.now(), fatal: null, marks: {},
 };
 
 // The side panel's contents are laid out only once the globe's first frame is drawn (style.css:
@@ -131,7 +131,15 @@ function onStatus(st) {
   if (!st) return;
   app.status = st;
   app.panel.update(st);
-  if (st.complete && !app.completeAt) app.completeAt = performance.now();
+  if (st.complete && !app.completeAt) {
+    app.completeAt = performance.now();
+    // Complete on screen: after the frame that draws the final update.
+    app.view?.whenDrawn(() => { app.completeShownAt = performance.now(); });
+  }
+  // The rate seen over the last two seconds says when the target will be reached; the view holds
+  // back a data draw that would still be running then.
+  app.view?.setFinishEstimate(!st.paused && !st.atTarget && st.recordsPerSecond > 0
+    ? performance.now() + (1000 * (st.targetVertices - st.vertices)) / st.recordsPerSecond : null, !!st.atTarget);
   const where = $('st-state');
   if (st.atTarget && !st.paused) where.textContent = st.complete ? 'complete' : 'at target';
   else if (st.paused) where.textContent = 'paused';
@@ -232,7 +240,7 @@ async function start() {
       if (!app.firstUpdateAt) {
         app.firstUpdateAt = performance.now();
         // The base is on screen once the frame after this update has been drawn.
-        app.view.afterNextRender = () => { app.baseShownAt = performance.now(); revealPanel(); };
+        app.view.whenDrawn(() => { app.baseShownAt = performance.now(); revealPanel(); });
         app.view.renderIfReady();
       }
       onStatus(u.status);
@@ -332,7 +340,7 @@ window.lodglobe = {
       fatal: app.fatal,
       // Milliseconds since navigation started (performance.now()'s origin).
       timings: {
-        baseShownMs: app.baseShownAt, completeMs: app.completeAt, scriptStartMs: app.startedAt, firstUpdateMs: app.firstUpdateAt,
+        baseShownMs: app.baseShownAt, completeMs: app.completeAt, completeShownMs: app.completeShownAt, scriptStartMs: app.startedAt, firstUpdateMs: app.firstUpdateAt,
         ...app.marks,
         worker: Object.fromEntries(Object.entries(worker?.marks ?? {}).map(([k, t]) => [k, t - performance.timeOrigin])),
       },

@@ -38,6 +38,9 @@ export class GlobeView {
     this.growths = [];
     this.dirty = true;      // the view changed (camera, settings): draw on the next frame
     this.dataDirty = false; // new records: draw when the throttle allows
+    this.afterNextRender = []; // called once the next frame has been drawn (whenDrawn)
+    this.finishAt = null;   // when the refinement should reach its target (setFinishEstimate)
+    this.atTarget = false;  // the worker holds the target: no more updates are coming
     this.lastDataRender = 0;
     this.renderCost = 16;   // ms: the frame interval that follows a draw (SwiftShader draws on the CPU)
     new ResizeObserver(() => this.resize()).observe(container);
@@ -52,7 +55,13 @@ export class GlobeView {
       // Stream updates are drawn at most every 4 draw costs (≥ 100 ms): on a software rasterizer
       // a draw of a million triangles takes the CPU the decoder needs, and a refinement that is
       // drawn ten times a second looks the same as one drawn sixty times.
-      const dataDue = this.dataDirty && t - this.lastDataRender >= Math.max(100, 4 * this.renderCost);
+      // Nor is one started that would still be running when the refinement is expected to reach its
+      // target: the final update would wait behind it (at level 8 a draw takes most of a second
+      // here). Held back for at most a quarter of a second past the estimate.
+      const finishing = this.finishAt != null && t < this.finishAt + 250 && t + this.renderCost > this.finishAt;
+      // Once at the target nothing is decoding: the last update is drawn at once.
+      const dataDue = this.dataDirty && (this.atTarget ||
+        (!finishing && t - this.lastDataRender >= Math.max(100, 4 * this.renderCost)));
       // Nothing is drawn before the base mesh: on a software rasterizer every frame the page
       // shows costs a read-back of the whole canvas (127 ms in a trace of a level-8 start), and an
       // empty frame drawn while the base was on its way held the base's own frame back by that.
@@ -238,6 +247,16 @@ export class GlobeView {
     return [{ x: 0, width: w, useFinal: this.compare === 'final' ? 1 : 0 }];
   }
 
+  // fn() once the next frame has been drawn.
+  whenDrawn(fn) { this.afterNextRender.push(fn); }
+
+  // When the refinement should reach its target (performance.now() ms), or null (paused, at the
+  // target, or no rate yet).
+  setFinishEstimate(t, atTarget) {
+    this.finishAt = t;
+    this.atTarget = atTarget;
+  }
+
   // Draws now when there is something to draw (the base's update: see main.js), and counts it as the
   // data's draw, so the next animation frame does not draw the same again.
   renderIfReady() {
@@ -264,8 +283,8 @@ export class GlobeView {
     // The first draws' start and duration (ms since navigation): where start-up time goes.
     if (this.firstRenders.length < 8) this.firstRenders.push([Math.round(started), Math.round(performance.now() - started)]);
     const after = this.afterNextRender;
-    this.afterNextRender = null;
-    after?.();
+    this.afterNextRender = [];
+    for (const fn of after) fn();
   }
 
   // The picking ray through a point of the canvas (CSS pixels), in data coordinates, and which
