@@ -82,5 +82,73 @@ counts.forEach((c) => {
   console.log(`the module opens a good file after the error: ${ok ? 'ok' : 'FAIL'}`);
   if (ok) passes++; else failures++;
 }
+// The GPU mirror: what lg_sync reports (new positions, value runs, face-slot runs) applied to
+// arrays as the page applies them to its buffers must be the decoder's mesh after every step —
+// the page draws only what it is told changed. Decoded in uneven steps with a sync after each,
+// checked at several points against lg_snapshot (values as float32, triangles as a set).
+{
+  const p3 = copyIn(lod);
+  let status = mod._lg_open(p3, lod.length);
+  mod._free(p3);
+  const [bp, bv, bt] = [copyIn(posBytes), copyIn(valBytes), copyIn(triBytes)];
+  if (status === 0) status = mod._lg_set_base(bp, bv, m, bt, t);
+  [bp, bv, bt].forEach((p) => mod._free(p));
+  const n = Number(mod._lg_full_vertices());
+  let gpuValues = new Float32Array(0), gpuPositions = new Float32Array(0), gpuFaces = new Uint32Array(0);
+  let slots = 0, mismatch = '';
+  const grow = (a, size) => { if (a.length >= size) return a; const b = new a.constructor(Math.max(size, 2 * a.length)); b.set(a); return b; };
+  const sync = () => {
+    const before = Number(mod._lg_mirror_vertices());
+    slots = Number(mod._lg_sync());
+    const nv = Number(mod._lg_mirror_vertices());
+    gpuValues = grow(gpuValues, nv); gpuPositions = grow(gpuPositions, 3 * nv); gpuFaces = grow(gpuFaces, 3 * slots);
+    const pos = new Float32Array(mod.HEAPF32.buffer, mod._lg_mirror_positions(), 3 * nv);
+    gpuPositions.set(pos.subarray(3 * before, 3 * nv), 3 * before);
+    const runs = (ptr, count) => Array.from({ length: count }, (_, i) => [mod.HEAPU32[(ptr >> 2) + 2 * i], mod.HEAPU32[(ptr >> 2) + 2 * i + 1]]);
+    const vals = new Float32Array(mod.HEAPF32.buffer, mod._lg_mirror_values(), nv);
+    for (const [first, count] of runs(mod._lg_value_runs(), Number(mod._lg_value_run_count())))
+      gpuValues.set(vals.subarray(first, first + count), first);
+    const faces = new Uint32Array(mod.HEAPU32.buffer, mod._lg_mirror_faces(), 3 * slots);
+    for (const [first, count] of runs(mod._lg_face_runs(), Number(mod._lg_face_run_count())))
+      gpuFaces.set(faces.subarray(3 * first, 3 * (first + count)), 3 * first);
+    return nv;
+  };
+  const check = (where) => {
+    const nv = Number(mod._lg_snapshot());
+    const values = new Float64Array(mod.HEAPF64.buffer, mod._lg_values(), nv);
+    const positions = new Float64Array(mod.HEAPF64.buffer, mod._lg_positions(), 3 * nv);
+    for (let v = 0; v < nv; ++v)
+      if (gpuValues[v] !== Math.fround(values[v])) return `${where}: vertex ${v}'s value ${gpuValues[v]} on the GPU, ${Math.fround(values[v])} in the decoder`;
+    for (let i = 0; i < 3 * nv; ++i)
+      if (gpuPositions[i] !== Math.fround(positions[i])) return `${where}: position component ${i} differs`;
+    const key = (a, b, c) => { const r = a <= b && a <= c ? [a, b, c] : b <= a && b <= c ? [b, c, a] : [c, a, b]; return r.join(','); };
+    const tc = Number(mod._lg_triangle_count());
+    const tris = new Uint32Array(mod.HEAPU32.buffer, mod._lg_triangles(), 3 * tc);
+    const want = new Set(); for (let f = 0; f < tc; ++f) want.add(key(tris[3 * f], tris[3 * f + 1], tris[3 * f + 2]));
+    const got = new Set(); let drawn = 0;
+    for (let f = 0; f < slots; ++f) {
+      const a = gpuFaces[3 * f], b = gpuFaces[3 * f + 1], c = gpuFaces[3 * f + 2];
+      if (a === b && b === c) continue;  // a free slot: (0, 0, 0)
+      drawn++; got.add(key(a, b, c));
+    }
+    if (drawn !== tc || got.size !== want.size || [...want].some((k) => !got.has(k)))
+      return `${where}: the GPU draws ${drawn} triangles (${got.size} distinct), the decoder has ${tc}`;
+    return '';
+  };
+  if (status === 0) sync();
+  let v = m, step = 7, checks = 0;
+  while (status === 0 && !mismatch && v < n) {
+    v = Math.min(n, v + step);
+    step = Math.min(5000, Math.ceil(step * 1.7));
+    status = mod._lg_refine_to(v);
+    if (status !== 0) break;
+    sync();
+    if (checks < 3 && (v - m) * 4 >= (n - m) * (checks + 1)) { mismatch = check(`at ${v} vertices`); checks++; }
+  }
+  if (status === 0 && !mismatch) mismatch = check(`at n = ${n}`);
+  const ok = status === 0 && !mismatch;
+  console.log(`the GPU mirror equals the decoder after every sync (${checks + 1} checks): ${ok ? 'ok' : `FAIL ${status !== 0 ? mod.UTF8ToString(mod._lg_error()) : mismatch}`}`);
+  if (ok) passes++; else failures++;
+}
 console.log(`wasm refiner: ${passes} passed, ${failures} failed`);
 process.exit(failures === 0 ? 0 : 1);
