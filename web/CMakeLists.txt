@@ -65,6 +65,8 @@ if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/
   add_test(NAME web_format COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_format.mjs)
   # The panel's target box: counts, errors, typos (plain node).
   add_test(NAME web_target_input COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_target_input.mjs)
+  # When the view draws stream data: throttle, the last update, the hold before a finish (plain node).
+  add_test(NAME web_draw_schedule COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_draw_schedule.mjs)
 
   find_program(LODGLOBE_CHROMIUM chromium PATHS /usr/bin)
   if(LODGLOBE_CHROMIUM AND EXISTS ${_npm}/playwright-core/package.json)

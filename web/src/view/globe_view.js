@@ -7,6 +7,7 @@
 import * as THREE from 'three';
 import { createSurfaceMaterial, setColormap } from './surface_material.js';
 import { GlobeControls, FlatControls } from './camera_controls.js';
+import { dataDrawDue } from './draw_schedule.js';
 
 const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first, so few are needed
 // Vertices the buffers first hold: the base and the first records (4 × the base's m, at least
@@ -52,16 +53,9 @@ export class GlobeView {
       this.frameTimes.push(t);
       if (this.frameTimes.length > 240) this.frameTimes.shift();
       this.controls?.tick();
-      // Stream updates are drawn at most every 4 draw costs (≥ 100 ms): on a software rasterizer
-      // a draw of a million triangles takes the CPU the decoder needs, and a refinement that is
-      // drawn ten times a second looks the same as one drawn sixty times.
-      // Nor is one started that would still be running when the refinement is expected to reach its
-      // target: the final update would wait behind it (at level 8 a draw takes most of a second
-      // here). Held back for at most a quarter of a second past the estimate.
-      const finishing = this.finishAt != null && t < this.finishAt + 250 && t + this.renderCost > this.finishAt;
-      // Once at the target nothing is decoding: the last update is drawn at once.
-      const dataDue = this.dataDirty && (this.atTarget ||
-        (!finishing && t - this.lastDataRender >= Math.max(100, 4 * this.renderCost)));
+      // Stream updates are throttled while records flow (draw_schedule.js says when and why).
+      const dataDue = dataDrawDue({ dirty: this.dataDirty, atTarget: this.atTarget, t, lastDataRender: this.lastDataRender,
+        renderCost: this.renderCost, finishAt: this.finishAt });
       // Nothing is drawn before the base mesh: on a software rasterizer every frame the page
       // shows costs a read-back of the whole canvas (127 ms in a trace of a level-8 start), and an
       // empty frame drawn while the base was on its way held the base's own frame back by that.
