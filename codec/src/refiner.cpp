@@ -35,12 +35,8 @@ void Refiner::reserve(size_t vertices) {
 
 void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
                        std::span<const double> values, std::span<const Triangle> triangles) {
-  // Storage for the highest id at once, with the headroom the next growth would add: a decoder
-  // restored from a snapshot gets every vertex here, and growing by halves on the way cost a tenth
-  // of a cold /mesh request (and growing at its first record, after an exact fit, up to 10 ms more).
-  uint32_t top = 0;
-  for (uint32_t v : ids) top = std::max(top, v);
-  if (!ids.empty() && top < capacity_) ensure_storage(uint32_t(std::min<size_t>(capacity_ - 1, size_t(top) + top / 2 + 1024)));
+  // (A caller that knows how far it will go reserves first: StreamDecoder::restore, whose snapshot
+  // brings every vertex here, where growing by halves cost a tenth of a cold /mesh request.)
   faces_.reserve(faces_.size() + triangles.size());
   face_alive_.reserve(faces_.size() + triangles.size());
   across_.reserve(faces_.size() + triangles.size());

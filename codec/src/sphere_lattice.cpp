@@ -25,14 +25,10 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
   snap_positions(ico.positions, grid);
   neighbours_ = std::move(ico.neighbours);
   points_.resize(ico.positions.size());
-  for (size_t i = 0; i < ico.positions.size(); ++i)
-    for (int c = 0; c < 3; ++c) {
-      // Exact: a power-of-two scaling of a float; the check guards the 2^-24 argument above.
-      const double sc = ico.positions[i][c] * kLatticeScale;
-      if (sc != std::nearbyint(sc) || std::abs(sc) > kLatticeScale)
-        throw InputError("lattice: a grid coordinate is not a multiple of 2^-24");
-      points_[i][c] = int32_t(sc);
-    }
+  for (size_t i = 0; i < ico.positions.size(); ++i) {
+    // The check guards the 2^-24 argument of the header.
+    if (!to_lattice(ico.positions[i], points_[i])) throw InputError("lattice: a grid coordinate is not a multiple of 2^-24");
+  }
   // Two points can share a grid point only when they lie within a cell's diagonal (s sqrt 3, s the
   // grid step) of each other, and the closest points of an icosphere are the ends of its shortest
   // edge. When even that edge is longer than four diagonals, after snapping, they cannot; otherwise
@@ -44,6 +40,16 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
       if (b != UINT32_MAX && b > a) shortest = std::min(shortest, squared_distance(points_[a], points_[b]));
   const double diagonal = double(grid.delta()) * kLatticeScale * std::sqrt(3.0);
   if (double(shortest) <= 16 * diagonal * diagonal) build_table();
+}
+
+bool LatticePoints::to_lattice(const Vec3& p, LatticePoint& x) {
+  for (int c = 0; c < 3; ++c) {
+    // Exact: a power-of-two scaling.
+    const double sc = p[c] * kLatticeScale;
+    if (!(std::abs(sc) <= kLatticeScale) || sc != std::nearbyint(sc)) return false;
+    x[c] = int32_t(sc);
+  }
+  return true;
 }
 
 int64_t LatticePoints::squared_distance(const LatticePoint& a, const LatticePoint& b) {
@@ -90,12 +96,7 @@ int64_t LatticePoints::find(const Vec3& p) const {
 
 int64_t LatticePoints::find_near(const Vec3& p, uint32_t hint) const {
   LatticePoint x;
-  for (int c = 0; c < 3; ++c) {
-    const double sc = p[c] * kLatticeScale;
-    if (!(std::abs(sc) <= kLatticeScale) || sc != std::nearbyint(sc)) return -1;  // no point is there
-    x[c] = int32_t(sc);
-  }
-  if (points_.empty()) return -1;
+  if (!to_lattice(p, x) || points_.empty()) return -1;  // no point is there
   uint32_t at = hint < points_.size() ? hint : 0;
   int64_t best = squared_distance(points_[at], x);
   for (uint32_t i = 0; i < 12 && i < points_.size(); ++i)

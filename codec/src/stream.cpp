@@ -406,6 +406,7 @@ void StreamDecoder::restore(const ScalarMesh& mesh, std::span<const uint32_t> la
   };
   auto add_mesh = [&] {
     try {
+      refiner_->reserve(size_t(params_.n));  // every vertex of the snapshot arrives at once
       refiner_->add_base(ids, mesh.positions, mesh.values, mesh.triangles);
     } catch (const RefineError& e) {
       throw StreamError(std::string("restore: ") + e.what());

@@ -241,7 +241,7 @@ async function start() {
         app.firstUpdateAt = performance.now();
         // The base is on screen once the frame after this update has been drawn.
         app.view.whenDrawn(() => { app.baseShownAt = performance.now(); revealPanel(); });
-        app.view.renderIfReady();
+        app.view.drawIfReady();
       }
       onStatus(u.status);
     },

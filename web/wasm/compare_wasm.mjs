@@ -4,6 +4,8 @@
 //   node compare_wasm.mjs refiner.mjs refiner.wasm FILE.lod base.bin native.bin N [N...]
 import { readFileSync } from 'node:fs';
 import { pathToFileURL } from 'node:url';
+import { WasmRefiner } from '../src/worker/refiner_module.js';
+import { MAX_UPDATE_RUNS, sliceRuns } from '../src/worker/update_runs.js';
 
 const [moduleJs, wasmPath, lodPath, basePath, nativePath, ...counts] = process.argv.slice(2);
 const { default: createModule } = await import(pathToFileURL(moduleJs).href);
@@ -82,10 +84,11 @@ counts.forEach((c) => {
   console.log(`the module opens a good file after the error: ${ok ? 'ok' : 'FAIL'}`);
   if (ok) passes++; else failures++;
 }
-// The GPU mirror: what lg_sync reports (new positions, value runs, face-slot runs) applied to
-// arrays as the page applies them to its buffers must be the decoder's mesh after every step —
-// the page draws only what it is told changed. Decoded in uneven steps with a sync after each,
-// checked at several points against lg_snapshot (values as float32, triangles as a set).
+// The GPU mirror: what the worker sends the page (WasmRefiner.sync, packed by sliceRuns as
+// stream_worker.js packs it) applied to arrays as the view applies it to its buffers must be the
+// decoder's mesh after every step: the page draws only what it is told changed. Decoded in uneven
+// steps with a sync after each, checked at several points against lg_snapshot (values as float32,
+// triangles as a set).
 {
   const p3 = copyIn(lod);
   let status = mod._lg_open(p3, lod.length);
@@ -94,24 +97,17 @@ counts.forEach((c) => {
   if (status === 0) status = mod._lg_set_base(bp, bv, m, bt, t);
   [bp, bv, bt].forEach((p) => mod._free(p));
   const n = Number(mod._lg_full_vertices());
+  const refiner = new WasmRefiner(mod);
   let gpuValues = new Float32Array(0), gpuPositions = new Float32Array(0), gpuFaces = new Uint32Array(0);
   let slots = 0, mismatch = '';
   const grow = (a, size) => { if (a.length >= size) return a; const b = new a.constructor(Math.max(size, 2 * a.length)); b.set(a); return b; };
   const sync = () => {
-    const before = Number(mod._lg_mirror_vertices());
-    slots = Number(mod._lg_sync());
-    const nv = Number(mod._lg_mirror_vertices());
-    gpuValues = grow(gpuValues, nv); gpuPositions = grow(gpuPositions, 3 * nv); gpuFaces = grow(gpuFaces, 3 * slots);
-    const pos = new Float32Array(mod.HEAPF32.buffer, mod._lg_mirror_positions(), 3 * nv);
-    gpuPositions.set(pos.subarray(3 * before, 3 * nv), 3 * before);
-    const runs = (ptr, count) => Array.from({ length: count }, (_, i) => [mod.HEAPU32[(ptr >> 2) + 2 * i], mod.HEAPU32[(ptr >> 2) + 2 * i + 1]]);
-    const vals = new Float32Array(mod.HEAPF32.buffer, mod._lg_mirror_values(), nv);
-    for (const [first, count] of runs(mod._lg_value_runs(), Number(mod._lg_value_run_count())))
-      gpuValues.set(vals.subarray(first, first + count), first);
-    const faces = new Uint32Array(mod.HEAPU32.buffer, mod._lg_mirror_faces(), 3 * slots);
-    for (const [first, count] of runs(mod._lg_face_runs(), Number(mod._lg_face_run_count())))
-      gpuFaces.set(faces.subarray(3 * first, 3 * (first + count)), 3 * first);
-    return nv;
+    const u = refiner.sync();
+    slots = u.slots;
+    gpuValues = grow(gpuValues, u.vertices); gpuPositions = grow(gpuPositions, 3 * u.vertices); gpuFaces = grow(gpuFaces, 3 * slots);
+    gpuPositions.set(u.positions.subarray(3 * u.firstNewVertex), 3 * u.firstNewVertex);
+    for (const r of sliceRuns(u.valueRuns, u.values, 1, MAX_UPDATE_RUNS).ranges) gpuValues.set(r.data, r.first);
+    for (const r of sliceRuns(u.faceRuns, u.faces, 3, MAX_UPDATE_RUNS).ranges) gpuFaces.set(r.data, 3 * r.first);
   };
   const check = (where) => {
     const nv = Number(mod._lg_snapshot());

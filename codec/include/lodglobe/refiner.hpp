@@ -74,7 +74,9 @@ class Refiner {
   // Address space for `vertices` vertices (at most the capacity) and the faces of a closed mesh
   // of that many, allocated at once but not touched: storage then grows into it as vertices
   // arrive, without the copies of growing by halves (the pages are touched, and faulted in, only
-  // when used, so a coarse mesh costs no more memory than before).
+  // when used, so a coarse mesh costs no more memory than before). StreamDecoder reserves the
+  // whole stream when it restores a snapshot, else at its first chunk: not before the base, which
+  // a browser draws first (in WebAssembly the memory growth cost the base 5-12 ms).
   void reserve(size_t vertices);
 
   size_t vertex_count() const { return alive_count_; }

@@ -65,6 +65,8 @@ class LatticePoints {
   std::vector<std::array<uint32_t, 6>> neighbours_;
   static constexpr uint64_t kNoKey = ~uint64_t(0);
   static int64_t squared_distance(const LatticePoint& a, const LatticePoint& b);
+  // p * 2^24 when every coordinate is an integer of at most 2^24 in magnitude (a grid position).
+  static bool to_lattice(const Vec3& p, LatticePoint& x);
   static uint64_t grid_key(const std::array<int32_t, 3>& q) {
     return uint64_t(q[0]) | uint64_t(q[1]) << 21 | uint64_t(q[2]) << 42;
   }

@@ -59,13 +59,7 @@ export class GlobeView {
       // Nothing is drawn before the base mesh: on a software rasterizer every frame the page
       // shows costs a read-back of the whole canvas (127 ms in a trace of a level-8 start), and an
       // empty frame drawn while the base was on its way held the base's own frame back by that.
-      const waiting = this.framesRendered === 0 && this.slots === 0;
-      if (!this.compiling && !waiting && (this.dirty || dataDue)) {
-        this.render();
-        renderedAt = t;
-        if (dataDue || this.dataDirty) this.lastDataRender = t;
-        this.dataDirty = false;
-      }
+      if ((this.dirty || dataDue) && this.drawIfReady(t)) renderedAt = t;
       requestAnimationFrame(loop);
     };
     requestAnimationFrame(loop);
@@ -251,13 +245,15 @@ export class GlobeView {
     this.atTarget = atTarget;
   }
 
-  // Draws now when there is something to draw (the base's update: see main.js), and counts it as the
-  // data's draw, so the next animation frame does not draw the same again.
-  renderIfReady() {
-    if (this.compiling || this.slots === 0) return;
+  // Draws now unless the program is still compiling or there is nothing to show yet; a draw with
+  // new data counts as the data's draw. From the frame loop, and at once for the base's update
+  // (main.js), so that the next frame does not draw the same again. Returns whether it drew.
+  drawIfReady(t = performance.now()) {
+    if (this.compiling || (this.framesRendered === 0 && this.slots === 0)) return false;
     this.render();
+    if (this.dataDirty) this.lastDataRender = t;
     this.dataDirty = false;
-    this.lastDataRender = performance.now();
+    return true;
   }
 
   render() {

@@ -5,14 +5,13 @@
 import { WasmRefiner } from './refiner_module.js';
 import { decodeBaseMesh, loadDraco } from './draco_base.js';
 import { StreamConnection } from './stream_connection.js';
-import { sliceRuns } from './update_runs.js';
+import { MAX_UPDATE_RUNS, sliceRuns } from './update_runs.js';
 import { verticesForError } from '../error_curve.js';
 import { parseTarget } from '../url_state.js';
 import { apiBase, wsBase } from '../api.js';
 
 const SLICE_MS = 30;       // decode time per slice, then yield to messages and post an update
 const STEP_RECORDS = 256;  // records per lg_step call inside a slice (the clock is read between)
-const MAX_RUNS = 96;       // update ranges per attribute per update
 // lg_sync scans the whole mirror (O(n)), and every update makes the page draw a frame: while
 // records flow, sync at most this often (the last slice before a stop always syncs).
 const SYNC_MS = 200;
@@ -24,6 +23,7 @@ const s = {
   dataset: '',
   params: null,        // the metadata's "stream" object
   curve: [],
+  baseReceived: false, // the base's bytes arrived (one base per stream; a reconnect does not ask again)
   base: null,          // the decoded base mesh once it is set; kept with every chunk: a lower target rewinds
   chunks: new Map(),   // every chunk received: index → bytes (a rewind decodes them again)
   rewinds: 0,
@@ -184,7 +184,7 @@ const handlers = {
     post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
   },
   async onBase(bytes) {
-    if (s.base || s.baseReceived) return;
+    if (s.baseReceived) return;
     s.baseReceived = true;
     mark('baseReceived');
     try {
@@ -214,7 +214,7 @@ const handlers = {
   // Without the base (the drop came before it, or while Draco decoded it) start over: a resumed
   // stream carries no base.
   resumePoint() {
-    return { base: !s.base && !s.baseReceived, from: s.receivedRecords };
+    return { base: !s.baseReceived, from: s.receivedRecords };
   },
 };
 
@@ -300,8 +300,8 @@ function hover({ id, origin, dir, lift }) {
 }
 
 function postUpdateFrom(u) {
-  const values = sliceRuns(u.valueRuns, u.values, 1, MAX_RUNS);
-  const faces = sliceRuns(u.faceRuns, u.faces, 3, MAX_RUNS);
+  const values = sliceRuns(u.valueRuns, u.values, 1, MAX_UPDATE_RUNS);
+  const faces = sliceRuns(u.faceRuns, u.faces, 3, MAX_UPDATE_RUNS);
   const positions = u.positions.slice(3 * u.firstNewVertex, 3 * u.vertices);
   post({ type: 'update', slots: u.slots, firstNewVertex: u.firstNewVertex, positions,
     valueRanges: values.ranges, faceRanges: faces.ranges, status: status() },

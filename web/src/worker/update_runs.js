@@ -3,6 +3,9 @@
 // values all over the array (every stencil vertex), so the runs are first merged down to at most
 // `maxRuns`, closing the smallest gaps first: a few extra bytes per upload instead of thousands of
 // bufferSubData calls.
+// Update ranges per attribute per update (the worker's, and its test's).
+export const MAX_UPDATE_RUNS = 96;
+
 export function mergeRuns(runs, maxRuns) {
   if (runs.length <= maxRuns) return runs;
   const gaps = [];
