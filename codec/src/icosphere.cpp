@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "lodglobe/huge_pages.hpp"
+
 namespace lodglobe {
 namespace {
 
@@ -129,7 +131,7 @@ IcosphereGraph make_icosphere_graph(int level) {
   check_level(level);
   IcosphereGraph g;
   const size_t n = icosphere_vertex_count(level);
-  g.positions.reserve(n);
+  reserve_huge_pages(g.positions, n);
   std::vector<Triangle> tris;
   icosahedron(g.positions, tris);
   if (level > 0) tris.reserve(20 * (size_t{1} << (2 * (level - 1))));
@@ -137,6 +139,7 @@ IcosphereGraph make_icosphere_graph(int level) {
   for (int l = 0; l + 1 < level; ++l) split(g.positions, tris, w);
   // Each undirected edge of the final mesh is a -> b in one triangle and b -> a in the other:
   // collecting the targets of every directed edge gives each vertex each neighbour once.
+  reserve_huge_pages(g.neighbours, n);
   g.neighbours.assign(n, {kUnset, kUnset, kUnset, kUnset, kUnset, kUnset});
   std::vector<uint8_t> degree(n, 0);
   auto edge = [&](uint32_t a, uint32_t b) {

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "lodglobe/hierarchy.hpp"
+#include "lodglobe/huge_pages.hpp"
 
 namespace lodglobe {
 
@@ -23,14 +24,15 @@ void Refiner::ensure_storage(uint32_t v) {
 
 void Refiner::reserve(size_t vertices) {
   vertices = std::min(vertices, capacity_);
-  positions_.reserve(vertices);
-  values_.reserve(vertices);
-  alive_.reserve(vertices);
+  // Huge pages: a stream reserved so is decoded to (about) this size, so its storage is filled.
+  reserve_huge_pages(positions_, vertices);
+  reserve_huge_pages(values_, vertices);
+  reserve_huge_pages(alive_, vertices);
   vfaces_.reserve(vertices);
   // A closed triangulated surface of V vertices has 2V - 4 faces; a planar one fewer.
-  faces_.reserve(2 * vertices);
-  face_alive_.reserve(2 * vertices);
-  across_.reserve(2 * vertices);
+  reserve_huge_pages(faces_, 2 * vertices);
+  reserve_huge_pages(face_alive_, 2 * vertices);
+  reserve_huge_pages(across_, 2 * vertices);
 }
 
 void Refiner::add_base(std::span<const uint32_t> ids, std::span<const Vec3> positions,
@@ -201,12 +203,14 @@ void Refiner::finish_insert_value(double value_delta) {
 ScalarMesh Refiner::mesh(std::vector<uint32_t>* ids) const {
   ScalarMesh out;
   out.domain = domain_;
-  std::vector<uint32_t> index(alive_.size(), UINT32_MAX);
-  std::vector<uint32_t> local_ids;
-  out.positions.reserve(alive_count_);
-  out.values.reserve(alive_count_);
-  out.triangles.reserve(triangle_count());
-  local_ids.reserve(alive_count_);
+  // Every array below is filled to its reserved size: huge pages where the kernel offers them.
+  std::vector<uint32_t> index, local_ids;
+  reserve_huge_pages(index, alive_.size());
+  index.assign(alive_.size(), UINT32_MAX);
+  reserve_huge_pages(out.positions, alive_count_);
+  reserve_huge_pages(out.values, alive_count_);
+  reserve_huge_pages(out.triangles, triangle_count());
+  reserve_huge_pages(local_ids, alive_count_);
   for (uint32_t v = 0; v < alive_.size(); ++v)
     if (alive_[v]) {
       index[v] = uint32_t(out.positions.size());

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "lodglobe/huge_pages.hpp"
 #include "lodglobe/icosphere.hpp"
 
 namespace lodglobe {
@@ -24,6 +25,7 @@ LatticePoints::LatticePoints(int level, const PositionGrid& grid) : level_(level
   IcosphereGraph ico = make_icosphere_graph(level);
   snap_positions(ico.positions, grid);
   neighbours_ = std::move(ico.neighbours);
+  reserve_huge_pages(points_, ico.positions.size());
   points_.resize(ico.positions.size());
   for (size_t i = 0; i < ico.positions.size(); ++i) {
     // The check guards the 2^-24 argument of the header.

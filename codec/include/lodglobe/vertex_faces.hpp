@@ -12,6 +12,8 @@
 #include <span>
 #include <vector>
 
+#include "lodglobe/huge_pages.hpp"
+
 namespace lodglobe {
 
 class VertexFaces {
@@ -21,7 +23,7 @@ class VertexFaces {
   explicit VertexFaces(size_t vertices = 0) : lines_(vertices) {}
 
   void resize(size_t vertices) { lines_.resize(vertices); }
-  void reserve(size_t vertices) { lines_.reserve(vertices); }
+  void reserve(size_t vertices) { reserve_huge_pages(lines_, vertices); }
 
   std::span<const uint32_t> of(uint32_t v) const {
     const Line& l = lines_[v];
