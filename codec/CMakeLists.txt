@@ -10,9 +10,12 @@ add_library(lodglobe_core STATIC
   src/icosphere.cpp
   src/sphere_lattice.cpp
   src/lattice_locator.cpp
+  src/synthesis_pipeline.cpp
 )
 target_include_directories(lodglobe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lodglobe_warnings)
+# Threads: StreamDecoder's synthesis pipeline (native builds).
+find_package(Threads REQUIRED)
+target_link_libraries(lodglobe_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE lodglobe_warnings)
 # Scalar Eigen kernels everywhere: SIMD reductions sum in another order than the WebAssembly build
 # (which has no SIMD), and the browser must reproduce the server's values to the last bits.
 target_compile_definitions(lodglobe_core PUBLIC EIGEN_DONT_VECTORIZE)

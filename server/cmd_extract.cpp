@@ -19,6 +19,7 @@ struct ExtractArgs {
   bool subsample = false, ascii = false;
   int draco_speed = 0;
   bool draco_speed_given = false;  // otherwise the format's default
+  int threads = 2;
 };
 
 int run_extract(const ExtractArgs& a) {
@@ -43,7 +44,9 @@ int run_extract(const ExtractArgs& a) {
   if (n < (long long)d.m() || n > (long long)d.n())
     throw InputError("--vertices " + std::to_string(n) + " is out of range for " + a.file + ": valid is " +
                      std::to_string(d.m()) + " (base) to " + std::to_string(d.n()) + " (full)");
-  const ScalarMesh m = a.subsample ? d.subsample_at(uint64_t(n)) : d.mesh_at(uint64_t(n));
+  if (a.threads != 1 && a.threads != 2) throw InputError("--threads " + std::to_string(a.threads) + " is not 1 or 2");
+  const bool two = a.threads == 2;
+  const ScalarMesh m = a.subsample ? d.subsample_at(uint64_t(n), two) : d.mesh_at(uint64_t(n), two);
   MeshFormatOptions o;
   o.ascii_ply = a.ascii;
   if (a.ascii && format != MeshFormat::ply) throw InputError("--ascii applies to PLY only");
@@ -136,6 +139,9 @@ Run add_extract(CLI::App& app) {
   c->add_option("--format", a->format, "ply, drc, glb, glb-raw (glTF without compression) or json (default: from --out)");
   c->add_flag("--subsample", a->subsample, "same mesh, final values at its vertices (plain sub-sampling, for comparison)");
   c->add_flag("--ascii", a->ascii, "ASCII PLY instead of binary");
+  c->add_option("--threads", a->threads,
+                 "decoding threads: 2 (default) synthesises the values on a second thread while the records are read; 1 decodes on one")
+      ->capture_default_str();
   CLI::Option* speed = c->add_option("--draco-speed", a->draco_speed,
                                      "drc and glb: Draco's encoder speed, 0 (smallest) .. 10 (fastest); default 6, as /mesh serves");
   return [a, speed] {

@@ -35,22 +35,24 @@ StreamDecoder LodDataset::decoder() const {
   return dec;
 }
 
-ScalarMesh LodDataset::mesh_at(uint64_t vertices) const {
+ScalarMesh LodDataset::mesh_at(uint64_t vertices, bool two_threads) const {
   if (vertices < m() || vertices > n())
     throw InputError("vertex count " + std::to_string(vertices) + " is out of range for " + file_.name() +
                      ": valid is " + std::to_string(m()) + " (base) to " + std::to_string(n()) + " (full)");
   StreamDecoder dec = decoder();
+  dec.set_pipelined(two_threads);
   dec.refine_to(vertices, [&](size_t i) { return file_.chunk_bytes(i); });
   ScalarMesh out = dec.mesh();
   out.radius = base_.radius;
   return out;
 }
 
-ScalarMesh LodDataset::subsample_at(uint64_t vertices) const {
+ScalarMesh LodDataset::subsample_at(uint64_t vertices, bool two_threads) const {
   if (vertices < m() || vertices > n()) return mesh_at(vertices);  // the same range error
   // One pass: the mesh at N on the way, then on to n for the final values of its vertices
   // (vertex i is stream vertex i in both).
   StreamDecoder dec = decoder();
+  dec.set_pipelined(two_threads);
   auto chunk = [&](size_t i) { return file_.chunk_bytes(i); };
   dec.refine_to(vertices, chunk);
   ScalarMesh out = dec.mesh();

@@ -116,6 +116,41 @@ void Refiner::insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
 
 void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
                              std::span<const RingTriangle> coarse) {
+  insert_topology(v, p, ring, coarse, stencil_, ids_);
+  if (op_.assemble(stencil_, LocalOperator::Use::synthesis) != AssembleStatus::ok) throw RefineError(degenerate_message(v));
+  const int k = stencil_.k;
+  ac_.resize(size_t(k));
+  for (int i = 1; i <= k; ++i) ac_[i - 1] = values_[ids_[i]];
+}
+
+Refiner Refiner::topology_copy() const {
+  Refiner c(domain_, k_, capacity_);
+  c.reserve(positions_.capacity());  // then the copies below land in reserved storage
+  c.positions_ = positions_;
+  c.values_.resize(values_.size(), 0.0);  // ensure_storage keeps the arrays the same size
+  c.alive_ = alive_;
+  c.alive_count_ = alive_count_;
+  c.faces_ = faces_;
+  c.free_faces_ = free_faces_;
+  c.face_alive_ = face_alive_;
+  c.vfaces_ = vfaces_;
+  c.across_ = across_;
+  return c;
+}
+
+std::string Refiner::degenerate_message(uint32_t v) {
+  return "record for vertex " + std::to_string(v) +
+         " gives a degenerate local problem (a folded or flat triangle, or a stencil reaching too far)";
+}
+
+void Refiner::insert_topology(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                              std::span<const RingTriangle> coarse, LocalStencil& stencil, std::vector<uint32_t>& ids) {
+  insert_topology(v, p, ring, coarse);
+  if (!gather_.gather(*this, domain_, v, ring, coarse, k_, stencil, ids)) throw RefineError(degenerate_message(v));
+}
+
+void Refiner::insert_topology(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                              std::span<const RingTriangle> coarse) {
   const size_t l = ring.size();
   if (v >= capacity_) throw RefineError("record vertex id " + std::to_string(v) + " out of range");
   ensure_storage(v);
@@ -176,14 +211,6 @@ void Refiner::prepare_insert(uint32_t v, const Vec3& p, std::span<const uint32_t
     across_[f][1] = outside[i];
     if (outside[i] != kAcrossNone) across_[outside[i] >> 2][outside[i] & 3] = f << 2 | 1;
   }
-
-  if (!gather_.gather(*this, domain_, v, ring, coarse, k_, stencil_, ids_) ||
-      op_.assemble(stencil_, LocalOperator::Use::synthesis) != AssembleStatus::ok)
-    throw RefineError("record for vertex " + std::to_string(v) +
-                      " gives a degenerate local problem (a folded or flat triangle, or a stencil reaching too far)");
-  const int k = stencil_.k;
-  ac_.resize(size_t(k));
-  for (int i = 1; i <= k; ++i) ac_[i - 1] = values_[ids_[i]];
 }
 
 void Refiner::finish_insert_detail(double detail) {

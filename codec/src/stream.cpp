@@ -8,6 +8,7 @@
 #include "lattice_locator.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "range_coder.hpp"
+#include "synthesis_pipeline.hpp"
 #if !defined(__EMSCRIPTEN__)
 #include "start_task.hpp"
 #endif
@@ -500,11 +501,40 @@ size_t StreamDecoder::step(size_t max_records) {
   }
   size_t applied = 0;
   const PositionGrid& grid = params_.grid;
+  if (!pipeline_) {
+    // The synthesis writes through Refiner::value_storage(): the storage must not move while the
+    // pipeline lives (begin_chunk reserves the whole stream already; this is the guarantee).
+    if (r.value_storage_capacity() < params_.n) r.reserve(size_t(params_.n));
+    // Who gathers: at K = 1 reading the records is about three quarters of a decode, so the helper
+    // takes the gathering too (on its copy of the mesh); at K = 2 the local problems are three
+    // times larger and the helper's assembly alone balances the threads. Level 8, bench_decode,
+    // against one thread: K = 1 (the demo's stream) 1.46 times as fast so, ~1.3 the other way;
+    // K = 2 (the default stream) 1.37 so, 1.22 the other way.
+    pipeline_ = std::make_unique<detail::SynthesisPipeline>(r, pipelined_, params_.k == 1);
+  }
+  detail::SynthesisPipeline& pipe = *pipeline_;
+  // Outside step() the helper is idle: drained on every way out (on an error without a word; the
+  // decoder refuses to go on anyway).
+  struct DrainOnExit {
+    detail::SynthesisPipeline& p;
+    ~DrainOnExit() {
+      try {
+        p.drain();
+      } catch (const detail::SynthesisFailure&) {
+      }
+    }
+  } drain_on_exit{pipe};
+  try {
   while (applied < max_records && c.remaining > 0) {
     const uint64_t record = records_applied();
     const uint32_t v = uint32_t(r.vertex_count());
     auto fail = [&](const std::string& what) -> void {
       failed_ = "chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what;
+      try {
+        pipe.drain();
+      } catch (const detail::SynthesisFailure& earlier) {
+        failed_ = earlier.message;  // an earlier record failed on the helper: that is the error
+      }
       throw StreamError(failed_);
     };
     Vec3 position;
@@ -609,28 +639,57 @@ size_t StreamDecoder::step(size_t max_records) {
     // Detail.
     int32_t e;
     if (!c.models.detail.decode(c.dec, e) || c.dec.overrun()) fail("the detail is corrupt");
+    // The topology and the stencil here; the synthesis in the pipeline (now, or on its helper).
+    detail::SynthesisJob& job = pipe.next();
+    size_t local = 0;  // the stencil's local vertices 0..k
     try {
-      r.prepare_insert(v, position, c.ring, c.coarse);
+      if (pipe.helper_gathers()) {
+        // The helper inserts the record into its copy of the mesh and gathers there.
+        r.insert_topology(v, position, c.ring, c.coarse);
+        job.position = position;
+        job.ring.assign(c.ring.begin(), c.ring.end());
+        job.coarse.assign(c.coarse.begin(), c.coarse.end());
+        local = size_t(r.local_count(v, c.ring)) + 1;
+      } else {
+        r.insert_topology(v, position, c.ring, c.coarse, job.stencil, job.ids);
+        local = size_t(job.stencil.k) + 1;
+      }
     } catch (const RefineError& err) {
       fail(err.what());
     }
     if (lattice_) lattice_->add_vertex(v, c.lattice_point);
-    r.finish_insert_value(double(e) * params_.value_step);
-    // Drift corrections.
+    job.chunk = c.index;
+    job.record = record;
+    job.vertex = v;
+    job.value_delta = double(e) * params_.value_step;
+    job.corrections.clear();
+    // Drift corrections, one flag per local vertex.
     if (c.dec.bit(c.models.any_correction)) {
-      const auto ids = r.stencil_ids();
-      for (size_t i = 0; i < ids.size(); ++i) {
+      for (size_t i = 0; i < local; ++i) {
         if (!c.dec.bit(c.models.corrected[i == 0 ? 0 : 1])) continue;
         int32_t dq;
         if (!c.models.correction.decode(c.dec, dq) || c.dec.overrun()) fail("a drift correction is corrupt");
-        r.set_value(ids[i], r.value(ids[i]) + double(dq) * params_.value_step);
+        job.corrections.emplace_back(uint32_t(i), double(dq) * params_.value_step);
       }
     }
     if (c.dec.overrun()) fail("the record is truncated");
+    pipe.submit();
     --c.remaining;
     ++applied;
   }
+  pipe.drain();
+  if (pipe.threaded()) helper_records_ += applied;
+  } catch (const detail::SynthesisFailure& f) {
+    failed_ = f.message;
+    throw StreamError(failed_);
+  }
   return applied;
+}
+
+void StreamDecoder::set_pipelined(bool on) {
+  if (on == pipelined_) return;
+  pipelined_ = on;
+  pipeline_.reset();  // the next step() makes the pipeline anew
 }
 
 void StreamDecoder::refine_to(uint64_t vertices, const std::function<std::span<const uint8_t>(size_t)>& chunk) {

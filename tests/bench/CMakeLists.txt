@@ -3,6 +3,7 @@
 #   bench_build  hierarchy build time, removals/s and peak RSS, with OpenMesh's quadric decimater beside
 #   bench_size   stream size per record part against Draco single-rate; decoder records/s
 #   bench_mesh_steps  a cold /mesh request's steps (restore, records, mesh copy, glb/drc/ply), timed
+#   bench_decode the native decoder's records/s on one thread and on two (the synthesis pipeline)
 add_executable(bench_rd bench_rd.cpp)
 target_link_libraries(bench_rd PRIVATE lodglobe_codec lodglobe_warnings)
 
@@ -16,6 +17,9 @@ target_link_libraries(bench_size PRIVATE lodglobe_codec zstd::libzstd_shared lod
 
 add_executable(bench_mesh_steps bench_mesh_steps.cpp)
 target_link_libraries(bench_mesh_steps PRIVATE lodglobe_codec lodglobe_warnings)
+
+add_executable(bench_decode bench_decode.cpp)
+target_link_libraries(bench_decode PRIVATE lodglobe_codec lodglobe_warnings)
 
 # bench_serve: `lodglobe serve` under concurrent WebSocket and HTTP load, nginx beside it.
 find_package(Boost 1.74 REQUIRED)

@@ -25,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -51,7 +52,7 @@ struct Row {
   double conn_bits = 0, pos_bits = 0, detail_bits = 0, corr_bits = 0;  // per record
   uint64_t draco0 = 0, draco3 = 0, draco3_same = 0, raw = 0, zstd_values = 0;  // Draco at 16 bits; at the stream's bits
   int bits = 16;
-  double decode_rate = 0, max_error = 0;
+  double decode_rate = 0, decode_rate_two = 0, max_error = 0;
 };
 
 // One hierarchy, encoded once per variant: lattice_level >= 0 names positions by lattice rank
@@ -177,6 +178,15 @@ void run(const std::string& base_name, ScalarMesh mesh, References& ref, const s
     dec.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
     const double s = seconds_since(t0);
     r.decode_rate = R / s;
+    // And on two threads (StreamDecoder::set_pipelined; bench_decode alternates the two).
+    t0 = std::chrono::steady_clock::now();
+    StreamDecoder dec2 = ds.decoder();
+    dec2.set_pipelined(true);
+    dec2.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
+    const double s2 = seconds_since(t0);
+    r.decode_rate_two = R / s2;
+    for (uint32_t v = 0; v < ds.n(); ++v)
+      if (dec2.refiner().value(v) != dec.refiner().value(v)) throw std::runtime_error("bench_size: two threads decoded other values");
 
     // Error against bytes received: header, metadata, index and base first, then chunk by chunk.
     std::ofstream csv(out_dir + "/bench_size_" + name + "_curve.csv");
@@ -194,7 +204,8 @@ void run(const std::string& base_name, ScalarMesh mesh, References& ref, const s
       if (v == ds.n()) bytes = f.bytes().size();
       csv << v << "," << bytes << "," << p["relative_l2"].get<double>() << "\n";
     }
-    std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core)\n", h.removal_count(), s, r.decode_rate);
+    std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core); on two threads %.2f s = %.0f records/s\n",
+                h.removal_count(), s, r.decode_rate, s2, r.decode_rate_two);
     rows.push_back(r);
   }
 }
@@ -247,25 +258,26 @@ int main(int argc, char** argv) {
   }
   std::printf("\nbench_size — stream vs single-rate, final values within 0.5 m; Draco with 16-bit positions (d-s0, d-s3) and with the\n"
               "stream's own position bits (d-s3 same: equal precision)\n");
-  std::printf("%-22s %9s %7s %4s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s %10s | %6s %6s %6s | %10s\n", "data", "n",
+  std::printf("%-22s %9s %7s %4s | %6s %6s %6s %6s %6s | %10s %8s | %10s %10s %10s %10s %10s | %6s %6s %6s | %10s %10s\n", "data", "n",
               "m", "bits", "conn", "pos", "detail", "drift", "final", "stream B", "base B", "draco-s0", "draco-s3", "d-s3 same",
-              "raw f32", "zstd vals", "/d-s0", "/d-s3", "/same", "dec rec/s");
+              "raw f32", "zstd vals", "/d-s0", "/d-s3", "/same", "dec rec/s", "2 threads");
   std::ofstream csv(out + "/bench_size.csv");
   csv << "data,n,m,position_bits,conn_bits,pos_bits,detail_bits,drift_correction_bits,final_bits,stream_bytes,base_bytes,draco_s0,draco_s3,"
-         "draco_s3_same_bits,raw_f32,zstd19_values,ratio_s0,ratio_s3,ratio_s3_same_bits,decode_records_per_s,max_final_error\n";
+         "draco_s3_same_bits,raw_f32,zstd19_values,ratio_s0,ratio_s3,ratio_s3_same_bits,decode_records_per_s,decode_records_per_s_two_threads,max_final_error\n";
   for (const Row& r : rows) {
     const double R = double(r.n - r.m);
     const double fin = 8.0 * double(r.final_bytes) / R;
     const double b = double(r.stream_bytes);
-    std::printf("%-22s %9zu %7zu %4d | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu %10llu | %6.3f %6.3f %6.3f | %10.0f\n",
+    std::printf("%-22s %9zu %7zu %4d | %6.2f %6.2f %6.2f %6.2f %6.2f | %10llu %8llu | %10llu %10llu %10llu %10llu %10llu | %6.3f %6.3f %6.3f | %10.0f %10.0f\n",
                 r.name.c_str(), r.n, r.m, r.bits, r.conn_bits, r.pos_bits, r.detail_bits, r.corr_bits, fin,
                 (unsigned long long)r.stream_bytes, (unsigned long long)r.base_bytes, (unsigned long long)r.draco0,
                 (unsigned long long)r.draco3, (unsigned long long)r.draco3_same, (unsigned long long)r.raw,
-                (unsigned long long)r.zstd_values, b / double(r.draco0), b / double(r.draco3), b / double(r.draco3_same), r.decode_rate);
+                (unsigned long long)r.zstd_values, b / double(r.draco0), b / double(r.draco3), b / double(r.draco3_same), r.decode_rate,
+                r.decode_rate_two);
     csv << r.name << "," << r.n << "," << r.m << "," << r.bits << "," << r.conn_bits << "," << r.pos_bits << "," << r.detail_bits << ","
         << r.corr_bits << "," << fin << "," << r.stream_bytes << "," << r.base_bytes << "," << r.draco0 << "," << r.draco3 << ","
         << r.draco3_same << "," << r.raw << "," << r.zstd_values << "," << b / double(r.draco0) << "," << b / double(r.draco3) << ","
-        << b / double(r.draco3_same) << "," << r.decode_rate << "," << r.max_error << "\n";
+        << b / double(r.draco3_same) << "," << r.decode_rate << "," << r.decode_rate_two << "," << r.max_error << "\n";
   }
   std::printf("(bits per record; targets: stream <= 1.25 x Draco single-rate (stretch 1.0); decoder >= 3 M records/s native)\n");
   return 0;

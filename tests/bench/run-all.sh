@@ -12,7 +12,7 @@ BIN="$BUILD_DIR/tests/bench"
 OUT="$BUILD_DIR/bench"
 GRID=${ETOPO:-/usr/share/ferret-vis/data/etopo5.cdf}:ROSE
 
-for exe in bench_rd bench_build bench_size bench_mesh_steps bench_serve; do
+for exe in bench_rd bench_build bench_size bench_mesh_steps bench_decode bench_serve; do
   if [[ ! -x "$BIN/$exe" ]]; then
     echo "run-all.sh: $BIN/$exe not found; build first (make build, or cmake --build $BUILD_DIR)" >&2
     exit 2
@@ -50,6 +50,20 @@ if [[ -n "$STEPS_LOD" ]]; then
   "$BIN/bench_mesh_steps" "$OUT" --lod "$STEPS_LOD" --vertices 100000 --repeat 5 | tee "$OUT/bench_mesh_steps.txt"
 else
   echo "run-all.sh: no bench_size sphere .lod in $OUT; bench_mesh_steps skipped"
+fi
+echo
+echo "== bench_decode (also in $OUT/bench_decode.txt)"
+# bench_size's streams (the default, the l2 cost at K = 1 as the demo's, the planar set): one
+# thread against two, alternating.
+DECODE_LODS=()
+for f in "$OUT"/bench_size_sphere-l*.lod "$OUT"/bench_size_planar-*.lod; do
+  case "$f" in *exact*|*16bit*|*planar-*-l2*) continue ;; esac
+  [[ -f "$f" ]] && DECODE_LODS+=("$f")
+done
+if [[ ${#DECODE_LODS[@]} -gt 0 ]]; then
+  "$BIN/bench_decode" "$OUT" "${DECODE_LODS[@]}" --repeat 3 | tee "$OUT/bench_decode.txt"
+else
+  echo "run-all.sh: no bench_size .lod in $OUT; bench_decode skipped"
 fi
 echo
 echo "== bench_wasm (also in $OUT/bench_wasm.txt)"

@@ -9,8 +9,10 @@
 //   byte 0   low 7 bits: the chunk index (mod chunk count); bit 7: after a decode error, keep
 //            calling the decoder (step, then begin_chunk of the next chunk), as a careless client
 //            would: it must keep refusing with StreamError rather than crash
-//   byte 1   records per step() call (0 = the whole chunk at once): the decoder must be resumable
-//            inside a chunk, so short steps are a separate path worth covering
+//   byte 1   low 7 bits: records per step() call (0 = the whole chunk at once): the decoder must
+//            be resumable inside a chunk, so short steps are a separate path worth covering;
+//            bit 7: decode on two threads (StreamDecoder::set_pipelined), whose failures come
+//            from the helper and must stop the decoder the same way
 //   rest     the chunk's bytes
 //
 // Chunk 0 is decoded on top of the real base mesh (set_base); chunk i > 0 on top of restore() from
@@ -110,7 +112,7 @@ void write_seeds(const std::string& dir) {
   for (size_t i = 0; i <= ctx->record_chunks; ++i) {
     const auto chunk = ctx->file->chunk_bytes(i);
     for (const uint8_t sel : {uint8_t(i), uint8_t(i | 0x80)})
-      for (const uint8_t per_step : {uint8_t(0), uint8_t(5)}) {
+      for (const uint8_t per_step : {uint8_t(0), uint8_t(5), uint8_t(0x80), uint8_t(0x85)}) {
         const std::string path = dir + "/chunk" + std::to_string(i) + "-" + std::to_string(sel) + "-" + std::to_string(per_step);
         std::ofstream out(path, std::ios::binary);
         out.put(char(sel)).put(char(per_step));
@@ -163,11 +165,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const size_t chunks = ctx->record_chunks + 1;
   const size_t index = size_t(data[0] & 0x7F) % chunks;
   const bool keep_going = (data[0] & 0x80) != 0;
-  const size_t per_step = data[1] == 0 ? SIZE_MAX : size_t(data[1]);
+  const size_t per_step = (data[1] & 0x7F) == 0 ? SIZE_MAX : size_t(data[1] & 0x7F);
+  const bool pipelined = (data[1] & 0x80) != 0;
   // An exact-size copy, so that ASan sees any read past the chunk's end.
   const std::vector<uint8_t> bytes(data + 2, data + size);
 
   lodglobe::StreamDecoder dec(ctx->params);
+  dec.set_pipelined(pipelined);
   // Bring the decoder to the start of chunk `index` with the real stream. This must not fail.
   try {
     if (index == 0) {

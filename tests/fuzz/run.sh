@@ -39,7 +39,7 @@ CORE_SAN=-fsanitize=fuzzer-no-link,address,undefined
 LINK_SAN=-fsanitize=fuzzer,address,undefined
 
 # The lodglobe_core sources (codec/CMakeLists.txt): no Draco, no OpenMesh, no CGAL.
-CORE=(local_analysis refiner hierarchy position_grid stream lod_file icosphere sphere_lattice lattice_locator)
+CORE=(local_analysis refiner hierarchy position_grid stream lod_file icosphere sphere_lattice lattice_locator synthesis_pipeline)
 
 # Newest header the objects depend on: any change there rebuilds everything (simple and safe).
 newest_header=$(find "$SRC/codec/include" "$SRC/codec/src" -name '*.hpp' -newer "$OUT/.stamp" 2>/dev/null | head -1 || true)

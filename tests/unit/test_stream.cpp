@@ -2,6 +2,8 @@
 // as edgebreaker would re-order them) stands in for the Draco one, which test_lod_file.cpp uses.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <functional>
+#include <random>
 
 #include "../support/small_meshes.hpp"
 #include "lodglobe/hierarchy.hpp"
@@ -37,12 +39,14 @@ struct Built {
   std::vector<int32_t> base_ints;
 };
 
-Built build_and_encode(ScalarMesh mesh, const PositionGrid& grid, StreamEncodeOptions so, size_t base = 0, int order_bins = 0) {
+Built build_and_encode(ScalarMesh mesh, const PositionGrid& grid, StreamEncodeOptions so, size_t base = 0, int order_bins = 0,
+                       int k = 2) {
   Built b;
   b.input = snapped(std::move(mesh), grid);
   BuildOptions o;
   o.base_vertices = base;
   o.order_bins = order_bins;
+  o.k = k;
   b.h = build_hierarchy(b.input, o);
   std::vector<int32_t> ints;
   b.s = encode_stream(b.h, grid, so, [&](const ScalarMesh& m, const std::vector<int32_t>& v) {
@@ -248,6 +252,85 @@ TEST_CASE("stream: starting at chunk i from the mesh at its start equals sequent
   stop.refine_to(b.h.m() + 58, chunk);
   stop.refine_to(b.h.n(), chunk);
   REQUIRE(stop.mesh().values == full.values);
+}
+
+TEST_CASE("stream: decoding on two threads gives the same meshes, bit for bit, and the same errors") {
+  // Sphere with seed faces, sphere on the lattice, plane; K = 1 and 2; more records than the
+  // pipeline has slots (64), chunks of 50 so that stops fall inside chunks.
+  StreamEncodeOptions so;
+  so.chunk_records = 50;
+  const int kind = GENERATE(0, 1, 2);
+  const int k = GENERATE(1, 2);
+  Built b;
+  if (kind < 2) {
+    so.lattice_level = kind == 1 ? 4 : -1;
+    b = build_and_encode(icosphere_field(4), PositionGrid::for_sphere(16), so, 0, 1, k);
+  } else {
+    ScalarMesh g = testing::jittered_grid(40, 7);
+    for (double& v : g.values) v = std::round(v * 1000);
+    b = build_and_encode(g, PositionGrid::for_positions(g.positions, 16), so, 0, 1, k);
+  }
+  INFO("kind " << kind << ", K = " << k << ", " << b.h.removal_count() << " records");
+  REQUIRE(b.h.removal_count() > 1000);
+  auto chunk = [&](size_t i) { return std::span<const uint8_t>(b.s.chunks.at(i)); };
+  StreamDecoder one = base_decoder(b), two = base_decoder(b);
+  two.set_pipelined(true);
+  REQUIRE(two.pipelined());
+  const uint64_t m = b.h.m(), n = b.h.n();
+  for (uint64_t N : {m + 1, m + 37, m + 64, m + 65, m + 500, m + 1001, n - 1, n}) {
+    one.refine_to(N, chunk);
+    two.refine_to(N, chunk);
+    const ScalarMesh a = one.mesh(), c = two.mesh();
+    REQUIRE(c.positions == a.positions);
+    REQUIRE(c.triangles == a.triangles);  // the same face slots too
+    REQUIRE(c.values == a.values);        // exactly: the same arithmetic in the same order
+  }
+  REQUIRE(two.complete());
+  // The helper did the work (it is not the one-thread fallback in disguise).
+  CHECK(two.helper_records() == n - m);
+  CHECK(one.helper_records() == 0);
+  const ScalarMesh full = one.mesh();
+
+  // Restored from a snapshot, moved, switched on and off on the way.
+  StreamDecoder first = base_decoder(b);
+  first.refine_to(m + 7 * so.chunk_records, chunk);
+  StreamDecoder restored(b.s.params);
+  restored.restore(first.mesh(), first.lattice_ids());
+  restored.set_pipelined(true);
+  restored.refine_to(m + 7 * so.chunk_records + 123, chunk);
+  StreamDecoder moved = std::move(restored);
+  moved.refine_to(m + 900, chunk);
+  moved.set_pipelined(false);
+  moved.refine_to(m + 950, chunk);
+  moved.set_pipelined(true);
+  moved.refine_to(n, chunk);
+  REQUIRE(moved.mesh().values == full.values);
+  REQUIRE(moved.mesh().triangles == full.triangles);
+
+  // Damage: the same error message (naming the same chunk and record) or the same values.
+  std::mt19937_64 rng(11);
+  int errors = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<std::vector<uint8_t>> chunks = b.s.chunks;
+    auto& c = chunks[size_t(trial) % (chunks.size() - 1)];
+    c[rng() % c.size()] ^= uint8_t(1 + rng() % 255);
+    auto decode = [&](bool pipelined) {
+      StreamDecoder d = base_decoder(b);
+      d.set_pipelined(pipelined);
+      try {
+        d.refine_to(n, [&](size_t i) { return std::span<const uint8_t>(chunks.at(i)); });
+      } catch (const StreamError& e) {
+        CHECK_THROWS_AS(d.step(), StreamError);  // and it refuses to go on
+        return std::string(e.what());
+      }
+      return std::string("values ") + std::to_string(std::hash<std::string>{}(std::string(
+                                          reinterpret_cast<const char*>(d.mesh().values.data()), d.mesh().values.size() * 8)));
+    };
+    const std::string a = decode(false), c2 = decode(true);
+    CHECK(a == c2);
+    errors += a.rfind("values ", 0) == 0 ? 0 : 1;
+  }
+  CHECK(errors > 20);
 }
 
 TEST_CASE("stream: the same input gives the same bytes") {

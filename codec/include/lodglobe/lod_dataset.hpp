@@ -33,10 +33,12 @@ class LodDataset {
   // refined by the first (vertices - m) records. Vertex i of the result is stream vertex i (the
   // base in Draco's decoded order, then the records' vertices in stream order). Throws InputError
   // naming the chunk and record when the stream is corrupt.
-  ScalarMesh mesh_at(uint64_t vertices) const;
+  // `two_threads`: decode with StreamDecoder::set_pipelined (the same values, sooner on an idle
+  // machine).
+  ScalarMesh mesh_at(uint64_t vertices, bool two_threads = false) const;
   // The same vertex set and triangles with the final (full-resolution) values at the vertices:
   // plain sub-sampling, for comparison.
-  ScalarMesh subsample_at(uint64_t vertices) const;
+  ScalarMesh subsample_at(uint64_t vertices, bool two_threads = false) const;
   // The smallest vertex count whose relative L2 error (from the metadata's error curve) is <= e;
   // n when no point of the curve meets it.
   uint64_t vertices_for_error(double relative_l2) const;

@@ -5,6 +5,7 @@
 #pragma once
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "lodglobe/local_analysis.hpp"
@@ -45,6 +46,27 @@ class Refiner {
                       std::span<const RingTriangle> coarse);
   void finish_insert_detail(double detail);
   void finish_insert_value(double value_delta);
+  // prepare_insert's first half, for a decoder that synthesises elsewhere (StreamDecoder's
+  // pipeline): checks the record and changes the topology as prepare_insert does, and gathers the
+  // local problem into `stencil` and `ids` (StencilGatherer::gather) instead of assembling it. The
+  // values are not touched.
+  void insert_topology(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                       std::span<const RingTriangle> coarse, LocalStencil& stencil, std::vector<uint32_t>& ids);
+  // The topology alone (no stencil), for a decoder whose pipeline gathers on a copy of this mesh.
+  void insert_topology(uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                       std::span<const RingTriangle> coarse);
+  // After v's insertion: how many local vertices besides v its stencil has (its K-ring).
+  int local_count(uint32_t v, std::span<const uint32_t> ring) { return gather_.local_count(*this, v, ring, k_); }
+  // A refiner with this one's mesh (positions, faces, adjacency) and room for as many vertices,
+  // but no values: what StreamDecoder's pipeline gathers on.
+  Refiner topology_copy() const;
+  // The message of a record whose local problem is degenerate (prepare_insert's RefineError).
+  static std::string degenerate_message(uint32_t v);
+  // The values by vertex id, for a synthesis running beside this refiner (StreamDecoder's pipeline
+  // writes the values of a record's stencil while the next records change the topology). Stays
+  // valid while the storage does not move: after reserve(n) for every vertex that will be added.
+  double* value_storage() { return values_.data(); }
+  size_t value_storage_capacity() const { return values_.capacity(); }
   std::span<const uint32_t> stencil_ids() const { return {ids_.data(), size_t(stencil_.k) + 1}; }
   const LocalOperator& local_operator() const { return op_; }
   // The current values of stencil vertices 1..k (the coarse coefficients of the prepared problem).

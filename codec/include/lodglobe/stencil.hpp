@@ -116,6 +116,21 @@ class LocalIndex {
   int shift_ = 32;
 };
 
+// The analysis-plane coordinates of a gathered stencil: st.xy[i] from the position of ids[i]
+// (`position(id)`), in the frame at ids[0] = M. False when a point is not visible in that frame.
+template <class PositionOf>
+bool project_stencil(Domain domain, PositionOf position, std::span<const uint32_t> ids, LocalStencil& st) {
+  const AnalysisFrame frame(domain, position(ids[0]));
+  st.xy.resize(ids.size());
+  bool ok = true;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    const Vec3& p = position(ids[i]);
+    if (!frame.visible(p)) ok = false;
+    st.xy[i] = frame.project(p);
+  }
+  return ok;
+}
+
 // Reusable scratch space (no allocation per removal once warmed up).
 class StencilGatherer {
  public:
@@ -127,44 +142,9 @@ class StencilGatherer {
   bool gather(const Mesh& mesh, Domain domain, uint32_t m, std::span<const uint32_t> ring,
               std::span<const std::array<uint8_t, 3>> coarse, int K, LocalStencil& st,
               std::vector<uint32_t>& ids) {
-    // Marks: >= 0 a local index; kProvisional a vertex of the ring being gathered; kExtra a corner
-    // of an outer triangle only.
-    constexpr int kProvisional = -2, kExtra = -3;
+    constexpr int kExtra = -3;  // a corner of an outer triangle only (LocalIndex mark)
     LocalIndex& local = local_;
-    local.clear();
-    ids.clear();
-    if constexpr (requires { mesh.prefetch(m); })
-      for (uint32_t v : ring) mesh.prefetch(v);
-    local.set(m, 0);
-    ids.push_back(m);
-    for (uint32_t v : ring) {
-      local.set(v, int(ids.size()));
-      ids.push_back(v);
-    }
-    // Rings 2..K in breadth-first order, each ring sorted by vertex id (a canonical numbering that
-    // does not depend on how a mesh stores its adjacency).
-    size_t ring_begin = 1, ring_end = ids.size();
-    for (int depth = 2; depth <= K; ++depth) {
-      next_.clear();
-      for (size_t i = ring_begin; i < ring_end; ++i) {
-        mesh.for_each_neighbour(ids[i], [&](uint32_t u) {
-          if (local.get(u) == LocalIndex::kAbsent) {
-            if constexpr (requires { mesh.prefetch(u); }) mesh.prefetch(u);
-            local.set(u, kProvisional);  // de-duplicates
-            next_.push_back(u);
-          }
-        });
-      }
-      std::sort(next_.begin(), next_.end());
-      for (uint32_t u : next_) {
-        local.set(u, int(ids.size()));
-        ids.push_back(u);
-      }
-      ring_begin = ring_end;
-      ring_end = ids.size();
-      if (next_.empty()) break;
-    }
-    const int k = int(ids.size()) - 1;
+    const int k = collect_rings(mesh, m, ring, K, ids);
 
     // Outer triangles: every face around a local vertex (other than M) not incident to M, taken once
     // (from its lowest local corner), rotated to start at its smallest vertex id; in the order of
@@ -218,16 +198,9 @@ class StencilGatherer {
       ids.push_back(v);
     }
 
-    const AnalysisFrame frame(domain, mesh.position(m));
     st.l = int(ring.size());
     st.k = k;
-    st.xy.resize(ids.size());
-    bool ok = true;
-    for (size_t i = 0; i < ids.size(); ++i) {
-      const Vec3& p = mesh.position(ids[i]);
-      if (!frame.visible(p)) ok = false;
-      st.xy[i] = frame.project(p);
-    }
+    const bool ok = project_stencil(domain, [&](uint32_t v) -> const Vec3& { return mesh.position(v); }, ids, st);
     st.outer.resize(faces_.size());
     for (size_t f = 0; f < faces_.size(); ++f) {
       const OuterFace& o = faces_[f];
@@ -239,7 +212,57 @@ class StencilGatherer {
     return ok;
   }
 
+  // The number k of local vertices other than M that gather() would number: the ring at K = 1,
+  // rings 2..K found on the mesh otherwise (what a decoder needs to read a record's corrections
+  // without gathering its stencil).
+  template <class Mesh>
+  int local_count(const Mesh& mesh, uint32_t m, std::span<const uint32_t> ring, int K) {
+    if (K <= 1) return int(ring.size());
+    return collect_rings(mesh, m, ring, K, scratch_ids_);
+  }
+
  private:
+  // M, its ring, then rings 2..K into `ids` and the local index; returns k (ids.size() - 1).
+  template <class Mesh>
+  int collect_rings(const Mesh& mesh, uint32_t m, std::span<const uint32_t> ring, int K, std::vector<uint32_t>& ids) {
+    constexpr int kProvisional = -2;  // a vertex of the ring being gathered (LocalIndex mark)
+    LocalIndex& local = local_;
+    local.clear();
+    ids.clear();
+    if constexpr (requires { mesh.prefetch(m); })
+      for (uint32_t v : ring) mesh.prefetch(v);
+    local.set(m, 0);
+    ids.push_back(m);
+    for (uint32_t v : ring) {
+      local.set(v, int(ids.size()));
+      ids.push_back(v);
+    }
+    // Rings 2..K in breadth-first order, each ring sorted by vertex id (a canonical numbering that
+    // does not depend on how a mesh stores its adjacency).
+    size_t ring_begin = 1, ring_end = ids.size();
+    for (int depth = 2; depth <= K; ++depth) {
+      next_.clear();
+      for (size_t i = ring_begin; i < ring_end; ++i) {
+        mesh.for_each_neighbour(ids[i], [&](uint32_t u) {
+          if (local.get(u) == LocalIndex::kAbsent) {
+            if constexpr (requires { mesh.prefetch(u); }) mesh.prefetch(u);
+            local.set(u, kProvisional);  // de-duplicates
+            next_.push_back(u);
+          }
+        });
+      }
+      std::sort(next_.begin(), next_.end());
+      for (uint32_t u : next_) {
+        local.set(u, int(ids.size()));
+        ids.push_back(u);
+      }
+      ring_begin = ring_end;
+      ring_end = ids.size();
+      if (next_.empty()) break;
+    }
+    return int(ids.size()) - 1;
+  }
+
   struct OuterFace {
     Triangle t;    // rotated to start at its smallest vertex id
     int local[3];  // local indices of its corners (< 0: an extra vertex, numbered later)
@@ -248,7 +271,7 @@ class StencilGatherer {
     uint64_t key() const { return uint64_t(t[0]) << 32 | t[1]; }
   };
   LocalIndex local_;
-  std::vector<uint32_t> next_, extra_;
+  std::vector<uint32_t> next_, extra_, scratch_ids_;
   std::vector<OuterFace> faces_;
 };
 

@@ -22,6 +22,9 @@
 namespace lodglobe {
 
 class LatticeLocator;
+namespace detail {
+class SynthesisPipeline;
+}
 
 // What a decoder needs besides the bytes (the metadata's "stream" object).
 struct StreamParams {
@@ -91,6 +94,16 @@ class StreamDecoder {
   // stream with the final corrections when vertices == n).
   void refine_to(uint64_t vertices, const std::function<std::span<const uint8_t>(size_t)>& chunk);
 
+  // Decode on two threads (native builds): records' topology on the caller's, their local
+  // synthesis on a helper (codec/src/synthesis_pipeline.hpp). The values are the same to the last
+  // bit; between calls the decoder is as on one thread. Off by default: the server decodes many
+  // requests at once, a browser worker has no threads; `lodglobe extract` turns it on. Without a
+  // thread to be had (a process limit), or in WebAssembly, it runs on one.
+  void set_pipelined(bool on);
+  bool pipelined() const { return pipelined_; }
+  // Records whose synthesis ran on the helper thread (0 unless pipelined with a thread).
+  uint64_t helper_records() const { return helper_records_; }
+
   const StreamParams& params() const { return params_; }
   uint64_t vertex_count() const;
   uint64_t records_applied() const { return vertex_count() - params_.m; }
@@ -112,6 +125,9 @@ class StreamDecoder {
   // then refuses to go on, with this message.
   std::string failed_;
   bool final_applied_ = false;
+  bool pipelined_ = false;
+  uint64_t helper_records_ = 0;
+  std::unique_ptr<detail::SynthesisPipeline> pipeline_;  // made at the first step()
 };
 
 struct EncodedBase {
