@@ -34,6 +34,8 @@ int run_extract(const ExtractArgs& a) {
   const MeshFormat format = parse_mesh_format(fmt);
   if (int(a.vertices >= 0) + int(a.fraction >= 0) + int(a.error >= 0) != 1)
     throw InputError("give exactly one of --vertices N, --fraction F or --error E");
+  if (a.threads != 1 && a.threads != 2)
+    throw InputError("--threads " + std::to_string(a.threads) + " is not supported: give 1 (one thread) or 2 (the values synthesised on a second thread)");
   const LodDataset d = LodDataset::open(a.file);
   long long n = a.vertices;
   if (a.fraction >= 0) {
@@ -44,7 +46,6 @@ int run_extract(const ExtractArgs& a) {
   if (n < (long long)d.m() || n > (long long)d.n())
     throw InputError("--vertices " + std::to_string(n) + " is out of range for " + a.file + ": valid is " +
                      std::to_string(d.m()) + " (base) to " + std::to_string(d.n()) + " (full)");
-  if (a.threads != 1 && a.threads != 2) throw InputError("--threads " + std::to_string(a.threads) + " is not 1 or 2");
   const bool two = a.threads == 2;
   const ScalarMesh m = a.subsample ? d.subsample_at(uint64_t(n), two) : d.mesh_at(uint64_t(n), two);
   MeshFormatOptions o;

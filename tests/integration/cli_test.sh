@@ -64,6 +64,8 @@ check "extract PLY has the value property" grep -aq "property float value" "$WOR
 check "subsample ASCII PLY" grep -q "format ascii" "$WORK/s.ply"
 "$LODGLOBE" extract "$WORK/a.lod" --fraction 1 --out "$WORK/full.ply" >/dev/null
 check "extract full" grep -aq "element vertex 2562" "$WORK/full.ply"
+"$LODGLOBE" extract "$WORK/a.lod" --fraction 1 --threads 1 --out "$WORK/full1.ply" >/dev/null
+check "extract on one thread writes the same bytes as on two" cmp -s "$WORK/full.ply" "$WORK/full1.ply"
 "$LODGLOBE" extract "$WORK/a.lod" --vertices 1000 --out "$WORK/m.drc" >/dev/null
 check "extract .drc is Draco" bash -c "head -c 5 '$WORK/m.drc' | grep -q DRACO"
 check "Debian's draco_decoder reads it" bash -c "draco_decoder -i '$WORK/m.drc' -o '$WORK/m-drc.ply' >/dev/null"
@@ -91,6 +93,7 @@ expect_exit2 "--unlock-below not a number" "e.g. 2x.*got 'lots'" build --grid "$
 expect_exit2 "no input" "exactly one" build --out "$WORK/x.lod"
 expect_exit2 "draco speed out of range" "out of range.*0 \(smallest\)" extract "$WORK/a.lod" --vertices 1000 --draco-speed 11 --out "$WORK/x.drc"
 expect_exit2 "draco speed for a PLY" "applies to drc and glb" extract "$WORK/a.lod" --vertices 1000 --draco-speed 3 --out "$WORK/x.ply"
+expect_exit2 "threads other than 1 or 2" "threads 3 is not supported: give 1" extract "$WORK/a.lod" --vertices 1000 --threads 3 --out "$WORK/x.ply"
 expect_exit2 "position bits past float precision" "at most 22" build --grid "$DATA/etopo60.cdf" --icosphere 3 --position-bits 24 --out "$WORK/x.lod"
 expect_exit2 "bad cost" "cost" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost fancy --out "$WORK/x.lod"
 expect_exit2 "bad cost refresh" "cost refresh.*eager or lazy" build --grid "$DATA/etopo60.cdf" --icosphere 2 --cost l2 --cost-refresh sometimes --out "$WORK/x.lod"
