@@ -17,7 +17,7 @@ if(LODGLOBE_EMXX AND LODGLOBE_NODE)
   # One em++ command compiles every source, so it has no per-file depfile: it depends on every
   # header it can include as well (a header-only change, e.g. stencil.hpp, left a stale wasm).
   file(GLOB _wasm_headers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/codec/include/lodglobe/*.hpp ${PROJECT_SOURCE_DIR}/codec/src/*.hpp)
-  set(_exports "['_lg_open','_lg_init','_lg_set_base','_lg_begin_chunk','_lg_step','_lg_in_chunk','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_complete','_lg_refine_to','_lg_snapshot','_lg_values','_lg_positions','_lg_triangle_count','_lg_triangles','_lg_sync','_lg_mirror_vertices','_lg_mirror_values','_lg_mirror_positions','_lg_mirror_faces','_lg_value_runs','_lg_value_run_count','_lg_face_runs','_lg_face_run_count','_lg_raycast','_lg_raycast_result','_malloc','_free']")
+  set(_exports "['_lg_open','_lg_init','_lg_set_base','_lg_begin_chunk','_lg_step','_lg_in_chunk','_lg_error','_lg_full_vertices','_lg_base_vertices','_lg_vertices','_lg_complete','_lg_refine_to','_lg_snapshot','_lg_values','_lg_positions','_lg_triangle_count','_lg_triangles','_lg_sync','_lg_mirror_vertices','_lg_mirror_values','_lg_mirror_positions','_lg_mirror_faces','_lg_value_runs','_lg_value_run_count','_lg_face_runs','_lg_face_run_count','_lg_raycast','_lg_raycast_result','_lg_set_export','_lg_exported','_lg_exported_size','_lg_clear_exported','_lg_apply_records','_lg_applied_bytes','_malloc','_free']")
   add_custom_command(
     OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/refiner.mjs ${CMAKE_CURRENT_BINARY_DIR}/refiner.wasm
     COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs

@@ -5,7 +5,8 @@ file(REMOVE_RECURSE ${DIST})
 # What the page loads as it is; every other source is inside one of the bundles below.
 file(COPY ${SRC}/index.html ${SRC}/boot.js ${SRC}/style.css DESTINATION ${DIST})
 file(COPY ${WASM_DIR}/refiner.mjs ${WASM_DIR}/refiner.wasm DESTINATION ${DIST})
-# Three minified modules, each with everything it imports:
+# Four minified modules, each with everything it imports (the fourth, the reading worker of a
+# two-worker decode, is the stream worker's refiner wrapper and nothing else):
 # - the view, with three.js: three's own build is 2.1 MB of unminified script that the page
 #   compiled on its critical path; the parts the view uses come to ~0.55 MB;
 # - the page and the worker: main.js imported six modules in two rounds and the worker seven in
@@ -17,7 +18,8 @@ file(COPY ${WASM_DIR}/refiner.mjs ${WASM_DIR}/refiner.wasm DESTINATION ${DIST})
 # to themselves).
 foreach(_entry "view/globe_view.js"
                "main.js|--external:./view/globe_view.js"
-               "worker/stream_worker.js|--external:../refiner.mjs|--external:../vendor/draco/draco_decoder.mjs")
+               "worker/stream_worker.js|--external:../refiner.mjs|--external:../vendor/draco/draco_decoder.mjs"
+               "worker/reader_worker.js|--external:../refiner.mjs")
   string(REPLACE "|" ";" _externals "${_entry}")
   list(POP_FRONT _externals _module)
   execute_process(

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "lattice_locator.hpp"
@@ -477,6 +478,34 @@ void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
   chunk_->remaining = chunk_->final_chunk ? 0 : std::min<uint64_t>(params_.chunk_records, records - next);
 }
 
+namespace {
+// step() and apply_records(): the pipeline is drained on every way out.
+struct DrainOnExit {
+  detail::SynthesisPipeline& p;
+  ~DrainOnExit() {
+    try {
+      p.drain();
+    } catch (const detail::SynthesisFailure&) {
+    }
+  }
+};
+}  // namespace
+
+detail::SynthesisPipeline& StreamDecoder::pipeline() {
+  if (!pipeline_) {
+    // The synthesis writes through Refiner::value_storage(): the storage must not move while the
+    // pipeline lives (begin_chunk reserves the whole stream already; this is the guarantee).
+    if (refiner_->value_storage_capacity() < params_.n) refiner_->reserve(size_t(params_.n));
+    // Who gathers: at K = 1 reading the records is about three quarters of a decode, so the helper
+    // takes the gathering too (on its copy of the mesh); at K = 2 the local problems are three
+    // times larger and the helper's assembly alone balances the threads. Level 8, bench_decode,
+    // against one thread: K = 1 (the demo's stream) 1.46 times as fast so, ~1.3 the other way;
+    // K = 2 (the default stream) 1.37 so, 1.22 the other way.
+    pipeline_ = std::make_unique<detail::SynthesisPipeline>(*refiner_, pipelined_, params_.k == 1);
+  }
+  return *pipeline_;
+}
+
 size_t StreamDecoder::step(size_t max_records) {
   if (!failed_.empty()) throw StreamError("the decoder stopped at an earlier error (" + failed_ + ")");
   if (!chunk_) throw StreamError("no chunk begun");
@@ -501,29 +530,10 @@ size_t StreamDecoder::step(size_t max_records) {
   }
   size_t applied = 0;
   const PositionGrid& grid = params_.grid;
-  if (!pipeline_) {
-    // The synthesis writes through Refiner::value_storage(): the storage must not move while the
-    // pipeline lives (begin_chunk reserves the whole stream already; this is the guarantee).
-    if (r.value_storage_capacity() < params_.n) r.reserve(size_t(params_.n));
-    // Who gathers: at K = 1 reading the records is about three quarters of a decode, so the helper
-    // takes the gathering too (on its copy of the mesh); at K = 2 the local problems are three
-    // times larger and the helper's assembly alone balances the threads. Level 8, bench_decode,
-    // against one thread: K = 1 (the demo's stream) 1.46 times as fast so, ~1.3 the other way;
-    // K = 2 (the default stream) 1.37 so, 1.22 the other way.
-    pipeline_ = std::make_unique<detail::SynthesisPipeline>(r, pipelined_, params_.k == 1);
-  }
-  detail::SynthesisPipeline& pipe = *pipeline_;
+  detail::SynthesisPipeline& pipe = pipeline();
   // Outside step() the helper is idle: drained on every way out (on an error without a word; the
   // decoder refuses to go on anyway).
-  struct DrainOnExit {
-    detail::SynthesisPipeline& p;
-    ~DrainOnExit() {
-      try {
-        p.drain();
-      } catch (const detail::SynthesisFailure&) {
-      }
-    }
-  } drain_on_exit{pipe};
+  DrainOnExit drain_on_exit{pipe};
   try {
   while (applied < max_records && c.remaining > 0) {
     const uint64_t record = records_applied();
@@ -643,8 +653,9 @@ size_t StreamDecoder::step(size_t max_records) {
     detail::SynthesisJob& job = pipe.next();
     size_t local = 0;  // the stencil's local vertices 0..k
     try {
-      if (pipe.helper_gathers()) {
-        // The helper inserts the record into its copy of the mesh and gathers there.
+      if (export_ || pipe.helper_gathers()) {
+        // The helper (or the decoder the record is exported to) inserts it into its copy of the
+        // mesh and gathers there.
         r.insert_topology(v, position, c.ring, c.coarse);
         job.position = position;
         job.ring.assign(c.ring.begin(), c.ring.end());
@@ -673,12 +684,138 @@ size_t StreamDecoder::step(size_t max_records) {
       }
     }
     if (c.dec.overrun()) fail("the record is truncated");
-    pipe.submit();
+    if (export_) export_job(job, exported_);
+    else pipe.submit();
     --c.remaining;
     ++applied;
   }
   pipe.drain();
   if (pipe.threaded()) helper_records_ += applied;
+  } catch (const detail::SynthesisFailure& f) {
+    failed_ = f.message;
+    throw StreamError(failed_);
+  }
+  return applied;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Records passed from a reading decoder to an applying one (FORMAT.md does not cover this: it
+// never leaves a process, and both ends are this code). Little-endian, per record: u32 vertex,
+// 3 f64 position, u8 ring size l, l u32 ring, 3 (l - 2) u8 coarse corners, f64 value change,
+// u8 correction count c, c (u8 local index, f64 value change).
+
+namespace {
+
+template <class T>
+void put(std::vector<uint8_t>& out, T x) {
+  const size_t at = out.size();
+  out.resize(at + sizeof(T));
+  std::memcpy(out.data() + at, &x, sizeof(T));
+}
+
+struct JobReader {
+  std::span<const uint8_t> bytes;
+  size_t pos = 0;
+  template <class T>
+  bool get(T& x) {
+    if (bytes.size() - pos < sizeof(T)) return false;
+    std::memcpy(&x, bytes.data() + pos, sizeof(T));
+    pos += sizeof(T);
+    return true;
+  }
+};
+
+}  // namespace
+
+void StreamDecoder::export_job(const detail::SynthesisJob& job, std::vector<uint8_t>& out) {
+  put(out, job.vertex);
+  for (double x : job.position) put(out, x);
+  put(out, uint8_t(job.ring.size()));
+  for (uint32_t u : job.ring) put(out, u);
+  for (const RingTriangle& t : job.coarse)
+    for (uint8_t x : t) put(out, x);
+  put(out, job.value_delta);
+  put(out, uint8_t(job.corrections.size()));
+  for (const auto& [i, change] : job.corrections) {
+    put(out, uint8_t(i));
+    put(out, change);
+  }
+}
+
+void StreamDecoder::set_export(bool on) {
+  export_ = on;
+  exported_.clear();
+}
+
+size_t StreamDecoder::apply_records(std::span<const uint8_t> bytes, size_t max_records, size_t* consumed) {
+  if (consumed) *consumed = 0;
+  if (!failed_.empty()) throw StreamError("the decoder stopped at an earlier error (" + failed_ + ")");
+  if (refiner_->vertex_count() == 0) throw StreamError("exported records: no base mesh yet");
+  if (chunk_ && chunk_->remaining > 0) throw StreamError("exported records: chunk " + std::to_string(chunk_->index) + " is being decoded");
+  if (export_) throw StreamError("exported records: this decoder exports its own");
+  Refiner& r = *refiner_;
+  detail::SynthesisPipeline& pipe = pipeline();
+  DrainOnExit drain_on_exit{pipe};
+  JobReader in{bytes};
+  size_t applied = 0;
+  try {
+    while (applied < max_records && in.pos < bytes.size()) {
+      const uint64_t record = records_applied();
+      auto fail = [&](const std::string& what) -> void {
+        failed_ = "exported record " + std::to_string(record) + ": " + what;
+        try {
+          pipe.drain();
+        } catch (const detail::SynthesisFailure& earlier) {
+          failed_ = earlier.message;
+        }
+        throw StreamError(failed_);
+      };
+      if (record >= params_.record_count()) fail("every record of the stream is already applied");
+      detail::SynthesisJob& job = pipe.next();
+      uint32_t v = 0;
+      uint8_t l = 0, nc = 0;
+      bool ok = in.get(v);
+      for (double& x : job.position) ok = ok && in.get(x);
+      ok = ok && in.get(l);
+      if (!ok) fail("truncated");
+      if (v != r.vertex_count()) fail("not the next vertex (" + std::to_string(v) + ")");
+      if (l < 3 || l > kMaxRingSize) fail("a ring of " + std::to_string(l) + " vertices");
+      job.ring.resize(l);
+      job.coarse.resize(size_t(l) - 2);
+      for (uint32_t& u : job.ring) ok = ok && in.get(u);
+      for (RingTriangle& t : job.coarse)
+        for (uint8_t& x : t) ok = ok && in.get(x);
+      ok = ok && in.get(job.value_delta) && in.get(nc);
+      job.corrections.resize(nc);
+      for (auto& [i, change] : job.corrections) {
+        uint8_t index = 0;
+        ok = ok && in.get(index) && in.get(change);
+        i = index;
+      }
+      if (!ok) fail("truncated");
+      size_t local = 0;
+      try {
+        if (pipe.helper_gathers()) {
+          r.insert_topology(v, job.position, job.ring, job.coarse);
+          local = size_t(r.local_count(v, job.ring)) + 1;
+        } else {
+          r.insert_topology(v, job.position, job.ring, job.coarse, job.stencil, job.ids);
+          local = size_t(job.stencil.k) + 1;
+        }
+      } catch (const RefineError& err) {
+        fail(err.what());
+      }
+      for (const auto& corr : job.corrections)
+        if (corr.first >= local) fail("a correction names local vertex " + std::to_string(corr.first) + " of " + std::to_string(local));
+      job.chunk = size_t(record / params_.chunk_records);
+      job.record = record;
+      job.vertex = v;
+      pipe.submit();
+      ++applied;
+      if (consumed) *consumed = in.pos;
+    }
+    pipe.drain();
+    if (pipe.threaded()) helper_records_ += applied;
   } catch (const detail::SynthesisFailure& f) {
     failed_ = f.message;
     throw StreamError(failed_);

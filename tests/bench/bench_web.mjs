@@ -5,7 +5,7 @@
 // (requestAnimationFrame intervals on the main thread). Prints the figures, writes CSV and two
 // screenshots (the refined globe, compare mode).
 //   node tests/bench/bench_web.mjs --lodglobe build/server/lodglobe --web build/web/dist \
-//        --chromium /usr/bin/chromium --out build/bench [--level 8] [--lod FILE] [--loads 7]
+//        --chromium /usr/bin/chromium --out build/bench [--level 8] [--lod FILE] [--loads 7] [--workers 1]
 import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
@@ -13,6 +13,8 @@ import { parseArgs, buildLod, startServer, launchBrowser, waitFor } from '../e2e
 
 const args = parseArgs(process.argv.slice(2));
 const level = Number(args.level ?? 8);
+// --workers 1: the page decodes in one worker instead of two (web/README.md, "Two workers").
+const workersParam = args.workers ? `&workers=${Number(args.workers)}` : '';
 const out = path.resolve(args.out ?? 'build/bench');
 const data = path.join(out, `bench_web-data-l${level}`);
 fs.mkdirSync(data, { recursive: true });
@@ -49,7 +51,7 @@ await page.addInitScript(() => {
 const state = () => page.evaluate(() => window.lodglobe.state());
 
 const t0 = Date.now();
-await page.goto(`${server.url}/?dataset=${id}`);
+await page.goto(`${server.url}/?dataset=${id}${workersParam}`);
 const base = await waitFor('the base mesh', async () => { const s = await state(); return s.timings.baseShownMs && s; }, 60000, 20);
 // Refined when the page has drawn the frame with the final update (completeShownMs); completeMs is
 // when it learnt that the worker was complete.
@@ -77,6 +79,7 @@ const fig = {
   records,
   records_per_s_wall: records / refineS,
   records_per_s_decoder: done.worker.decodeRecordsPerSecond,
+  workers: done.worker.workers ?? 1,
   frames: frames.length,
   frame_mean_ms: frames.reduce((a, b) => a + b, 0) / Math.max(1, frames.length),
   frame_p50_ms: pct(0.5),
@@ -106,7 +109,7 @@ console.log(`    page: ${listSteps(PAGE_STEPS, (k) => t[k])}`);
 console.log(`    worker: ${listSteps(WORKER_STEPS, (k) => t.worker?.[k])}`);
 console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
 console.log(`  navigation → fully refined        ${(fig.complete_shown_ms / 1000).toFixed(2)} s (drawn; the page knew it complete at ${(fig.complete_ms / 1000).toFixed(2)} s)`);
-console.log(`  refiner (worker)                  ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
+console.log(`  refiner (${fig.workers} worker${fig.workers > 1 ? 's' : ''})               ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
 console.log(`    longest frames [end, ms]: ${JSON.stringify(longFrames)}; GPU buffer growths [at, vertices, slots]: ${JSON.stringify(done.growths ?? [])}; complete at ${Math.round(fig.complete_ms)}`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);
 // The first render again on fresh page loads (the stream stops at the base: ?target=v:m), because
@@ -144,7 +147,7 @@ const floorUrl = `${server.url}/__bench_web_floor.html`;
 const loads = [], floors = [], loadTimings = [];
 for (let i = 0; i < Number(args.loads ?? 7); ++i) {
   const p = await browser.newPage({ viewport: { width: 1280, height: 800 } });
-  await p.goto(`${server.url}/?dataset=${id}&target=v:${info.m}`);
+  await p.goto(`${server.url}/?dataset=${id}&target=v:${info.m}${workersParam}`);
   const s = await waitFor('the base mesh', async () => { const x = await p.evaluate(() => window.lodglobe.state()); return x.timings.baseShownMs && x; }, 60000, 20);
   loads.push(s.timings.baseShownMs);
   loadTimings.push({ ...s.timings, firstDraw: s.firstRenders?.[0]?.[1] });
@@ -182,7 +185,7 @@ console.log(`  CSV: ${csv}`);
 // the first time at level 8: the server makes /mesh?vertices=n&format=json (78 MB) uncached.
 const compareAt = Math.max(info.m, Math.round(0.02 * info.n));
 const page2 = await browser.newPage({ viewport: { width: 1280, height: 800 } });
-await page2.goto(`${server.url}/?dataset=${id}&target=v:${compareAt}&compare=split&cam=35,15,2.4`);
+await page2.goto(`${server.url}/?dataset=${id}&target=v:${compareAt}&compare=split&cam=35,15,2.4${workersParam}`);
 await waitFor('compare values', async () => {
   const s2 = await page2.evaluate(() => window.lodglobe.state());
   return s2.finalValuesLoaded && s2.worker?.atTarget;

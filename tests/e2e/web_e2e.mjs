@@ -137,6 +137,7 @@ await checks.step('pause, server killed, resume', async () => {
   const vs = await state(true);
   const d = maxDifference(vs.worker.values, full.values);
   checks.ok(d <= 1e-9 * range, 'final values equal /mesh?vertices=n', `max |difference| ${d}`);
+  checks.ok(vs.worker.workers === 2, 'decoded by two workers (one reads the records, one applies them)', `${vs.worker.workers}`);
   await page.waitForTimeout(200);
   await page.screenshot({ path: path.join(shots, 'full.png') });
   // Compare mode once the stream is complete: the decoder's own values, without asking the server.
@@ -147,6 +148,16 @@ await checks.step('pause, server killed, resume', async () => {
   checks.ok(c.worker.finalValuesSource === 'decoder' && dc === 0, 'compare on a complete stream: the decoder\'s values, equal to the server\'s',
     `source ${c.worker.finalValuesSource}, max |difference| ${dc}`);
   await page.selectOption('#compare', 'off');
+});
+
+await checks.step('one worker (?workers=1) decodes the same values', async () => {
+  await page.goto(`${base}/?dataset=tiny&workers=1`);
+  const s = await waitFor('the complete stream', isComplete, 30000);
+  const full = await fetchMesh('tiny', n);
+  const vs = await state(true);
+  const d = maxDifference(vs.worker.values, full.values);
+  checks.ok(vs.worker.workers === 1 && s.worker.complete && d <= 1e-9 * range, 'one worker: complete, values equal /mesh?vertices=n',
+    `${vs.worker.workers} worker(s), max |difference| ${d}`);
 });
 
 await checks.step('a lower target decodes again from the base', async () => {

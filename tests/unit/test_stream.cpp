@@ -307,6 +307,51 @@ TEST_CASE("stream: decoding on two threads gives the same meshes, bit for bit, a
   REQUIRE(moved.mesh().values == full.values);
   REQUIRE(moved.mesh().triangles == full.triangles);
 
+  // Two decoders (the browser's two workers): one reads and exports, the other applies the
+  // exported records in uneven parts, then the final chunk itself.
+  {
+    StreamDecoder reader = base_decoder(b), applier = base_decoder(b);
+    reader.set_export(true);
+    std::mt19937_64 parts(3);
+    std::vector<uint8_t> pending;
+    size_t offset = 0;
+    while (applier.records_applied() < b.h.removal_count()) {
+      if (reader.records_applied() < b.h.removal_count() && (pending.size() - offset < 200 || parts() % 3 == 0)) {
+        if (!reader.in_chunk()) {
+          const size_t i = size_t(reader.records_applied() / so.chunk_records);
+          reader.begin_chunk(i, chunk(i));
+        }
+        reader.step(1 + parts() % 90);
+        pending.insert(pending.end(), reader.exported().begin(), reader.exported().end());
+        reader.exported().clear();
+      }
+      size_t consumed = 0;
+      const size_t want = 1 + parts() % 70;
+      const uint64_t before = applier.records_applied();
+      const size_t got = applier.apply_records(std::span<const uint8_t>(pending).subspan(offset), want, &consumed);
+      REQUIRE(applier.records_applied() == before + got);
+      REQUIRE(got <= want);
+      REQUIRE((got > 0 || reader.records_applied() < b.h.removal_count()));  // no stall
+      offset += consumed;
+    }
+    REQUIRE(offset == pending.size());
+    const size_t last = size_t(b.s.params.chunk_count() - 1);
+    applier.begin_chunk(last, chunk(last));
+    applier.step();
+    REQUIRE(applier.complete());
+    REQUIRE(applier.mesh().values == full.values);
+    REQUIRE(applier.mesh().triangles == full.triangles);
+    REQUIRE(reader.mesh().triangles == full.triangles);  // the reader's topology too (not its values)
+    // Bytes that are not the next records are refused, naming the record, and the decoder stops.
+    StreamDecoder wrong = base_decoder(b);
+    std::vector<uint8_t> bad(pending.begin(), pending.begin() + 200);
+    bad[0] ^= 1;  // another vertex id
+    CHECK_THROWS_WITH(wrong.apply_records(bad), Catch::Contains("exported record 0: not the next vertex"));
+    CHECK_THROWS_AS(wrong.apply_records(pending), StreamError);
+    StreamDecoder truncated = base_decoder(b);
+    CHECK_THROWS_WITH(truncated.apply_records(std::span<const uint8_t>(pending).first(20)), Catch::Contains("truncated"));
+  }
+
   // Damage: the same error message (naming the same chunk and record) or the same values.
   std::mt19937_64 rng(11);
   int errors = 0;

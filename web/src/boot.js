@@ -14,7 +14,7 @@
   const page = new URLSearchParams(location.search);
   if (typeof Worker !== 'undefined') {
     const url = new URL('worker/stream_worker.js', document.baseURI);
-    for (const key of ['dataset', 'target']) if (page.has(key)) url.searchParams.set(key, page.get(key));
+    for (const key of ['dataset', 'target', 'workers']) if (page.has(key)) url.searchParams.set(key, page.get(key));
     boot.worker = new Worker(url, { type: 'module' });
   }
   // Keyed by the path after api/v1, as api.js asks for it; each is used once (a retry fetches anew).

@@ -240,7 +240,7 @@ async function start() {
       if (!app.firstUpdateAt) {
         app.firstUpdateAt = performance.now();
         // The base is on screen once the frame after this update has been drawn.
-        app.view.whenDrawn(() => { app.baseShownAt = performance.now(); revealPanel(); });
+        app.view.whenDrawn(() => { app.baseShownAt = performance.now(); revealPanel(); app.client.baseShown(); });
         app.view.drawIfReady();
       }
       onStatus(u.status);

@@ -35,6 +35,9 @@ export class StreamClient {
   pause() { this.send({ type: 'pause' }); }
   resume() { this.send({ type: 'resume' }); }
   loadFinalValues(n) { this.send({ type: 'compare', n }); }
+  // The base mesh is on screen: the worker may now start what would have competed with its first
+  // frame (the second decoding worker).
+  baseShown() { this.send({ type: 'baseShown' }); }
   hover(origin, dir, lift) { return this.request({ type: 'hover', origin, dir, lift }); }
   state(values) { return this.request({ type: 'state', values }).then((d) => d.state ?? null); }
   close() {

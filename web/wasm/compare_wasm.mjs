@@ -146,5 +146,64 @@ counts.forEach((c) => {
   console.log(`the GPU mirror equals the decoder after every sync (${checks + 1} checks): ${ok ? 'ok' : `FAIL ${status !== 0 ? mod.UTF8ToString(mod._lg_error()) : mismatch}`}`);
   if (ok) passes++; else failures++;
 }
+// Two workers (web/README.md): a module instance in export mode reads every record, a second one
+// applies the exported bytes in uneven parts and then the final chunk; its values at n must be the
+// native decoder's, bit for bit (the last count given is n). The times show how the work splits.
+{
+  const n = Number(mod._lg_full_vertices());
+  const reader = await createModule({ wasmBinary: readFileSync(wasmPath) });
+  const applier = await createModule({ wasmBinary: readFileSync(wasmPath) });
+  const start = (module) => {
+    const put = (bytes) => { const q = module._malloc(bytes.length); module.HEAPU8.set(bytes, q); return q; };
+    const pl = put(lod);
+    let st = module._lg_open(pl, lod.length);
+    module._free(pl);
+    const [bp, bv, bt] = [put(posBytes), put(valBytes), put(triBytes)];
+    if (st === 0) st = module._lg_set_base(bp, bv, m, bt, t);
+    [bp, bv, bt].forEach((q) => module._free(q));
+    return st;
+  };
+  let status = start(reader) || start(applier);
+  let exported = new Uint8Array(0), readSeconds = 0, applySeconds = 0;
+  if (status === 0) {
+    const a = new WasmRefiner(reader);
+    a.setExport(true);
+    const t0 = process.hrtime.bigint();
+    status = reader._lg_refine_to(n);
+    readSeconds = Number(process.hrtime.bigint() - t0) / 1e9;
+    if (status === 0) exported = a.takeExported();
+  }
+  let message = status === 0 ? '' : 'setup';
+  if (status === 0) {
+    const b = new WasmRefiner(applier);
+    let offset = 0, part = 1;
+    const t0 = process.hrtime.bigint();
+    try {
+      while (offset < exported.length) {
+        const { applied, consumed } = b.applyRecords(exported.subarray(offset), part);
+        if (applied === 0) throw new Error(`no progress at byte ${offset}`);
+        offset += consumed;
+        part = (part * 7 + 3) % 4001 + 1;
+      }
+    } catch (e) {
+      message = e.message;
+    }
+    applySeconds = Number(process.hrtime.bigint() - t0) / 1e9;
+    if (!message && applier._lg_refine_to(n) !== 0) message = applier.UTF8ToString(applier._lg_error());
+  }
+  let differ = -1;
+  if (!message) {
+    const nv = Number(applier._lg_snapshot());
+    const values = new Float64Array(applier.HEAPF64.buffer, applier._lg_values(), nv);
+    const want = native.subarray(native.length - n);
+    differ = nv === n ? 0 : n;
+    for (let v = 0; v < nv && v < n; ++v) if (values[v] !== want[v]) differ++;
+  }
+  const ok = !message && differ === 0;
+  const records = n - m;
+  console.log(`two instances (one reads, one applies ${exported.length} bytes of records): ${ok ? 'ok' : `FAIL ${message || `${differ} values differ`}`}` +
+    (records > 1000 ? `; reading ${(records / readSeconds).toFixed(0)} records/s, applying ${(records / applySeconds).toFixed(0)} records/s` : ''));
+  if (ok) passes++; else failures++;
+}
 console.log(`wasm refiner: ${passes} passed, ${failures} failed`);
 process.exit(failures === 0 ? 0 : 1);

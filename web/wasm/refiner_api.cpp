@@ -129,6 +129,33 @@ long lg_step(size_t max_records) {
 
 int lg_in_chunk() { return g.decoder && g.decoder->in_chunk() ? 1 : 0; }
 
+// Two workers (web/README.md, "Two workers"): the reading one sets export mode, and after each
+// lg_step takes the records' bytes (lg_exported, lg_exported_size, then lg_clear_exported); the
+// applying one gives them to lg_apply_records, which returns how many records it applied (up to
+// max_records; -1 and lg_error on bad bytes) and lg_applied_bytes how many bytes they took.
+int lg_set_export(int on) {
+  return guarded([&] {
+    need_decoder();
+    g.decoder->set_export(on != 0);
+  });
+}
+const uint8_t* lg_exported() { return g.decoder ? g.decoder->exported().data() : nullptr; }
+size_t lg_exported_size() { return g.decoder ? g.decoder->exported().size() : 0; }
+void lg_clear_exported() {
+  if (g.decoder) g.decoder->exported().clear();
+}
+size_t applied_bytes = 0;
+long lg_apply_records(const uint8_t* bytes, size_t size, size_t max_records) {
+  long applied = -1;
+  applied_bytes = 0;
+  guarded([&] {
+    need_decoder();
+    applied = long(g.decoder->apply_records(std::span<const uint8_t>(bytes, size), max_records, &applied_bytes));
+  });
+  return applied;
+}
+size_t lg_applied_bytes() { return applied_bytes; }
+
 // File use: refine (forward only) until `vertices` are present.
 int lg_refine_to(size_t vertices) {
   return guarded([&] {

@@ -24,6 +24,7 @@ namespace lodglobe {
 class LatticeLocator;
 namespace detail {
 class SynthesisPipeline;
+struct SynthesisJob;
 }
 
 // What a decoder needs besides the bytes (the metadata's "stream" object).
@@ -104,6 +105,18 @@ class StreamDecoder {
   // Records whose synthesis ran on the helper thread (0 unless pipelined with a thread).
   uint64_t helper_records() const { return helper_records_; }
 
+  // The same split across two decoders, e.g. two Web Workers (web/README.md): a reading decoder
+  // (set_export) decodes records and changes its topology only, and appends to exported() what each
+  // record's synthesis needs instead of synthesising (its values stay the base's, and it does not
+  // take the final chunk). An applying decoder takes those bytes with apply_records — the same mesh
+  // and values, bit for bit, as decoding the chunks itself — and then the final chunk as usual.
+  void set_export(bool on);
+  std::vector<uint8_t>& exported() { return exported_; }
+  // Applies up to max_records records from the front of `bytes` (as exported; a batch may be
+  // consumed in parts): returns how many, `consumed` the bytes they took. StreamError on bytes that
+  // are not the next records (naming the record), with the decoder stopped as after a bad chunk.
+  size_t apply_records(std::span<const uint8_t> bytes, size_t max_records = SIZE_MAX, size_t* consumed = nullptr);
+
   const StreamParams& params() const { return params_; }
   uint64_t vertex_count() const;
   uint64_t records_applied() const { return vertex_count() - params_.m; }
@@ -127,6 +140,10 @@ class StreamDecoder {
   bool final_applied_ = false;
   bool pipelined_ = false;
   uint64_t helper_records_ = 0;
+  bool export_ = false;
+  std::vector<uint8_t> exported_;
+  detail::SynthesisPipeline& pipeline();  // made at the first step() or apply_records()
+  static void export_job(const detail::SynthesisJob& job, std::vector<uint8_t>& out);
   std::unique_ptr<detail::SynthesisPipeline> pipeline_;  // made at the first step()
 };
 

@@ -60,6 +60,29 @@ export class WasmRefiner {
     return applied;
   }
 
+  // Two workers: the reading decoder exports each record's synthesis inputs instead of applying
+  // them (takeExported hands over the bytes so far); the applying one takes them in applyRecords.
+  setExport(on) {
+    if (this.mod._lg_set_export(on ? 1 : 0) !== 0) this.fail('lg_set_export');
+  }
+
+  takeExported() {
+    const size = Number(this.mod._lg_exported_size());
+    const bytes = new Uint8Array(this.mod.HEAPU8.buffer, this.mod._lg_exported(), size).slice();
+    this.mod._lg_clear_exported();
+    return bytes;
+  }
+
+  // Applies up to maxRecords of the exported records in `bytes` (a Uint8Array); returns
+  // { applied, consumed } (consumed: the bytes those records took).
+  applyRecords(bytes, maxRecords) {
+    const ptr = this.copyIn(bytes);
+    const applied = Number(this.mod._lg_apply_records(ptr, bytes.length, maxRecords));
+    this.mod._free(ptr);
+    if (applied < 0) this.fail('lg_apply_records');
+    return { applied, consumed: Number(this.mod._lg_applied_bytes()) };
+  }
+
   get inChunk() { return this.mod._lg_in_chunk() === 1; }
   get vertices() { return Number(this.mod._lg_vertices()); }
   get complete() { return this.mod._lg_complete() === 1; }

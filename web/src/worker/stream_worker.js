@@ -40,6 +40,11 @@ const s = {
   finalValuesPosted: false, // handed to the view (compare mode asked for them)
   lastSync: 0,
   unsynced: false,     // records applied since the last update was posted
+  // Two workers (web/README.md): the reader decodes the records, this worker applies them.
+  reader: null,        // the reading worker, or null: this worker decodes the chunks itself
+  readerEpoch: 0,      // bumped at every rewind; the reader's batches carry it
+  batches: [],         // the reader's record batches not yet applied: { first, count, bytes, offset, done }
+  oneWorker: false,    // no reader could be started: this worker decodes the chunks itself
 };
 
 const post = (msg, transfer = []) => self.postMessage(msg, transfer);
@@ -80,6 +85,24 @@ function rewind() {
   s.refiner.init(s.params);
   s.refiner.setBase(s.base.positions, s.base.values, s.base.triangles);
   s.rewinds += 1;
+  if (s.reader) {
+    s.readerEpoch += 1;
+    s.batches = [];
+    s.reader.postMessage({ type: 'reset', epoch: s.readerEpoch, target: s.targetVertices });
+  }
+}
+
+// The next records from the reader's batches (at most maxRecords); returns how many were applied.
+function applyBatches(maxRecords) {
+  const r = s.refiner, batch = s.batches[0];
+  if (!batch) return 0;
+  if (batch.first + batch.done !== r.vertices - s.params.m)
+    throw new Error(`the reader's records start at ${batch.first + batch.done}, the decoder is at ${r.vertices - s.params.m}`);
+  const { applied, consumed } = r.applyRecords(batch.bytes.subarray(batch.offset), Math.min(maxRecords, batch.count - batch.done));
+  batch.offset += consumed;
+  batch.done += applied;
+  if (batch.done >= batch.count) s.batches.shift();
+  return applied;
 }
 
 // One slice of decoding: records up to the target, then the final corrections when the target is n.
@@ -96,6 +119,14 @@ function pump() {
     }
     while (performance.now() - start < SLICE_MS) {
       const v = r.vertices, want = s.targetVertices - v;
+      if (TWO_WORKERS && !s.oneWorker && want > 0 && v < n) {
+        if (!s.reader) break;  // it starts when the base is on screen (startReader)
+        const k = applyBatches(Math.min(want, STEP_RECORDS));
+        if (k === 0) break;  // the reader has not got this far yet: its next batch schedules a pump
+        applied += k;
+        changed = true;
+        continue;
+      }
       if (!r.inChunk) {
         if (want > 0 && v < n) {
           const index = Math.floor((v - m) / perChunk);
@@ -161,6 +192,7 @@ function status() {
     recordsApplied: s.recordsApplied,
     rewinds: s.rewinds,
     finalValuesSource: s.finalValuesSource,  // compare mode's values: 'decoder' or 'server' (null: none yet)
+    workers: s.reader ? 2 : 1,  // decoding in two workers (the reader and this one) or in this one
     ...rates(),
     marks,
   };
@@ -192,6 +224,10 @@ const handlers = {
       mark('baseDecoded');
       s.refiner.setBase(base.positions, base.values, base.triangles);
       s.base = base;
+      // The reader starts once the page has drawn the base (its start-up, a wasm compile and the
+      // lattice, took the base's first frame 25-30 ms longer, median of 7 loads), or after a
+      // second if the page never says so (no WebGL: nothing is drawn).
+      setTimeout(startReader, 1000);
       postUpdate();
       mark('baseUpdatePosted');
       schedulePump();
@@ -202,7 +238,10 @@ const handlers = {
   onChunk(chunk) {
     if (chunk.index === chunkCount() - 1) s.finalReceived = true;
     s.receivedRecords = Math.max(s.receivedRecords, chunk.firstRecord + chunk.recordCount);
-    if (!s.chunks.has(chunk.index)) s.chunks.set(chunk.index, chunk.bytes);
+    if (!s.chunks.has(chunk.index)) {
+      s.chunks.set(chunk.index, chunk.bytes);
+      if (s.reader && chunk.index < chunkCount() - 1) s.reader.postMessage({ type: 'chunk', index: chunk.index, bytes: chunk.bytes });
+    }
     schedulePump();
   },
   onDone(msg) {
@@ -217,6 +256,43 @@ const handlers = {
     return { base: !s.baseReceived, from: s.receivedRecords };
   },
 };
+
+// Two workers (web/README.md, "Two workers"): a reader decodes the records in a worker of its own
+// and this one applies them, so that on two cores they arrive about half again as fast. Started
+// with the base, which it needs; the chunks received so far go to it at once, later ones as they
+// come. Where a nested worker cannot be had, this worker decodes the chunks itself.
+// The page's ?workers=1 keeps to one (for comparisons: bench_web --workers 1).
+const TWO_WORKERS = new URL(self.location.href).searchParams.get('workers') !== '1';
+
+function startReader() {
+  if (!TWO_WORKERS || s.reader || s.oneWorker || !s.base) return;
+  let reader;
+  try {
+    if (typeof Worker === 'undefined') throw new Error('no nested workers');
+    reader = new Worker(new URL('./reader_worker.js', import.meta.url), { type: 'module' });
+  } catch (e) {
+    s.oneWorker = true;  // this worker decodes the chunks itself, as with ?workers=1
+    schedulePump();
+    return;
+  }
+  s.reader = reader;
+  s.readerEpoch = 0;
+  reader.onmessage = ({ data: msg }) => {
+    if (msg.epoch !== s.readerEpoch) return;  // from before a rewind
+    if (msg.type === 'records') {
+      s.batches.push({ first: msg.first, count: msg.count, bytes: msg.bytes, offset: 0, done: 0 });
+      schedulePump();
+    } else if (msg.type === 'error') {
+      post({ type: 'fatal', message: `decoding failed: ${msg.message}` });
+    }
+  };
+  reader.onerror = (e) => post({ type: 'fatal', message: `the reading worker failed: ${e.message ?? 'error'}` });
+  const b = s.base;
+  reader.postMessage({ type: 'init', params: s.params, epoch: s.readerEpoch, target: s.targetVertices,
+    base: { positions: b.positions, values: b.values, triangles: b.triangles } });
+  for (const [index, bytes] of s.chunks)
+    if (index < chunkCount() - 1) reader.postMessage({ type: 'chunk', index, bytes });
+}
 
 // Both decoders start loading as soon as the worker runs, before it is told what to open.
 const refinerLoading = WasmRefiner.load().then((r) => { mark('wasmLoaded'); return r; });
@@ -322,22 +398,26 @@ self.onmessage = ({ data: msg }) => {
     case 'target':
       if (!s.params) break;
       s.targetVertices = clampTarget(msg.target);
+      s.reader?.postMessage({ type: 'target', vertices: s.targetVertices });
       s.connection.setTarget(msg.target.vertices != null ? { vertices: s.targetVertices } : msg.target);
       post({ type: 'status', status: status() });
       schedulePump();
       break;
     case 'pause':
       s.paused = true;
+      s.reader?.postMessage({ type: 'pause' });
       if (s.unsynced) postUpdate();
       s.connection?.pause();
       post({ type: 'status', status: status() });
       break;
     case 'resume':
       s.paused = false;
+      s.reader?.postMessage({ type: 'resume' });
       s.connection?.resume();
       post({ type: 'status', status: status() });
       schedulePump();
       break;
+    case 'baseShown': startReader(); break;
     case 'hover': hover(msg); break;
     case 'compare': fetchFinalValues(msg.n); break;
     case 'state': {
