@@ -535,162 +535,162 @@ size_t StreamDecoder::step(size_t max_records) {
   // decoder refuses to go on anyway).
   DrainOnExit drain_on_exit{pipe};
   try {
-  while (applied < max_records && c.remaining > 0) {
-    const uint64_t record = records_applied();
-    const uint32_t v = uint32_t(r.vertex_count());
-    auto fail = [&](const std::string& what) -> void {
-      failed_ = "chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what;
-      try {
-        pipe.drain();
-      } catch (const detail::SynthesisFailure& earlier) {
-        failed_ = earlier.message;  // an earlier record failed on the helper: that is the error
-      }
-      throw StreamError(failed_);
-    };
-    Vec3 position;
-    if (lattice_) {
-      // Lattice: the point's rank among the absent points, then the PI (FORMAT.md).
-      LatticeLocator& lat = *lattice_;
-      const uint32_t absent = lat.presence().absent_count();
-      if (absent == 0) fail("every lattice point is already present");
-      uint32_t x = UINT32_MAX;
-      if (c.dec.bit(c.models.near_any)) {
-        lat.for_each_ring(lat.lattice_of(v - 1), [&](std::span<const uint32_t> ring_absent, int d) {
-          if (ring_absent.empty() || (d < LatticeLocator::kNearRings && !c.dec.bit(c.models.near_ring[d - 1])))
-            return false;
-          x = ring_absent[rc::decode_uniform(c.dec, uint32_t(ring_absent.size()))];
-          return true;
-        });
-        if (x == UINT32_MAX) fail("no absent lattice point near the previous record's");
-      }
-      if (x == UINT32_MAX) {
-        const uint32_t rank = rc::decode_uniform(c.dec, absent);
-        if (rank >= absent || c.dec.overrun()) fail("the position rank is out of range");
-        x = lat.presence().absent_select(rank);
-      }
-      if (c.dec.overrun()) fail("the position is corrupt");
-      const int located = lat.locate(r, x);
-      bool walked = false, ok = true;
-      if (located >= 0) {
-        c.cavity_tried.clear();
-        for (int kind = 0; kind < 2 && !walked; ++kind) {
-          if (!lat.cavity(r, LatticeLocator::CavityKind(kind), x, uint32_t(located), kMaxPiTriangles, c.cavity)) continue;
-          if (kind == 1 && same_set(c.cavity, c.cavity_tried)) continue;  // the same guess again: no bit
-          if (c.dec.bit(c.models.predicted_pi[kind])) {
-            ok = walk_pi(r, uint32_t(located), c.pi, [&](uint32_t g, size_t, int) { return in_set(c.cavity, g); }) &&
-                 c.pi.size() == c.cavity.size();
-            walked = true;
-          }
-          c.cavity_tried = c.cavity;
+    while (applied < max_records && c.remaining > 0) {
+      const uint64_t record = records_applied();
+      const uint32_t v = uint32_t(r.vertex_count());
+      auto fail = [&](const std::string& what) -> void {
+        failed_ = "chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what;
+        try {
+          pipe.drain();
+        } catch (const detail::SynthesisFailure& earlier) {
+          failed_ = earlier.message;  // an earlier record failed on the helper: that is the error
         }
-      }
-      if (!walked) {
-        uint32_t seed;
-        if (located >= 0 && c.dec.bit(c.models.seed_located)) {
-          seed = uint32_t(located);
+        throw StreamError(failed_);
+      };
+      Vec3 position;
+      if (lattice_) {
+        // Lattice: the point's rank among the absent points, then the PI (FORMAT.md).
+        LatticeLocator& lat = *lattice_;
+        const uint32_t absent = lat.presence().absent_count();
+        if (absent == 0) fail("every lattice point is already present");
+        uint32_t x = UINT32_MAX;
+        if (c.dec.bit(c.models.near_any)) {
+          lat.for_each_ring(lat.lattice_of(v - 1), [&](std::span<const uint32_t> ring_absent, int d) {
+            if (ring_absent.empty() || (d < LatticeLocator::kNearRings && !c.dec.bit(c.models.near_ring[d - 1])))
+              return false;
+            x = ring_absent[rc::decode_uniform(c.dec, uint32_t(ring_absent.size()))];
+            return true;
+          });
+          if (x == UINT32_MAX) fail("no absent lattice point near the previous record's");
+        }
+        if (x == UINT32_MAX) {
+          const uint32_t rank = rc::decode_uniform(c.dec, absent);
+          if (rank >= absent || c.dec.overrun()) fail("the position rank is out of range");
+          x = lat.presence().absent_select(rank);
+        }
+        if (c.dec.overrun()) fail("the position is corrupt");
+        const int located = lat.locate(r, x);
+        bool walked = false, ok = true;
+        if (located >= 0) {
+          c.cavity_tried.clear();
+          for (int kind = 0; kind < 2 && !walked; ++kind) {
+            if (!lat.cavity(r, LatticeLocator::CavityKind(kind), x, uint32_t(located), kMaxPiTriangles, c.cavity)) continue;
+            if (kind == 1 && same_set(c.cavity, c.cavity_tried)) continue;  // the same guess again: no bit
+            if (c.dec.bit(c.models.predicted_pi[kind])) {
+              ok = walk_pi(r, uint32_t(located), c.pi, [&](uint32_t g, size_t, int) { return in_set(c.cavity, g); }) &&
+                   c.pi.size() == c.cavity.size();
+              walked = true;
+            }
+            c.cavity_tried = c.cavity;
+          }
+        }
+        if (!walked) {
+          uint32_t seed;
+          if (located >= 0 && c.dec.bit(c.models.seed_located)) {
+            seed = uint32_t(located);
+          } else {
+            const uint32_t slots = uint32_t(r.face_slots());
+            seed = rc::decode_uniform(c.dec, slots);
+            if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
+          }
+          ok = walk_pi(r, seed, c.pi, [&](uint32_t g, size_t visited, int kind) {
+            return c.dec.bit(c.models.pi_lattice[pi_context(visited, kind) * 4 + lat.conflicts(r, g, x)]) == 1;
+          });
+        }
+        if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
+        if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
+        position = lat.points().position(x);
+        c.lattice_point = x;
+      } else {
+        // Connectivity: the seed face, then the PI's depth-first walk.
+        const uint32_t slots = uint32_t(r.face_slots());
+        uint32_t seed = 0;
+        if (params_.near_seed && c.dec.bit(c.models.seed_near)) {
+          uint32_t place = 0;
+          if (!c.models.seed_place.decode(c.dec, place, kSeedPlaceMaxBucket) || c.dec.overrun()) fail("the seed face's place is corrupt");
+          const bool found = c.seed_search.run(r, uint32_t(v - 1), [&](uint32_t f, uint32_t i) {
+            if (i != place) return false;
+            seed = f;
+            return true;
+          });
+          if (!found) fail("the seed face's place " + std::to_string(place) + " is beyond the faces near the previous record");
         } else {
-          const uint32_t slots = uint32_t(r.face_slots());
           seed = rc::decode_uniform(c.dec, slots);
           if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
         }
-        ok = walk_pi(r, seed, c.pi, [&](uint32_t g, size_t visited, int kind) {
-          return c.dec.bit(c.models.pi_lattice[pi_context(visited, kind) * 4 + lat.conflicts(r, g, x)]) == 1;
+        const bool ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
+          return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
         });
-      }
-      if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
-      if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
-      position = lat.points().position(x);
-      c.lattice_point = x;
-    } else {
-      // Connectivity: the seed face, then the PI's depth-first walk.
-      const uint32_t slots = uint32_t(r.face_slots());
-      uint32_t seed = 0;
-      if (params_.near_seed && c.dec.bit(c.models.seed_near)) {
-        uint32_t place = 0;
-        if (!c.models.seed_place.decode(c.dec, place, kSeedPlaceMaxBucket) || c.dec.overrun()) fail("the seed face's place is corrupt");
-        const bool found = c.seed_search.run(r, uint32_t(v - 1), [&](uint32_t f, uint32_t i) {
-          if (i != place) return false;
-          seed = f;
-          return true;
-        });
-        if (!found) fail("the seed face's place " + std::to_string(place) + " is beyond the faces near the previous record");
-      } else {
-        seed = rc::decode_uniform(c.dec, slots);
-        if (seed >= slots || !r.face_alive(seed)) fail("seed face " + std::to_string(seed) + " does not exist");
-      }
-      const bool ok = walk_pi(r, seed, c.pi, [&](uint32_t, size_t visited, int kind) {
-        return c.dec.bit(c.models.pi[pi_context(visited, kind)]) == 1;
-      });
-      if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
-      if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
-      // Position.
-      const Vec3 predicted = predict_position(r, params_.domain, c.ring);
-      const std::array<int32_t, 3> qp = grid.quantize(predicted);
-      std::array<int32_t, 3> q{};
-      const int axis = params_.domain == Domain::sphere ? dominant_axis(predicted) : 2;
-      bool pos_ok = true;
-      for (int i = 0; i < 3; ++i)
-        if (i != axis) {
+        if (!ok || c.dec.overrun()) fail("the polygon of influence is not valid");
+        if (!pi_ring(r, c.pi, c.ring, c.coarse)) fail("the polygon of influence is not a disc with a simple boundary");
+        // Position.
+        const Vec3 predicted = predict_position(r, params_.domain, c.ring);
+        const std::array<int32_t, 3> qp = grid.quantize(predicted);
+        std::array<int32_t, 3> q{};
+        const int axis = params_.domain == Domain::sphere ? dominant_axis(predicted) : 2;
+        bool pos_ok = true;
+        for (int i = 0; i < 3; ++i)
+          if (i != axis) {
+            int32_t d;
+            pos_ok &= c.models.position_free.decode(c.dec, d);
+            q[i] = int32_t(int64_t(qp[i]) + d);
+          }
+        {
+          const int32_t implied = params_.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
           int32_t d;
-          pos_ok &= c.models.position_free.decode(c.dec, d);
-          q[i] = int32_t(int64_t(qp[i]) + d);
+          pos_ok &= c.models.position_implied.decode(c.dec, d);
+          q[axis] = int32_t(int64_t(implied) + d);
         }
-      {
-        const int32_t implied = params_.domain == Domain::sphere ? implied_coordinate(grid, predicted, axis, q) : qp[axis];
-        int32_t d;
-        pos_ok &= c.models.position_implied.decode(c.dec, d);
-        q[axis] = int32_t(int64_t(implied) + d);
+        for (int i = 0; i < 3; ++i)
+          if (q[i] < 0 || q[i] > grid.max_q()) pos_ok = false;
+        if (!pos_ok || c.dec.overrun()) fail("the position is outside the grid");
+        position = grid.dequantize(q);
       }
-      for (int i = 0; i < 3; ++i)
-        if (q[i] < 0 || q[i] > grid.max_q()) pos_ok = false;
-      if (!pos_ok || c.dec.overrun()) fail("the position is outside the grid");
-      position = grid.dequantize(q);
-    }
-    // Detail.
-    int32_t e;
-    if (!c.models.detail.decode(c.dec, e) || c.dec.overrun()) fail("the detail is corrupt");
-    // The topology and the stencil here; the synthesis in the pipeline (now, or on its helper).
-    detail::SynthesisJob& job = pipe.next();
-    size_t local = 0;  // the stencil's local vertices 0..k
-    try {
-      if (export_ || pipe.helper_gathers()) {
-        // The helper (or the decoder the record is exported to) inserts it into its copy of the
-        // mesh and gathers there.
-        r.insert_topology(v, position, c.ring, c.coarse);
-        job.position = position;
-        job.ring.assign(c.ring.begin(), c.ring.end());
-        job.coarse.assign(c.coarse.begin(), c.coarse.end());
-        local = size_t(r.local_count(v, c.ring)) + 1;
-      } else {
-        r.insert_topology(v, position, c.ring, c.coarse, job.stencil, job.ids);
-        local = size_t(job.stencil.k) + 1;
+      // Detail.
+      int32_t e;
+      if (!c.models.detail.decode(c.dec, e) || c.dec.overrun()) fail("the detail is corrupt");
+      // The topology and the stencil here; the synthesis in the pipeline (now, or on its helper).
+      detail::SynthesisJob& job = pipe.next();
+      size_t local = 0;  // the stencil's local vertices 0..k
+      try {
+        if (export_ || pipe.helper_gathers()) {
+          // The helper (or the decoder the record is exported to) inserts it into its copy of the
+          // mesh and gathers there.
+          r.insert_topology(v, position, c.ring, c.coarse);
+          job.position = position;
+          job.ring.assign(c.ring.begin(), c.ring.end());
+          job.coarse.assign(c.coarse.begin(), c.coarse.end());
+          local = size_t(r.local_count(v, c.ring)) + 1;
+        } else {
+          r.insert_topology(v, position, c.ring, c.coarse, job.stencil, job.ids);
+          local = size_t(job.stencil.k) + 1;
+        }
+      } catch (const RefineError& err) {
+        fail(err.what());
       }
-    } catch (const RefineError& err) {
-      fail(err.what());
-    }
-    if (lattice_) lattice_->add_vertex(v, c.lattice_point);
-    job.chunk = c.index;
-    job.record = record;
-    job.vertex = v;
-    job.value_delta = double(e) * params_.value_step;
-    job.corrections.clear();
-    // Drift corrections, one flag per local vertex.
-    if (c.dec.bit(c.models.any_correction)) {
-      for (size_t i = 0; i < local; ++i) {
-        if (!c.dec.bit(c.models.corrected[i == 0 ? 0 : 1])) continue;
-        int32_t dq;
-        if (!c.models.correction.decode(c.dec, dq) || c.dec.overrun()) fail("a drift correction is corrupt");
-        job.corrections.emplace_back(uint32_t(i), double(dq) * params_.value_step);
+      if (lattice_) lattice_->add_vertex(v, c.lattice_point);
+      job.chunk = c.index;
+      job.record = record;
+      job.vertex = v;
+      job.value_delta = double(e) * params_.value_step;
+      job.corrections.clear();
+      // Drift corrections, one flag per local vertex.
+      if (c.dec.bit(c.models.any_correction)) {
+        for (size_t i = 0; i < local; ++i) {
+          if (!c.dec.bit(c.models.corrected[i == 0 ? 0 : 1])) continue;
+          int32_t dq;
+          if (!c.models.correction.decode(c.dec, dq) || c.dec.overrun()) fail("a drift correction is corrupt");
+          job.corrections.emplace_back(uint32_t(i), double(dq) * params_.value_step);
+        }
       }
+      if (c.dec.overrun()) fail("the record is truncated");
+      if (export_) export_job(job, exported_);
+      else pipe.submit();
+      --c.remaining;
+      ++applied;
     }
-    if (c.dec.overrun()) fail("the record is truncated");
-    if (export_) export_job(job, exported_);
-    else pipe.submit();
-    --c.remaining;
-    ++applied;
-  }
-  pipe.drain();
-  if (pipe.threaded()) helper_records_ += applied;
+    pipe.drain();
+    if (pipe.threaded()) helper_records_ += applied;
   } catch (const detail::SynthesisFailure& f) {
     failed_ = f.message;
     throw StreamError(failed_);
@@ -700,9 +700,10 @@ size_t StreamDecoder::step(size_t max_records) {
 
 // ---------------------------------------------------------------------------------------------
 // Records passed from a reading decoder to an applying one (FORMAT.md does not cover this: it
-// never leaves a process, and both ends are this code). Little-endian, per record: u32 vertex,
-// 3 f64 position, u8 ring size l, l u32 ring, 3 (l - 2) u8 coarse corners, f64 value change,
-// u8 correction count c, c (u8 local index, f64 value change).
+// never leaves one browser or process, and both ends are this code, so numbers are in the host's
+// byte order). Per record: u32 vertex, 3 f64 position, u8 ring size l, l u32 ring, 3 (l - 2) u8
+// coarse corners, f64 value change, u16 correction count c, c (u16 local index, f64 value change)
+// (a stencil at K = 8 can have more than 255 local vertices).
 
 namespace {
 
@@ -735,9 +736,9 @@ void StreamDecoder::export_job(const detail::SynthesisJob& job, std::vector<uint
   for (const RingTriangle& t : job.coarse)
     for (uint8_t x : t) put(out, x);
   put(out, job.value_delta);
-  put(out, uint8_t(job.corrections.size()));
+  put(out, uint16_t(job.corrections.size()));
   for (const auto& [i, change] : job.corrections) {
-    put(out, uint8_t(i));
+    put(out, uint16_t(i));
     put(out, change);
   }
 }
@@ -773,7 +774,8 @@ size_t StreamDecoder::apply_records(std::span<const uint8_t> bytes, size_t max_r
       if (record >= params_.record_count()) fail("every record of the stream is already applied");
       detail::SynthesisJob& job = pipe.next();
       uint32_t v = 0;
-      uint8_t l = 0, nc = 0;
+      uint8_t l = 0;
+      uint16_t nc = 0;
       bool ok = in.get(v);
       for (double& x : job.position) ok = ok && in.get(x);
       ok = ok && in.get(l);
@@ -788,7 +790,7 @@ size_t StreamDecoder::apply_records(std::span<const uint8_t> bytes, size_t max_r
       ok = ok && in.get(job.value_delta) && in.get(nc);
       job.corrections.resize(nc);
       for (auto& [i, change] : job.corrections) {
-        uint8_t index = 0;
+        uint16_t index = 0;
         ok = ok && in.get(index) && in.get(change);
         i = index;
       }
