@@ -19,6 +19,7 @@ struct ServeArgs {
   std::string data, listen = "127.0.0.1:8080", web;
   unsigned threads = 0;
   double cache_mb = 256, keyframe_mb = 128;
+  int decode_threads = 2;
   long long max_connections = 1024;
   double request_timeout = 10, keepalive_timeout = 30, ws_idle_timeout = 60, shutdown_timeout = 5;
   long long header_limit = 8192, body_limit = 16384, ws_message_limit = 4096;
@@ -74,6 +75,9 @@ int run_serve(const ServeArgs& a) {
   c.cache_bytes = size_t(a.cache_mb * 1024 * 1024);
   if (!(a.keyframe_mb >= 0) || a.keyframe_mb > 1e6) throw InputError("--keyframe-mb must be >= 0");
   c.keyframe_bytes = size_t(a.keyframe_mb * 1024 * 1024);
+  if (a.decode_threads != 1 && a.decode_threads != 2)
+    throw InputError("--decode-threads " + std::to_string(a.decode_threads) + " is not supported: give 1 or 2");
+  c.decode_threads = a.decode_threads;
   if (a.max_connections < 1) throw InputError("--max-connections must be >= 1");
   c.max_connections = size_t(a.max_connections);
   c.request_timeout = ms(a.request_timeout, "--request-timeout");
@@ -103,6 +107,10 @@ Run add_serve(CLI::App& app) {
   c->add_option("--keyframe-mb", a->keyframe_mb,
                  "budget in MiB of the meshes kept at chunk boundaries, from which /mesh decodes (default 128; 0: from the base)")
       ->envname("LODGLOBE_KEYFRAME_MB");
+  c->add_option("--decode-threads", a->decode_threads,
+                 "2 (default): a /mesh decode that is the only one in flight synthesises its values on a second thread "
+                 "(about 1.4x sooner); 1: every decode on one thread")
+      ->envname("LODGLOBE_DECODE_THREADS");
   c->add_flag("--warm", a->warm,
               "decode each data set's full-resolution values in the background at start, at the lowest CPU priority, so "
               "that compare mode's first request is answered from the cache (without: it decodes them, seconds at level 8)")

@@ -62,7 +62,13 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
   }
   StreamDecoder dec = from ? StreamDecoder(lod.params()) : lod.decoder();
   if (from) dec.restore(from->mesh, from->lattice_ids);
+  struct InFlight {
+    std::atomic<int>& count;
+    const int others = count.fetch_add(1);
+    ~InFlight() { count.fetch_sub(1); }
+  } in_flight{decoding_};
   const uint64_t start = dec.vertex_count();
+  dec.set_pipelined(two_threads_when_alone_.load() && in_flight.others == 0 && vertices - start >= min_records_two_threads_.load());
   auto chunk = [&](size_t i) {
     if (cancel && cancel->load(std::memory_order_relaxed)) throw DecodeCancelled();
     return lod.file().chunk_bytes(i);
@@ -92,13 +98,14 @@ ScalarMesh KeyframeCache::mesh_at(const std::string& id, const LodDataset& lod, 
   {
     std::lock_guard g(mu_);
     records_ += vertices - start;
+    records_two_ += dec.helper_records();
   }
   return out;
 }
 
 KeyframeCache::Stats KeyframeCache::stats() const {
   std::lock_guard g(mu_);
-  return Stats{hits_, misses_, kept_, evictions_, uint64_t(lru_.size()), uint64_t(bytes_), uint64_t(budget_), records_};
+  return Stats{hits_, misses_, kept_, evictions_, uint64_t(lru_.size()), uint64_t(bytes_), uint64_t(budget_), records_, records_two_};
 }
 
 void KeyframeCache::render_prometheus(std::string& out) const {
@@ -111,6 +118,8 @@ void KeyframeCache::render_prometheus(std::string& out) const {
   render_scalar(out, "lodglobe_keyframe_bytes", "gauge", "bytes of kept meshes", s.bytes);
   render_scalar(out, "lodglobe_keyframe_budget_bytes", "gauge", "--keyframe-mb", s.budget);
   render_scalar(out, "lodglobe_mesh_records_decoded_total", "counter", "records applied to make /mesh results", s.records_decoded);
+  render_scalar(out, "lodglobe_mesh_records_two_threads_total", "counter", "of those, synthesised on a second thread (a decode alone in flight)",
+                s.records_on_two_threads);
 }
 
 }  // namespace lodglobe::serve

@@ -37,6 +37,15 @@ class KeyframeCache {
  public:
   explicit KeyframeCache(size_t budget_bytes = 128u << 20) : budget_(budget_bytes) {}
   void set_budget(size_t bytes);
+  // A decode of at least `min_records` records that is the only one in flight takes a second
+  // thread (StreamDecoder::set_pipelined: the records read on one, the values synthesised on the
+  // other); with others in flight the cores are serving those, and it keeps to one; so do short
+  // decodes from a keyframe, for which the helper's start (at K = 1 a copy of the mesh) would cost
+  // more than it saves. Off: always one (lodglobe serve --decode-threads 1).
+  void set_two_threads_when_alone(bool on, uint64_t min_records = 16384) {
+    two_threads_when_alone_ = on;
+    min_records_two_threads_ = min_records;
+  }
 
   // lod.mesh_at(vertices), from the nearest kept keyframe at or below `vertices`; keeps the chunk
   // boundary just below `vertices` when it is past that keyframe. `id` names the data set (the
@@ -50,6 +59,7 @@ class KeyframeCache {
     uint64_t misses = 0;     // decodes that started at the base
     uint64_t kept = 0, evictions = 0, entries = 0, bytes = 0, budget = 0;
     uint64_t records_decoded = 0;  // records applied by mesh_at calls, all data sets
+    uint64_t records_on_two_threads = 0;  // of those, synthesised on a helper thread (set_two_threads_when_alone)
   };
   Stats stats() const;
   void render_prometheus(std::string& out) const;
@@ -75,7 +85,10 @@ class KeyframeCache {
   size_t bytes_ = 0;
   Lru lru_;
   std::map<std::pair<std::string, uint64_t>, Lru::iterator> index_;
-  uint64_t hits_ = 0, misses_ = 0, kept_ = 0, evictions_ = 0, records_ = 0;
+  uint64_t hits_ = 0, misses_ = 0, kept_ = 0, evictions_ = 0, records_ = 0, records_two_ = 0;
+  std::atomic<bool> two_threads_when_alone_{true};
+  std::atomic<uint64_t> min_records_two_threads_{16384};
+  std::atomic<int> decoding_{0};  // mesh_at calls decoding now
 };
 
 }  // namespace lodglobe::serve

@@ -864,6 +864,7 @@ Server::Server(const ServerConfig& cfg)
       signals_(*contexts_[0], SIGINT, SIGTERM),
       watchdog_(*contexts_[0]) {
   catalog_.keyframes().set_budget(cfg.keyframe_bytes);
+  catalog_.keyframes().set_two_threads_when_alone(cfg.decode_threads == 2);
   for (auto& c : contexts_) keep_running_.push_back(net::make_work_guard(*c));
 }
 

@@ -17,6 +17,7 @@ struct ServerConfig {
   std::optional<std::filesystem::path> web_dir;
   size_t cache_bytes = 256u << 20;
   size_t keyframe_bytes = 128u << 20;       // decoder keyframes for /mesh (keyframes.hpp)
+  int decode_threads = 2;                   // 2: a /mesh decode alone in flight uses a second thread
   size_t max_connections = 1024;
   // --warm: once the data is loaded, each data set's values at n (what compare mode asks for
   // first) are decoded into the /mesh cache by a thread of the lowest CPU priority (stopped at

@@ -167,6 +167,8 @@ TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, i
   }
   const KeyframeCache::Stats st = kc.stats();
   CHECK(st.hits > 0);  // e.g. m + 5cr + 90 starts at m + 5cr, kept by the request before it
+  // Every decode here is short (< 16,384 records, the default threshold): one thread.
+  CHECK(st.records_on_two_threads == 0);
   CHECK(st.entries > 0);
   CHECK(st.bytes <= st.budget);
   // The second request decoded only from the boundary the first one kept.
@@ -178,6 +180,21 @@ TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, i
   CHECK(fresh.stats().records_decoded - first == 90);
   CHECK(fresh.stats().hits == 1);
   CHECK_THROWS(kc.mesh_at("small", lod, n + 1));
+}
+
+TEST_CASE("keyframes: a long decode alone in flight takes a second thread, with the same mesh", "[serve]") {
+  const lodglobe::testing::TempDir dir("keyframes-two");
+  const lodglobe::LodDataset lod = small_lod(dir, true);
+  const uint64_t m = lod.m(), n = lod.n();
+  KeyframeCache two(64u << 20), one(64u << 20);
+  two.set_two_threads_when_alone(true, 1000);  // this stream is small: a lower threshold
+  one.set_two_threads_when_alone(false);
+  REQUIRE(n - 1 - m >= 1000);
+  REQUIRE(same_mesh(two.mesh_at("small", lod, n - 1), lod.mesh_at(n - 1)));
+  REQUIRE(same_mesh(one.mesh_at("small", lod, n - 1), lod.mesh_at(n - 1)));
+  CHECK(two.stats().records_on_two_threads == n - 1 - m);
+  CHECK(one.stats().records_on_two_threads == 0);
+  CHECK(one.stats().records_decoded == n - 1 - m);
 }
 
 TEST_CASE("keyframes: a request from the base also keeps boundaries at doubling vertex counts below it", "[serve]") {

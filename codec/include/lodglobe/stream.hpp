@@ -98,8 +98,9 @@ class StreamDecoder {
   // Decode on two threads (native builds): records' topology on the caller's, their local
   // synthesis on a helper (codec/src/synthesis_pipeline.hpp). The values are the same to the last
   // bit; between calls the decoder is as on one thread. Off by default: the server decodes many
-  // requests at once, a browser worker has no threads; `lodglobe extract` turns it on. Without a
-  // thread to be had (a process limit), or in WebAssembly, it runs on one.
+  // requests at once (it turns it on for a long decode alone in flight), a browser worker has no
+  // threads; `lodglobe extract` turns it on. Without a thread to be had (a process limit), or in
+  // WebAssembly, it runs on one.
   void set_pipelined(bool on);
   bool pipelined() const { return pipelined_; }
   // Records whose synthesis ran on the helper thread (0 unless pipelined with a thread).
