@@ -240,7 +240,7 @@ const handlers = {
     s.receivedRecords = Math.max(s.receivedRecords, chunk.firstRecord + chunk.recordCount);
     if (!s.chunks.has(chunk.index)) {
       s.chunks.set(chunk.index, chunk.bytes);
-      if (s.reader && chunk.index < chunkCount() - 1) s.reader.postMessage({ type: 'chunk', index: chunk.index, bytes: chunk.bytes });
+      if (s.reader && chunk.index < chunkCount() - 1) sendChunk(chunk.index, chunk.bytes);
     }
     schedulePump();
   },
@@ -291,7 +291,14 @@ function startReader() {
   reader.postMessage({ type: 'init', params: s.params, epoch: s.readerEpoch, target: s.targetVertices,
     base: { positions: b.positions, values: b.values, triangles: b.triangles } });
   for (const [index, bytes] of s.chunks)
-    if (index < chunkCount() - 1) reader.postMessage({ type: 'chunk', index, bytes });
+    if (index < chunkCount() - 1) sendChunk(index, bytes);
+}
+
+// A chunk's own bytes, transferred: a chunk is a view into the WebSocket message that carried it
+// with up to 63 others, and posting the view would copy that whole message for each of them.
+function sendChunk(index, bytes) {
+  const own = bytes.slice();
+  s.reader.postMessage({ type: 'chunk', index, bytes: own }, [own.buffer]);
 }
 
 // Both decoders start loading as soon as the worker runs, before it is told what to open.
