@@ -479,16 +479,58 @@ void StreamDecoder::begin_chunk(size_t index, std::span<const uint8_t> bytes) {
 }
 
 namespace {
-// step() and apply_records(): the pipeline is drained on every way out.
-struct DrainOnExit {
-  detail::SynthesisPipeline& p;
-  ~DrainOnExit() {
-    try {
-      p.drain();
-    } catch (const detail::SynthesisFailure&) {
+
+// step() and apply_records(): `apply(pipe)` applies records through the pipeline and returns how
+// many. Outside them the helper is idle, so the pipeline is drained on every way out (after an
+// error without a word: the decoder refuses to go on anyway); a record that failed on the helper
+// becomes the decoder's error. `failed` and `helper_records` are the decoder's.
+template <class Apply>
+size_t run_records(detail::SynthesisPipeline& pipe, std::string& failed, uint64_t& helper_records, Apply apply) {
+  struct DrainOnExit {
+    detail::SynthesisPipeline& p;
+    ~DrainOnExit() {
+      try {
+        p.drain();
+      } catch (const detail::SynthesisFailure&) {
+      }
     }
+  } drain_on_exit{pipe};
+  try {
+    const size_t applied = apply(pipe);
+    pipe.drain();
+    if (pipe.threaded()) helper_records += applied;
+    return applied;
+  } catch (const detail::SynthesisFailure& f) {
+    failed = f.message;
+    throw StreamError(failed);
   }
-};
+}
+
+// A record is refused with `message` while the pipeline may still hold earlier ones: the earliest
+// failure is the decoder's error (one synthesised on the helper may have failed meanwhile).
+[[noreturn]] void fail_record(detail::SynthesisPipeline& pipe, std::string& failed, std::string message) {
+  failed = std::move(message);
+  try {
+    pipe.drain();
+  } catch (const detail::SynthesisFailure& earlier) {
+    failed = earlier.message;
+  }
+  throw StreamError(failed);
+}
+
+// A record's vertex into the mesh, its stencil gathered into the job unless topology_only (the
+// helper, or the decoder the record is exported to, gathers on its own copy of the mesh). Returns
+// the stencil's local vertex count, the range of the record's corrections. Throws RefineError.
+size_t insert_record(Refiner& r, detail::SynthesisJob& job, uint32_t v, const Vec3& p, std::span<const uint32_t> ring,
+                     std::span<const RingTriangle> coarse, bool topology_only) {
+  if (topology_only) {
+    r.insert_topology(v, p, ring, coarse);
+    return size_t(r.local_count(v, ring)) + 1;
+  }
+  r.insert_topology(v, p, ring, coarse, job.stencil, job.ids);
+  return size_t(job.stencil.k) + 1;
+}
+
 }  // namespace
 
 detail::SynthesisPipeline& StreamDecoder::pipeline() {
@@ -528,24 +570,16 @@ size_t StreamDecoder::step(size_t max_records) {
     chunk_.reset();
     return 0;
   }
-  size_t applied = 0;
   const PositionGrid& grid = params_.grid;
-  detail::SynthesisPipeline& pipe = pipeline();
-  // Outside step() the helper is idle: drained on every way out (on an error without a word; the
-  // decoder refuses to go on anyway).
-  DrainOnExit drain_on_exit{pipe};
-  try {
+  return run_records(pipeline(), failed_, helper_records_, [&](detail::SynthesisPipeline& pipe) {
+    // The helper, or the decoder the records are exported to, inserts and gathers them itself.
+    const bool topology_only = export_ || pipe.helper_gathers();
+    size_t applied = 0;
     while (applied < max_records && c.remaining > 0) {
       const uint64_t record = records_applied();
       const uint32_t v = uint32_t(r.vertex_count());
       auto fail = [&](const std::string& what) -> void {
-        failed_ = "chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what;
-        try {
-          pipe.drain();
-        } catch (const detail::SynthesisFailure& earlier) {
-          failed_ = earlier.message;  // an earlier record failed on the helper: that is the error
-        }
-        throw StreamError(failed_);
+        fail_record(pipe, failed_, "chunk " + std::to_string(c.index) + ", record " + std::to_string(record) + ": " + what);
       };
       Vec3 position;
       if (lattice_) {
@@ -653,20 +687,14 @@ size_t StreamDecoder::step(size_t max_records) {
       detail::SynthesisJob& job = pipe.next();
       size_t local = 0;  // the stencil's local vertices 0..k
       try {
-        if (export_ || pipe.helper_gathers()) {
-          // The helper (or the decoder the record is exported to) inserts it into its copy of the
-          // mesh and gathers there.
-          r.insert_topology(v, position, c.ring, c.coarse);
-          job.position = position;
-          job.ring.assign(c.ring.begin(), c.ring.end());
-          job.coarse.assign(c.coarse.begin(), c.coarse.end());
-          local = size_t(r.local_count(v, c.ring)) + 1;
-        } else {
-          r.insert_topology(v, position, c.ring, c.coarse, job.stencil, job.ids);
-          local = size_t(job.stencil.k) + 1;
-        }
+        local = insert_record(r, job, v, position, c.ring, c.coarse, topology_only);
       } catch (const RefineError& err) {
         fail(err.what());
+      }
+      if (topology_only) {  // what the helper or the other decoder inserts and gathers
+        job.position = position;
+        job.ring.assign(c.ring.begin(), c.ring.end());
+        job.coarse.assign(c.coarse.begin(), c.coarse.end());
       }
       if (lattice_) lattice_->add_vertex(v, c.lattice_point);
       job.chunk = c.index;
@@ -689,13 +717,8 @@ size_t StreamDecoder::step(size_t max_records) {
       --c.remaining;
       ++applied;
     }
-    pipe.drain();
-    if (pipe.threaded()) helper_records_ += applied;
-  } catch (const detail::SynthesisFailure& f) {
-    failed_ = f.message;
-    throw StreamError(failed_);
-  }
-  return applied;
+    return applied;
+  });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -755,21 +778,14 @@ size_t StreamDecoder::apply_records(std::span<const uint8_t> bytes, size_t max_r
   if (chunk_ && chunk_->remaining > 0) throw StreamError("exported records: chunk " + std::to_string(chunk_->index) + " is being decoded");
   if (export_) throw StreamError("exported records: this decoder exports its own");
   Refiner& r = *refiner_;
-  detail::SynthesisPipeline& pipe = pipeline();
-  DrainOnExit drain_on_exit{pipe};
-  JobReader in{bytes};
-  size_t applied = 0;
-  try {
+  return run_records(pipeline(), failed_, helper_records_, [&](detail::SynthesisPipeline& pipe) {
+    const bool topology_only = pipe.helper_gathers();
+    JobReader in{bytes};
+    size_t applied = 0;
     while (applied < max_records && in.pos < bytes.size()) {
       const uint64_t record = records_applied();
       auto fail = [&](const std::string& what) -> void {
-        failed_ = "exported record " + std::to_string(record) + ": " + what;
-        try {
-          pipe.drain();
-        } catch (const detail::SynthesisFailure& earlier) {
-          failed_ = earlier.message;
-        }
-        throw StreamError(failed_);
+        fail_record(pipe, failed_, "exported record " + std::to_string(record) + ": " + what);
       };
       if (record >= params_.record_count()) fail("every record of the stream is already applied");
       detail::SynthesisJob& job = pipe.next();
@@ -797,13 +813,7 @@ size_t StreamDecoder::apply_records(std::span<const uint8_t> bytes, size_t max_r
       if (!ok) fail("truncated");
       size_t local = 0;
       try {
-        if (pipe.helper_gathers()) {
-          r.insert_topology(v, job.position, job.ring, job.coarse);
-          local = size_t(r.local_count(v, job.ring)) + 1;
-        } else {
-          r.insert_topology(v, job.position, job.ring, job.coarse, job.stencil, job.ids);
-          local = size_t(job.stencil.k) + 1;
-        }
+        local = insert_record(r, job, v, job.position, job.ring, job.coarse, topology_only);
       } catch (const RefineError& err) {
         fail(err.what());
       }
@@ -816,13 +826,8 @@ size_t StreamDecoder::apply_records(std::span<const uint8_t> bytes, size_t max_r
       ++applied;
       if (consumed) *consumed = in.pos;
     }
-    pipe.drain();
-    if (pipe.threaded()) helper_records_ += applied;
-  } catch (const detail::SynthesisFailure& f) {
-    failed_ = f.message;
-    throw StreamError(failed_);
-  }
-  return applied;
+    return applied;
+  });
 }
 
 void StreamDecoder::set_pipelined(bool on) {

@@ -71,7 +71,6 @@ SynthesisPipeline::SynthesisPipeline(Refiner& refiner, bool threaded, bool helpe
     if (helper_gathers) helper_->mesh = std::make_unique<Refiner>(refiner.topology_copy());
     try {
       helper_->thread = std::thread([this] { helper_loop(); });
-      helper_gathers_ = helper_gathers;
     } catch (const std::system_error&) {
       helper_.reset();  // no thread to be had: every job runs in submit()
     }
@@ -96,6 +95,8 @@ SynthesisPipeline::~SynthesisPipeline() {
   helper_->thread.join();
 #endif
 }
+
+bool SynthesisPipeline::helper_gathers() const { return helper_ && helper_->mesh; }
 
 SynthesisJob& SynthesisPipeline::next() {
   if (failed_.load(std::memory_order_acquire)) throw SynthesisFailure{failure_};

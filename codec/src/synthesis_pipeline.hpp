@@ -76,7 +76,7 @@ class SynthesisPipeline {
   bool threaded() const { return helper_ != nullptr; }
   // The caller changes the topology only (Refiner::insert_topology without a stencil, and
   // local_count for the corrections) and fills the job's record; otherwise it gathers the stencil.
-  bool helper_gathers() const { return helper_gathers_; }
+  bool helper_gathers() const;
 
  private:
   // The synthesis of one job, on whichever thread runs it. Returns false when its problem is
@@ -102,7 +102,6 @@ class SynthesisPipeline {
   alignas(64) std::atomic<bool> stop_{false};
   std::atomic<bool> failed_{false};
   std::string failure_;  // written by the helper before failed_ is set
-  bool helper_gathers_ = false;
   struct Helper;
   std::unique_ptr<Helper> helper_;
 };

@@ -17,23 +17,28 @@ function copyIn(bytes) {
   return ptr;
 }
 const lod = readFileSync(lodPath);
-let ptr = copyIn(lod);
-if (mod._lg_open(ptr, lod.length) !== 0) {
-  console.error('wasm: lg_open failed:', mod.UTF8ToString(mod._lg_error()));
-  process.exit(1);
-}
-mod._free(ptr);
 const base = readFileSync(basePath);
 const view = new DataView(base.buffer, base.byteOffset, base.byteLength);
 const m = Number(view.getBigUint64(0, true)), t = Number(view.getBigUint64(8, true));
 const posBytes = base.subarray(16, 16 + m * 24), valBytes = base.subarray(16 + m * 24, 16 + m * 28);
 const triBytes = base.subarray(16 + m * 28, 16 + m * 28 + t * 12);
-const [pp, vp, tp] = [copyIn(posBytes), copyIn(valBytes), copyIn(triBytes)];
-if (mod._lg_set_base(pp, vp, m, tp, t) !== 0) {
-  console.error('wasm: lg_set_base failed:', mod.UTF8ToString(mod._lg_error()));
+// A module instance with the file opened (lg_open) and the natively decoded base set: 0, or the
+// failing call's status.
+function openWithBase(module) {
+  const put = (bytes) => { const q = module._malloc(bytes.length); module.HEAPU8.set(bytes, q); return q; };
+  const pl = put(lod);
+  let status = module._lg_open(pl, lod.length);
+  module._free(pl);
+  if (status !== 0) return status;
+  const [bp, bv, bt] = [put(posBytes), put(valBytes), put(triBytes)];
+  status = module._lg_set_base(bp, bv, m, bt, t);
+  [bp, bv, bt].forEach((q) => module._free(q));
+  return status;
+}
+if (openWithBase(mod) !== 0) {
+  console.error('wasm: opening the file and setting the base failed:', mod.UTF8ToString(mod._lg_error()));
   process.exit(1);
 }
-[pp, vp, tp].forEach((p) => mod._free(p));
 
 const native = new Float64Array(readFileSync(nativePath).buffer.slice(0));
 let failures = 0, passes = 0, offset = 0;
@@ -90,12 +95,7 @@ counts.forEach((c) => {
 // steps with a sync after each, checked at several points against lg_snapshot (values as float32,
 // triangles as a set).
 {
-  const p3 = copyIn(lod);
-  let status = mod._lg_open(p3, lod.length);
-  mod._free(p3);
-  const [bp, bv, bt] = [copyIn(posBytes), copyIn(valBytes), copyIn(triBytes)];
-  if (status === 0) status = mod._lg_set_base(bp, bv, m, bt, t);
-  [bp, bv, bt].forEach((p) => mod._free(p));
+  let status = openWithBase(mod);
   const n = Number(mod._lg_full_vertices());
   const refiner = new WasmRefiner(mod);
   let gpuValues = new Float32Array(0), gpuPositions = new Float32Array(0), gpuFaces = new Uint32Array(0);
@@ -153,17 +153,7 @@ counts.forEach((c) => {
   const n = Number(mod._lg_full_vertices());
   const reader = await createModule({ wasmBinary: readFileSync(wasmPath) });
   const applier = await createModule({ wasmBinary: readFileSync(wasmPath) });
-  const start = (module) => {
-    const put = (bytes) => { const q = module._malloc(bytes.length); module.HEAPU8.set(bytes, q); return q; };
-    const pl = put(lod);
-    let st = module._lg_open(pl, lod.length);
-    module._free(pl);
-    const [bp, bv, bt] = [put(posBytes), put(valBytes), put(triBytes)];
-    if (st === 0) st = module._lg_set_base(bp, bv, m, bt, t);
-    [bp, bv, bt].forEach((q) => module._free(q));
-    return st;
-  };
-  let status = start(reader) || start(applier);
+  let status = openWithBase(reader) || openWithBase(applier);
   let exported = new Uint8Array(0), readSeconds = 0, applySeconds = 0;
   if (status === 0) {
     const a = new WasmRefiner(reader);

@@ -22,6 +22,7 @@ struct State {
   std::vector<uint8_t> chunk;  // the chunk being decoded (the decoder reads it in place)
   std::string error;
   lodglobe::ScalarMesh mesh;  // the last snapshot handed out
+  size_t applied_bytes = 0;   // what the last lg_apply_records took
 };
 State g;
 
@@ -144,17 +145,16 @@ size_t lg_exported_size() { return g.decoder ? g.decoder->exported().size() : 0;
 void lg_clear_exported() {
   if (g.decoder) g.decoder->exported().clear();
 }
-size_t applied_bytes = 0;
 long lg_apply_records(const uint8_t* bytes, size_t size, size_t max_records) {
   long applied = -1;
-  applied_bytes = 0;
+  g.applied_bytes = 0;
   guarded([&] {
     need_decoder();
-    applied = long(g.decoder->apply_records(std::span<const uint8_t>(bytes, size), max_records, &applied_bytes));
+    applied = long(g.decoder->apply_records(std::span<const uint8_t>(bytes, size), max_records, &g.applied_bytes));
   });
   return applied;
 }
-size_t lg_applied_bytes() { return applied_bytes; }
+size_t lg_applied_bytes() { return g.applied_bytes; }
 
 // File use: refine (forward only) until `vertices` are present.
 int lg_refine_to(size_t vertices) {

@@ -6,6 +6,7 @@
 // bit — and keeps everything the page sees. The two halves take about equal time, so on two cores
 // the records arrive at the page about half again as fast.
 import { WasmRefiner } from './refiner_module.js';
+import { taskScheduler } from './next_task.js';
 
 const SLICE_MS = 20;        // reading time per task, then messages (target, reset, pause) get through
 const BATCH_RECORDS = 512;  // records per posted batch
@@ -19,19 +20,12 @@ const s = {
   epoch: 0,      // bumped by every reset: batches of an older epoch are dropped by the stream worker
   paused: false,
   failed: false,
-  scheduled: false,
 };
 
 const loading = WasmRefiner.load();
 loading.catch(() => {});  // reported at init
 
-const pumpChannel = new MessageChannel();
-pumpChannel.port1.onmessage = () => pump();
-function schedule() {
-  if (s.scheduled) return;
-  s.scheduled = true;
-  pumpChannel.port2.postMessage(null);
-}
+const schedule = taskScheduler(() => pump());
 
 function fail(message) {
   s.failed = true;
@@ -46,7 +40,6 @@ function start() {
 }
 
 function pump() {
-  s.scheduled = false;
   if (!s.refiner || !s.base || s.paused || s.failed) return;
   const r = s.refiner, { m, n, chunk_records: perChunk } = s.params;
   const t0 = performance.now();

@@ -6,6 +6,7 @@ import { WasmRefiner } from './refiner_module.js';
 import { decodeBaseMesh, loadDraco } from './draco_base.js';
 import { StreamConnection } from './stream_connection.js';
 import { MAX_UPDATE_RUNS, sliceRuns } from './update_runs.js';
+import { taskScheduler } from './next_task.js';
 import { verticesForError } from '../error_curve.js';
 import { parseTarget } from '../url_state.js';
 import { apiBase, wsBase } from '../api.js';
@@ -31,7 +32,6 @@ const s = {
   finalReceived: false,
   targetVertices: 0,
   paused: false,
-  pumpScheduled: false,
   decodeMs: 0,
   recordsApplied: 0,
   recent: [],          // [time, records] of the last slices, for the current rate
@@ -63,17 +63,8 @@ function clampTarget(target) {
   return n;
 }
 
-// The next slice runs as a task of its own, after whatever messages arrived meanwhile. Posted to a
-// MessageChannel rather than setTimeout(0): the browser clamps nested timeouts to 4 ms, which idled
-// the worker 4 ms after every 30 ms slice.
-const pumpChannel = new MessageChannel();
-pumpChannel.port1.onmessage = () => pump();
-
-function schedulePump() {
-  if (s.pumpScheduled) return;
-  s.pumpScheduled = true;
-  pumpChannel.port2.postMessage(null);
-}
+// The next slice runs as a task of its own, after whatever messages arrived meanwhile.
+const schedulePump = taskScheduler(() => pump());
 
 // A target below the vertices present: the decoder starts again from the base and decodes the
 // chunks it kept up to the target (records only add vertices; a coarser mesh is an earlier state of
@@ -107,7 +98,6 @@ function applyBatches(maxRecords) {
 
 // One slice of decoding: records up to the target, then the final corrections when the target is n.
 function pump() {
-  s.pumpScheduled = false;
   if (!s.base || s.paused) return;
   const r = s.refiner, { m, n, chunk_records: perChunk } = s.params;
   const start = performance.now();
@@ -121,7 +111,9 @@ function pump() {
       const v = r.vertices, want = s.targetVertices - v;
       if (TWO_WORKERS && !s.oneWorker && want > 0 && v < n) {
         if (!s.reader) break;  // it starts when the base is on screen (startReader)
-        const k = applyBatches(Math.min(want, STEP_RECORDS));
+        // A whole batch at a time (512 records, a few ms): each call copies what is left of the
+        // batch into the module's heap, so smaller steps would copy most batches twice.
+        const k = applyBatches(want);
         if (k === 0) break;  // the reader has not got this far yet: its next batch schedules a pump
         applied += k;
         changed = true;
