@@ -13,6 +13,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(LODGLOBE_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(LODGLOBE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(LODGLOBE_TSAN "Build with ThreadSanitizer (make test-tsan: the unit tests tagged [threads])" OFF)
 option(LODGLOBE_BENCH "Build the benchmarks in tests/bench" ON)
 # The libraries, the `lodglobe` executable and the unit tests only: no web/ (wasm refiner, browser
 # client), deploy/, integration, tool, fuzz or bench targets and tests. `make test`'s sanitizer build
@@ -39,6 +40,16 @@ if(LODGLOBE_SANITIZE)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
   # GCC's -Wmaybe-uninitialized misfires on instrumented code (here: OpenMesh's PropertyT::push_back
   # copying a default-constructed VectorT, via libstdc++); the Release build keeps the warning.
+  target_compile_options(lodglobe_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+endif()
+# ThreadSanitizer cannot be combined with ASan: a build of its own. The same GCC warning misfires
+# under it (at -O1, on stream.cpp's fixed-size arrays filled in a loop).
+if(LODGLOBE_TSAN)
+  if(LODGLOBE_SANITIZE)
+    message(FATAL_ERROR "LODGLOBE_TSAN and LODGLOBE_SANITIZE cannot be on in one build")
+  endif()
+  add_compile_options(-fsanitize=thread)
+  add_link_options(-fsanitize=thread)
   target_compile_options(lodglobe_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 

@@ -1,9 +1,11 @@
 # lodglobe — the two commands of the README, plus the pieces they are made of.
 #   make demo   install dependencies, build, build the default ETOPO5 hierarchy, serve it (prints the URL)
 #   make test   install dependencies (apt, and npm for the glTF validator), build, run every test
-#               (then the unit tests again under ASan + UBSan: make test-asan)
+#               (then the unit tests again under ASan + UBSan: make test-asan, and those that run
+#               threads under ThreadSanitizer: make test-tsan)
 BUILD    ?= build
 ASAN_BUILD ?= $(BUILD)-asan
+TSAN_BUILD ?= $(BUILD)-tsan
 JOBS     ?= $(shell nproc)
 CMAKE_FLAGS ?=
 ETOPO    ?= /usr/share/ferret-vis/data/etopo5.cdf
@@ -11,7 +13,7 @@ DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 WERROR   := $(if $(CI),ON,OFF)
 
-.PHONY: all deps npm-deps configure build test configure-asan test-asan demo bench clean
+.PHONY: all deps npm-deps configure build test configure-asan test-asan configure-tsan test-tsan demo bench clean
 
 all: build
 
@@ -34,6 +36,7 @@ build: configure
 test: build npm-deps
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 1500
 	@$(MAKE) --no-print-directory test-asan
+	@$(MAKE) --no-print-directory test-tsan
 
 # test-asan: the unit tests (only them) again, built with ASan + UBSan in $(ASAN_BUILD).
 #   LODGLOBE_SANITIZE; build type None with -O1 and no debug info (compile time: reports still name
@@ -56,6 +59,20 @@ test-asan: configure-asan
 	cmake --build $(ASAN_BUILD) -j $(JOBS) --target lodglobe_unit_tests
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=halt_on_error=1:detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
 	  LODGLOBE_TEST_SMALL=1 ctest --output-on-failure --no-tests=error -j $(JOBS) --timeout 1500
+
+# test-tsan: the unit tests that run threads (tagged [threads]: the decoder on two threads, the
+#   server's keyframe cache under concurrent requests) built with ThreadSanitizer in $(TSAN_BUILD),
+#   -O1 with -g1 (line tables: a race report names both accesses' lines). A report is an error
+#   (halt_on_error), so a data race fails the run. -w NoTests: no test matching the tag fails too.
+#   Built like the ASan tree (only lodglobe_unit_tests); cold it adds ~8 min, warm well under one.
+configure-tsan: deps
+	cmake -S . -B $(TSAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1 -DNDEBUG" \
+	  -DLODGLOBE_TSAN=ON -DLODGLOBE_UNIT_TESTS_ONLY=ON -DLODGLOBE_WERROR=$(WERROR) $(CMAKE_FLAGS) >/dev/null
+
+test-tsan: configure-tsan
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target lodglobe_unit_tests
+	TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 LODGLOBE_TEST_SMALL=1 \
+	  $(TSAN_BUILD)/tests/lodglobe_unit_tests -w NoTests "[threads]"
 
 # The paper's sphere data set, coastlines kept (tiered) down to a base a streaming client can take
 # at once. The exact-L2 cost with lazy refresh, for half the error of the paper's cost at every
@@ -96,4 +113,4 @@ bench: build
 	bash tests/bench/run-all.sh $(BUILD)
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(TSAN_BUILD)

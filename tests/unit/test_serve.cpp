@@ -182,7 +182,7 @@ TEST_CASE("keyframes: meshes decoded from kept chunk boundaries equal mesh_at, i
   CHECK_THROWS(kc.mesh_at("small", lod, n + 1));
 }
 
-TEST_CASE("keyframes: a long decode alone in flight takes a second thread, with the same mesh", "[serve]") {
+TEST_CASE("keyframes: a long decode alone in flight takes a second thread, with the same mesh", "[serve][threads]") {
   const lodglobe::testing::TempDir dir("keyframes-two");
   const lodglobe::LodDataset lod = small_lod(dir, true);
   const uint64_t m = lod.m(), n = lod.n();
@@ -195,6 +195,45 @@ TEST_CASE("keyframes: a long decode alone in flight takes a second thread, with 
   CHECK(two.stats().records_on_two_threads == n - 1 - m);
   CHECK(one.stats().records_on_two_threads == 0);
   CHECK(one.stats().records_decoded == n - 1 - m);
+}
+
+// What the server does with many requests in flight: the cache's lock, the keyframes shared between
+// decodes, the shared lattice and its lazily built table, and a decode that takes a helper thread
+// when it happens to be alone. Under ThreadSanitizer (make test-tsan) a data race fails the test.
+TEST_CASE("keyframes: requests from several threads at once get the meshes of one thread", "[serve][threads]") {
+  const lodglobe::testing::TempDir dir("keyframes-threads");
+  const lodglobe::LodDataset lod = small_lod(dir, true);
+  const uint64_t m = lod.m(), n = lod.n();
+  // Counts spread over the stream, some on chunk boundaries (128 records), asked in different
+  // orders by each thread so that decodes start from keyframes other threads kept.
+  std::vector<uint64_t> counts;
+  for (uint64_t i = 0; i < 8; ++i) counts.push_back(m + 1 + (n - m - 1) * i / 7);
+  counts.push_back(m + 128);
+  counts.push_back(m + 3 * 128 + 5);
+  std::vector<lodglobe::ScalarMesh> expected;
+  for (uint64_t c : counts) expected.push_back(lod.mesh_at(c));
+  KeyframeCache kc(64u << 20);
+  kc.set_two_threads_when_alone(true, 200);
+  constexpr int kThreads = 4;
+  std::atomic<int> wrong{0}, failed{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] {
+      for (size_t j = 0; j < counts.size(); ++j) {
+        const size_t i = (j * (2 * t + 1) + t) % counts.size();
+        try {
+          if (!same_mesh(kc.mesh_at("small", lod, counts[i]), expected[i])) ++wrong;
+        } catch (...) {
+          ++failed;
+        }
+      }
+    });
+  for (auto& th : threads) th.join();
+  CHECK(wrong == 0);
+  CHECK(failed == 0);
+  const auto st = kc.stats();
+  CHECK(st.hits + st.misses == kThreads * counts.size());
+  CHECK(st.hits > 0);
 }
 
 TEST_CASE("keyframes: a request from the base also keeps boundaries at doubling vertex counts below it", "[serve]") {

@@ -254,7 +254,7 @@ TEST_CASE("stream: starting at chunk i from the mesh at its start equals sequent
   REQUIRE(stop.mesh().values == full.values);
 }
 
-TEST_CASE("stream: decoding on two threads gives the same meshes, bit for bit, and the same errors") {
+TEST_CASE("stream: decoding on two threads gives the same meshes, bit for bit, and the same errors", "[threads]") {
   // Sphere with seed faces, sphere on the lattice, plane; K = 1 and 2; more records than the
   // pipeline has slots (64), chunks of 50 so that stops fall inside chunks.
   StreamEncodeOptions so;
