@@ -80,6 +80,8 @@ const fig = {
   records_per_s_wall: records / refineS,
   records_per_s_decoder: done.worker.decodeRecordsPerSecond,
   workers: done.worker.workers ?? 1,
+  gpu_updates: done.worker.updatesPosted ?? 0,
+  update_interval_end_ms: done.worker.updateIntervalMs ?? 0,
   frames: frames.length,
   frame_mean_ms: frames.reduce((a, b) => a + b, 0) / Math.max(1, frames.length),
   frame_p50_ms: pct(0.5),
@@ -110,6 +112,7 @@ console.log(`    worker: ${listSteps(WORKER_STEPS, (k) => t.worker?.[k])}`);
 console.log(`    first draws [start, ms]: ${JSON.stringify(base.firstRenders ?? [])}`);
 console.log(`  navigation → fully refined        ${(fig.complete_shown_ms / 1000).toFixed(2)} s (drawn; the page knew it complete at ${(fig.complete_ms / 1000).toFixed(2)} s)`);
 console.log(`  refiner (${fig.workers} worker${fig.workers > 1 ? 's' : ''})               ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
+console.log(`    GPU updates posted by the worker: ${fig.gpu_updates} (at least ${Math.round(fig.update_interval_end_ms)} ms apart by the end: the view's data-draw interval)`);
 console.log(`    longest frames [end, ms]: ${JSON.stringify(longFrames)}; GPU buffer growths [at, vertices, slots]: ${JSON.stringify(done.growths ?? [])}; complete at ${Math.round(fig.complete_ms)}`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);
 // The first render again on fresh page loads (the stream stops at the base: ?target=v:m), because

@@ -1,7 +1,7 @@
 // When the view draws stream data (web/src/view/draw_schedule.js): the throttle while records flow,
 // the last update at once at the target, the hold before an expected finish; plain node.
 import assert from 'node:assert/strict';
-import { dataDrawDue, HOLD_MS } from '../../web/src/view/draw_schedule.js';
+import { dataDrawDue, dataDrawInterval, HOLD_MS } from '../../web/src/view/draw_schedule.js';
 
 let cases = 0;
 const due = (over, want, what) => {
@@ -17,6 +17,10 @@ due({ lastDataRender: 10000 - 99 }, false, '99 ms after a cheap draw');
 due({ lastDataRender: 10000 - 100 }, true, '100 ms after a cheap draw');
 due({ renderCost: 700, lastDataRender: 10000 - 2799 }, false, 'under four costs of a 0.7 s draw');
 due({ renderCost: 700, lastDataRender: 10000 - 2800 }, true, 'four costs of a 0.7 s draw');
+// The same interval is what the worker packs its updates at (the page tells it).
+assert.equal(dataDrawInterval(16), 100, 'a cheap draw: 100 ms');
+assert.equal(dataDrawInterval(700), 2800, 'a 0.7 s draw: four of them');
+cases += 2;
 // At the target: at once, throttle or not.
 due({ atTarget: true, renderCost: 700, lastDataRender: 10000 - 1 }, true, 'the last update at the target');
 // An expected finish: a draw that would still run then is held back...

@@ -127,10 +127,23 @@ function connectionState(msg) {
   }
 }
 
+// The worker packs the GPU updates at the pace the view draws them (a full level-8 globe costs a
+// software rasterizer 0.3-0.8 s a draw, so late in the stream that is every 1-3 s): re-sent when it
+// changes by a fifth. Every update packed and posted costs the worker time it would otherwise
+// decode in (at 200 ms the updates of a level-8 stream came to 130 MB of slices).
+function tellUpdateInterval() {
+  const ms = app.view?.dataDrawInterval;
+  if (!ms || !app.client) return;
+  if (app.updateIntervalSent && Math.abs(ms - app.updateIntervalSent) < 0.2 * app.updateIntervalSent) return;
+  app.updateIntervalSent = ms;
+  app.client.setUpdateInterval(ms);
+}
+
 function onStatus(st) {
   if (!st) return;
   app.status = st;
   app.panel.update(st);
+  tellUpdateInterval();
   if (st.complete && !app.completeAt) {
     app.completeAt = performance.now();
     // Complete on screen: after the frame that draws the final update.

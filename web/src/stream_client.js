@@ -38,6 +38,9 @@ export class StreamClient {
   // The base mesh is on screen: the worker may now start what would have competed with its first
   // frame (the second decoding worker).
   baseShown() { this.send({ type: 'baseShown' }); }
+  // The view draws new data at most every `ms` (draw_schedule.js): the worker posts the changes
+  // for the GPU buffers at that pace (and the status for the panel more often).
+  setUpdateInterval(ms) { this.send({ type: 'updateInterval', ms }); }
   hover(origin, dir, lift) { return this.request({ type: 'hover', origin, dir, lift }); }
   state(values) { return this.request({ type: 'state', values }).then((d) => d.state ?? null); }
   close() {

@@ -10,6 +10,13 @@
 //   estimate, in case the estimate was early.
 export const HOLD_MS = 250;
 
+// The least time between two data draws while records flow, for a draw that costs renderCost ms.
+// The worker is told it (the view's dataDrawInterval): it packs the changes for the GPU at that
+// pace, not faster, since the updates in between would only be merged before the next draw.
+export function dataDrawInterval(renderCost) {
+  return Math.max(100, 4 * renderCost);
+}
+
 // t: this frame's time; lastDataRender: when data was last drawn; renderCost: a draw's cost (ms);
 // finishAt: when the target is expected (null: unknown, paused or reached); atTarget: the worker
 // holds its target. All times in performance.now() milliseconds.
@@ -17,5 +24,5 @@ export function dataDrawDue({ dirty, atTarget, t, lastDataRender, renderCost, fi
   if (!dirty) return false;
   if (atTarget) return true;
   const finishing = finishAt != null && t < finishAt + HOLD_MS && t + renderCost > finishAt;
-  return !finishing && t - lastDataRender >= Math.max(100, 4 * renderCost);
+  return !finishing && t - lastDataRender >= dataDrawInterval(renderCost);
 }

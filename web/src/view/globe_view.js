@@ -7,7 +7,7 @@
 import * as THREE from 'three';
 import { createSurfaceMaterial, setColormap } from './surface_material.js';
 import { GlobeControls, FlatControls } from './camera_controls.js';
-import { dataDrawDue } from './draw_schedule.js';
+import { dataDrawDue, dataDrawInterval } from './draw_schedule.js';
 
 const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first, so few are needed
 // Vertices the buffers first hold: the base and the first records (4 × the base's m, at least
@@ -83,6 +83,9 @@ export class GlobeView {
   }
 
   get gl() { return this.renderer.getContext(); }
+
+  // The least time between two data draws at the current draw cost (draw_schedule.js).
+  get dataDrawInterval() { return dataDrawInterval(this.renderCost); }
 
   // Sets up the view for a data set of n vertices (m in its base); `sphere` picks the globe or the flat view.
   allocate({ n, m, sphere, bounds, valueRange }) {

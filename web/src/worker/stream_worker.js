@@ -14,8 +14,12 @@ import { apiBase, wsBase } from '../api.js';
 const SLICE_MS = 30;       // decode time per slice, then yield to messages and post an update
 const STEP_RECORDS = 256;  // records per lg_step call inside a slice (the clock is read between)
 // lg_sync scans the whole mirror (O(n)), and every update makes the page draw a frame: while
-// records flow, sync at most this often (the last slice before a stop always syncs).
+// records flow, sync at most this often, or at the pace the page draws new data when that is slower
+// (its 'updateInterval'); the last slice before a stop always syncs. The panel's figures (the
+// status alone) go at least every STATUS_MS.
 const SYNC_MS = 200;
+const MAX_SYNC_MS = 3000;
+const STATUS_MS = 200;
 
 const s = {
   refiner: null,
@@ -39,6 +43,9 @@ const s = {
   finalValuesSource: null,  // where they came from: 'decoder' (the stream was complete) or 'server'
   finalValuesPosted: false, // handed to the view (compare mode asked for them)
   lastSync: 0,
+  syncMs: SYNC_MS,     // the least time between two updates while records flow
+  updatesPosted: 0,
+  lastStatus: 0,
   unsynced: false,     // records applied since the last update was posted
   // Two workers (web/README.md): the reader decodes the records, this worker applies them.
   reader: null,        // the reading worker, or null: this worker decodes the chunks itself
@@ -155,7 +162,8 @@ function pump() {
     s.recent.push([performance.now(), applied]);
   }
   s.unsynced = s.unsynced || changed;
-  if (s.unsynced && (!more || performance.now() - s.lastSync >= SYNC_MS)) postUpdate();
+  if (s.unsynced && (!more || performance.now() - s.lastSync >= s.syncMs)) postUpdate();
+  else if (applied > 0 && performance.now() - s.lastStatus >= STATUS_MS) postStatus();
   if (more) schedulePump();
 }
 
@@ -185,13 +193,20 @@ function status() {
     rewinds: s.rewinds,
     finalValuesSource: s.finalValuesSource,  // compare mode's values: 'decoder' or 'server' (null: none yet)
     workers: s.reader ? 2 : 1,  // decoding in two workers (the reader and this one) or in this one
+    updatesPosted: s.updatesPosted,  // GPU updates posted to the page
+    updateIntervalMs: s.syncMs,      // the least time between two of them while records flow
     ...rates(),
     marks,
   };
 }
 
+function postStatus() {
+  s.lastStatus = performance.now();
+  post({ type: 'status', status: status() });
+}
+
 function postUpdate() {
-  s.lastSync = performance.now();
+  s.lastSync = s.lastStatus = performance.now();
   s.unsynced = false;
   postUpdateFrom(s.refiner.sync());
 }
@@ -375,6 +390,7 @@ function hover({ id, origin, dir, lift }) {
 }
 
 function postUpdateFrom(u) {
+  s.updatesPosted += 1;
   const values = sliceRuns(u.valueRuns, u.values, 1, MAX_UPDATE_RUNS);
   const faces = sliceRuns(u.faceRuns, u.faces, 3, MAX_UPDATE_RUNS);
   const positions = u.positions.slice(3 * u.firstNewVertex, 3 * u.vertices);
@@ -417,6 +433,7 @@ self.onmessage = ({ data: msg }) => {
       schedulePump();
       break;
     case 'baseShown': startReader(); break;
+    case 'updateInterval': s.syncMs = Math.min(MAX_SYNC_MS, Math.max(SYNC_MS, Number(msg.ms) || SYNC_MS)); break;
     case 'hover': hover(msg); break;
     case 'compare': fetchFinalValues(msg.n); break;
     case 'state': {
