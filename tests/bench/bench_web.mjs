@@ -90,6 +90,24 @@ const fig = {
   navigation_to_done_wall_s: wallS,
 };
 await page.waitForTimeout(500);
+// Turning the refined globe: the view redraws the whole mesh in every frame for 3 s (as while the
+// camera moves); the frame intervals are the draw's cost on this machine's rasterizer.
+const redraws = await page.evaluate(() => new Promise((resolve) => {
+  const view = window.lodglobe.app.view, out = [];
+  let last = null;
+  const end = performance.now() + 3000;
+  const tick = (t) => {
+    if (last != null) out.push(t - last);
+    last = t;
+    view.dirty = true;
+    if (t < end) requestAnimationFrame(tick); else resolve(out);
+  };
+  requestAnimationFrame(tick);
+}));
+const redrawSorted = [...redraws].sort((a, b) => a - b);
+fig.redraw_frames = redraws.length;
+fig.redraw_median_ms = redrawSorted[redrawSorted.length >> 1] ?? 0;
+fig.redraw_mean_ms = redraws.reduce((a, b) => a + b, 0) / Math.max(1, redraws.length);
 await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.png`) });
 await page.screenshot({ path: path.join(out, `bench_web-refined-l${level}.jpg`), type: 'jpeg', quality: 82 });
 console.log(`bench_web: ETOPO5 level ${level}, n = ${fig.n.toLocaleString()}, base m = ${fig.m.toLocaleString()}, stream ${(fig.stream_bytes / 1e6).toFixed(2)} MB`);
@@ -114,6 +132,7 @@ console.log(`  navigation → fully refined        ${(fig.complete_shown_ms / 10
 console.log(`  refiner (${fig.workers} worker${fig.workers > 1 ? 's' : ''})               ${fig.records_per_s_decoder.toFixed(0)} records/s of decoding, ${fig.records_per_s_wall.toFixed(0)} records/s wall`);
 console.log(`    GPU updates posted by the worker: ${fig.gpu_updates} (at least ${Math.round(fig.update_interval_end_ms)} ms apart by the end: the view's data-draw interval)`);
 console.log(`    longest frames [end, ms]: ${JSON.stringify(longFrames)}; GPU buffer growths [at, vertices, slots]: ${JSON.stringify(done.growths ?? [])}; complete at ${Math.round(fig.complete_ms)}`);
+console.log(`  frame time turning the full globe median ${fig.redraw_median_ms.toFixed(1)} ms, mean ${fig.redraw_mean_ms.toFixed(1)} (${fig.redraw_frames} frames in 3 s, every frame a draw of ${(2 * fig.n - 4).toLocaleString()} triangles)`);
 console.log(`  frame time while refining         mean ${fig.frame_mean_ms.toFixed(1)} ms, p50 ${fig.frame_p50_ms.toFixed(1)}, p95 ${fig.frame_p95_ms.toFixed(1)}, max ${fig.frame_max_ms.toFixed(1)} (${fig.frames} frames)`);
 // The first render again on fresh page loads (the stream stops at the base: ?target=v:m), because
 // one load's figure moves by a few hundred ms with this machine's load: the median of --loads.

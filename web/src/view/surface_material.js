@@ -73,7 +73,12 @@ export function createSurfaceMaterial({ sphere, wireframe = false }) {
     polygonOffset: !wireframe,
     polygonOffsetFactor: 1,
     polygonOffsetUnits: 1,
-    side: THREE.DoubleSide,
+    // Back faces culled: every triangle of a stream is positively oriented (counter-clockwise seen
+    // from outside the sphere, or from +z on the plane: codec's mesh_check), and a back face is
+    // never what the camera sees first — the globe is closed and star-shaped (relief moves points
+    // radially), the plane a height field seen from above. A software rasterizer then sets up half
+    // the triangles per draw.
+    side: THREE.FrontSide,
   });
 }
 
