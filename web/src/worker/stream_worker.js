@@ -211,16 +211,30 @@ function postUpdate() {
   postUpdateFrom(s.refiner.sync());
 }
 
+// The connection opens while the wasm refiner is still compiling (both start with the worker), so
+// the hello and the base can arrive first: the refiner is awaited where it is needed, the hello's
+// initialisation, and the base is decoded by Draco meanwhile (it needs no refiner). In headless
+// Chromium on 2 cores the connection used to open after the compile, ~80 ms after the worker began.
 const handlers = {
   onHello(hello) {
     mark('hello');
-    if (!s.params) {
+    const first = !s.params;
+    if (first) {  // the stream's parameters at once: the chunks that follow need them
       s.params = hello.metadata.stream;
       s.curve = hello.metadata.error_curve ?? [];
-      s.refiner.init(s.params);
       s.targetVertices = hello.target_vertices;
     }
-    post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
+    s.helloHandled = (async () => {
+      const refiner = await refinerLoading;
+      if (first) refiner.init(s.params);
+      s.refiner = refiner;
+      post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
+    })();
+    s.helloHandled.catch((e) => {
+      s.refinerFailed = true;
+      post({ type: 'fatal', message: `the WebAssembly decoder did not load: ${e.message}` });
+      s.connection?.close();
+    });
   },
   async onBase(bytes) {
     if (s.baseReceived) return;
@@ -229,6 +243,8 @@ const handlers = {
     try {
       const base = await decodeBaseMesh(bytes);
       mark('baseDecoded');
+      if (!s.helloHandled) throw new Error('the stream sent its base before its hello');
+      await s.helloHandled;  // the refiner, initialised from the hello
       s.refiner.setBase(base.positions, base.values, base.triangles);
       s.base = base;
       // The reader starts once the page has drawn the base (its start-up, a wasm compile and the
@@ -239,7 +255,7 @@ const handlers = {
       mark('baseUpdatePosted');
       schedulePump();
     } catch (e) {
-      post({ type: 'fatal', message: `base mesh: ${e.message}` });
+      if (!s.refinerFailed) post({ type: 'fatal', message: `base mesh: ${e.message}` });  // else reported
     }
   },
   onChunk(chunk) {
@@ -310,7 +326,7 @@ function sendChunk(index, bytes) {
 
 // Both decoders start loading as soon as the worker runs, before it is told what to open.
 const refinerLoading = WasmRefiner.load().then((r) => { mark('wasmLoaded'); return r; });
-refinerLoading.catch(() => {});  // reported by open()
+refinerLoading.catch(() => {});  // reported when the hello waits for it
 loadDraco().then(() => mark('dracoLoaded'), () => {});  // a failure shows when the base is decoded
 
 // Once: boot.js's worker opens from its URL, and main.js then sends 'open' for the same data set.
@@ -319,12 +335,6 @@ async function open({ apiBase, wsBase, dataset, target }) {
   mark('open');
   s.apiBase = apiBase;
   s.dataset = dataset;
-  try {
-    s.refiner = await refinerLoading;
-  } catch (e) {
-    post({ type: 'fatal', message: `the WebAssembly decoder did not load: ${e.message}` });
-    return;
-  }
   s.connection = new StreamConnection(`${wsBase}/datasets/${encodeURIComponent(dataset)}/stream`, handlers);
   s.connection.open(target);
 }
