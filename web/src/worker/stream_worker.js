@@ -231,8 +231,7 @@ const handlers = {
       post({ type: 'hello', hello: { ...hello, metadata: undefined }, status: status() });
     })();
     s.helloHandled.catch((e) => {
-      s.refinerFailed = true;
-      post({ type: 'fatal', message: `the WebAssembly decoder did not load: ${e.message}` });
+      if (!s.refinerFailed) post({ type: 'fatal', message: `the stream's parameters: ${e.message}` });
       s.connection?.close();
     });
   },
@@ -326,7 +325,12 @@ function sendChunk(index, bytes) {
 
 // Both decoders start loading as soon as the worker runs, before it is told what to open.
 const refinerLoading = WasmRefiner.load().then((r) => { mark('wasmLoaded'); return r; });
-refinerLoading.catch(() => {});  // reported when the hello waits for it
+// Reported at once, server or not; the stream stops (a hello that waits for it fails too).
+refinerLoading.catch((e) => {
+  s.refinerFailed = true;
+  post({ type: 'fatal', message: `the WebAssembly decoder did not load: ${e.message}` });
+  s.connection?.close();
+});
 loadDraco().then(() => mark('dracoLoaded'), () => {});  // a failure shows when the base is decoded
 
 // Once: boot.js's worker opens from its URL, and main.js then sends 'open' for the same data set.
