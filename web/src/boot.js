@@ -38,6 +38,12 @@
       alpha: false, depth: true, stencil: false, antialias: page.get('aa') === '1', premultipliedAlpha: true,
       preserveDrawingBuffer: false, powerPreference: 'default', failIfMajorPerformanceCaveat: false,
     });
+    // The extensions three.js enables when it takes the context (WebGLExtensions.init and the
+    // few it asks for while setting up): each first getExtension is a round trip to the GPU
+    // process, here while the modules download instead of after.
+    if (boot.gl) for (const name of ['EXT_color_buffer_float', 'WEBGL_clip_cull_distance', 'OES_texture_float_linear',
+      'EXT_color_buffer_half_float', 'WEBGL_multisampled_render_to_texture', 'WEBGL_render_shared_exponent',
+      'EXT_texture_filter_anisotropic', 'EXT_clip_control', 'KHR_parallel_shader_compile']) boot.gl.getExtension(name);
   } catch { /* no WebGL2: the view makes its own attempt and reports the failure */ }
   if (!boot.gl) boot.canvas = boot.gl = null;
 })();
