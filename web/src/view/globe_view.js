@@ -76,7 +76,13 @@ export class GlobeView {
     this.wireMaterial = createSurfaceMaterial({ sphere: true, wireframe: true });
     const probe = new THREE.Scene();
     probe.add(new THREE.Mesh(new THREE.BufferGeometry(), this.material));
-    this.compiling = this.renderer.compileAsync(probe, this.camera).catch(() => {}).then(() => {
+    // Without KHR_parallel_shader_compile (SwiftShader has none) nothing can tell when the GPU
+    // process is done, and compileAsync only waits 10 ms after issuing the compile (and warns on
+    // the console): issue it with compile(), and the first draw waits for the link as it would.
+    const parallel = this.renderer.extensions.has('KHR_parallel_shader_compile');
+    const compiled = parallel ? this.renderer.compileAsync(probe, this.camera)
+      : new Promise((resolve) => resolve(this.renderer.compile(probe, this.camera)));
+    this.compiling = compiled.catch(() => {}).then(() => {
       this.compiling = null;
       this.dirty = true;
     });
