@@ -205,6 +205,22 @@ function postStatus() {
   post({ type: 'status', status: status() });
 }
 
+// The base goes to the page straight from Draco's arrays, before the refiner has it (setting the
+// base and the first sync took 15-25 ms of the worker at start-up, on the first frame's path). The
+// refiner's GPU mirror starts empty, so its first update rewrites these same buffers: the same
+// positions and values (the float32 of the same doubles), the faces in its slot order.
+function postBaseUpdate(base) {
+  const { m, value_step: step } = s.params;
+  const positions = Float32Array.from(base.positions);
+  const values = Float32Array.from(base.values, (q) => q * step);
+  const faces = base.triangles.slice();
+  s.updatesPosted += 1;
+  post({ type: 'update', slots: faces.length / 3, firstNewVertex: 0, positions,
+    valueRanges: [{ first: 0, data: values }], faceRanges: [{ first: 0, data: faces }],
+    status: { ...status(), vertices: m } },
+  [positions.buffer, values.buffer, faces.buffer]);
+}
+
 function postUpdate() {
   s.lastSync = s.lastStatus = performance.now();
   s.unsynced = false;
@@ -243,6 +259,8 @@ const handlers = {
       const base = await decodeBaseMesh(bytes);
       mark('baseDecoded');
       if (!s.helloHandled) throw new Error('the stream sent its base before its hello');
+      postBaseUpdate(base);
+      mark('baseUpdatePosted');
       await s.helloHandled;  // the refiner, initialised from the hello
       s.refiner.setBase(base.positions, base.values, base.triangles);
       s.base = base;
@@ -250,8 +268,8 @@ const handlers = {
       // lattice, took the base's first frame 25-30 ms longer, median of 7 loads), or after a
       // second if the page never says so (no WebGL: nothing is drawn).
       setTimeout(startReader, 1000);
-      postUpdate();
-      mark('baseUpdatePosted');
+      if (s.baseShown) startReader();
+      post({ type: 'status', status: status() });
       schedulePump();
     } catch (e) {
       if (!s.refinerFailed) post({ type: 'fatal', message: `base mesh: ${e.message}` });  // else reported
@@ -446,7 +464,10 @@ self.onmessage = ({ data: msg }) => {
       post({ type: 'status', status: status() });
       schedulePump();
       break;
-    case 'baseShown': startReader(); break;
+    case 'baseShown':
+      s.baseShown = true;
+      startReader();
+      break;
     case 'updateInterval': s.syncMs = Math.min(MAX_SYNC_MS, Math.max(SYNC_MS, Number(msg.ms) || SYNC_MS)); break;
     case 'hover': hover(msg); break;
     case 'compare': fetchFinalValues(msg.n); break;
