@@ -84,6 +84,29 @@ await checks.step('base mesh', async () => {
   const server0 = await fetchMesh('tiny', m);
   const d = maxDifference(s.worker.values, server0.values);
   checks.ok(d <= 1e-9 * range, 'base values equal the server mesh at m', `max |difference| ${d}`);
+  // What the GPU buffers hold: the base is posted from Draco's arrays before the decoder has it
+  // (worker/stream_worker.js, postBaseUpdate), so they must be the server's mesh as float32 — the
+  // positions and values in stream order and the same triangles (in any slot order and rotation).
+  const gpu = await page.evaluate((count) => {
+    const v = window.lodglobe.app.view;
+    return { values: Array.from(v.values.array.subarray(0, count)), positions: Array.from(v.positions.array.subarray(0, 3 * count)),
+      faces: Array.from(v.index.array.subarray(0, 3 * v.slots)) };
+  }, m);
+  const canonical = (flat) => {
+    const out = [];
+    for (let i = 0; i < flat.length; i += 3) {
+      const t = [flat[i], flat[i + 1], flat[i + 2]];
+      if (t[0] === t[1]) continue;  // a free slot (0, 0, 0)
+      const r = t.indexOf(Math.min(...t));
+      out.push(`${t[r]},${t[(r + 1) % 3]},${t[(r + 2) % 3]}`);
+    }
+    return out.sort().join(';');
+  };
+  const f32 = (xs) => xs.map((x) => Math.fround(x));
+  const serverFaces = canonical(server0.triangles.flat());
+  checks.ok(maxDifference(gpu.values, f32(server0.values)) === 0 && maxDifference(gpu.positions, f32(server0.positions.flat())) === 0 &&
+    canonical(gpu.faces) === serverFaces, 'the GPU buffers hold the server mesh at m (float32 values and positions, the same triangles)',
+  `values ${maxDifference(gpu.values, f32(server0.values))}, positions ${maxDifference(gpu.positions, f32(server0.positions.flat()))}, faces ${canonical(gpu.faces) === serverFaces}`);
 });
 
 const mid = Math.round((m + n) / 2);
