@@ -53,6 +53,31 @@ function maxDifference(a, b) {
   for (let i = 0; i < a.length; ++i) worst = Math.max(worst, Math.abs(a[i] - b[i]));
   return worst;
 }
+// The view's GPU buffers (what is drawn): values and positions of the first `count` vertices and
+// the face slots in use; canonical() makes a face list comparable (rotated to its smallest id,
+// sorted, free slots (0, 0, 0) dropped), f32 rounds as a Float32Array does.
+const gpuBuffers = (count) => page.evaluate((c) => {
+  const v = window.lodglobe.app.view;
+  return { values: Array.from(v.values.array.subarray(0, c)), positions: Array.from(v.positions.array.subarray(0, 3 * c)),
+    faces: Array.from(v.index.array.subarray(0, 3 * v.slots)) };
+}, count);
+const canonical = (flat) => {
+  const out = [];
+  for (let i = 0; i < flat.length; i += 3) {
+    const t = [flat[i], flat[i + 1], flat[i + 2]];
+    if (t[0] === t[1]) continue;
+    const r = t.indexOf(Math.min(...t));
+    out.push(`${t[r]},${t[(r + 1) % 3]},${t[(r + 2) % 3]}`);
+  }
+  return out.sort().join(';');
+};
+const f32 = (xs) => xs.map((x) => Math.fround(x));
+// The GPU buffers against a /mesh answer: [values' max difference, positions', same triangles].
+const gpuAgainst = async (mesh, count) => {
+  const gpu = await gpuBuffers(count);
+  return [maxDifference(gpu.values, f32(mesh.values)), maxDifference(gpu.positions, f32(mesh.positions.flat())),
+    canonical(gpu.faces) === canonical(mesh.triangles.flat())];
+};
 const atVertices = (count) => async () => {
   const s = await state();
   return s.worker && s.worker.vertices === count && s.worker.atTarget && s;
@@ -87,26 +112,9 @@ await checks.step('base mesh', async () => {
   // What the GPU buffers hold: the base is posted from Draco's arrays before the decoder has it
   // (worker/stream_worker.js, postBaseUpdate), so they must be the server's mesh as float32 — the
   // positions and values in stream order and the same triangles (in any slot order and rotation).
-  const gpu = await page.evaluate((count) => {
-    const v = window.lodglobe.app.view;
-    return { values: Array.from(v.values.array.subarray(0, count)), positions: Array.from(v.positions.array.subarray(0, 3 * count)),
-      faces: Array.from(v.index.array.subarray(0, 3 * v.slots)) };
-  }, m);
-  const canonical = (flat) => {
-    const out = [];
-    for (let i = 0; i < flat.length; i += 3) {
-      const t = [flat[i], flat[i + 1], flat[i + 2]];
-      if (t[0] === t[1]) continue;  // a free slot (0, 0, 0)
-      const r = t.indexOf(Math.min(...t));
-      out.push(`${t[r]},${t[(r + 1) % 3]},${t[(r + 2) % 3]}`);
-    }
-    return out.sort().join(';');
-  };
-  const f32 = (xs) => xs.map((x) => Math.fround(x));
-  const serverFaces = canonical(server0.triangles.flat());
-  checks.ok(maxDifference(gpu.values, f32(server0.values)) === 0 && maxDifference(gpu.positions, f32(server0.positions.flat())) === 0 &&
-    canonical(gpu.faces) === serverFaces, 'the GPU buffers hold the server mesh at m (float32 values and positions, the same triangles)',
-  `values ${maxDifference(gpu.values, f32(server0.values))}, positions ${maxDifference(gpu.positions, f32(server0.positions.flat()))}, faces ${canonical(gpu.faces) === serverFaces}`);
+  const [dv, dp, sameFaces] = await gpuAgainst(server0, m);
+  checks.ok(dv === 0 && dp === 0 && sameFaces, 'the GPU buffers hold the server mesh at m (float32 values and positions, the same triangles)',
+    `values ${dv}, positions ${dp}, faces ${sameFaces}`);
 });
 
 const mid = Math.round((m + n) / 2);
@@ -157,6 +165,11 @@ await checks.step('pause, server killed, resume', async () => {
   checks.ok(!s.messages.some((x) => x.key === 'connection'), 'the connection message is cleared');
   checks.ok(shownCount(s) === n, 'the vertex count shown equals n', s.shownVertices);
   const full = await fetchMesh('tiny', n);
+  // The incremental GPU updates (merged runs, posted at the view's pace) add up to the full mesh;
+  // the page has applied the last one when it knows the stream complete.
+  await waitFor('the page to know the stream complete', async () => (await state()).timings.completeMs, 10000);
+  const [gv, gp, gf] = await gpuAgainst(full, n);
+  checks.ok(gv === 0 && gp === 0 && gf, 'the GPU buffers hold the server mesh at n after the incremental updates', `values ${gv}, positions ${gp}, faces ${gf}`);
   const vs = await state(true);
   const d = maxDifference(vs.worker.values, full.values);
   checks.ok(d <= 1e-9 * range, 'final values equal /mesh?vertices=n', `max |difference| ${d}`);
