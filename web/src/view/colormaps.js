@@ -43,8 +43,16 @@ export function rampAt(stops, t) {
 // 67-93 ms per draw instead of 111-143, and 211-314 ms instead of 264-380 for the first.
 export const RAMP_TEXELS = 256;
 
+// Each map's ramp is computed once (the page's start-up made two, 3-7 ms of its main thread each
+// before the JIT had warmed up); callers get their own copy (a texture's data is changed in place).
+const ramps = new Map();
 export function colormapRamp(name) {
-  const map = COLORMAPS[name] ?? COLORMAPS.topography;
+  const key = COLORMAPS[name] ? name : 'topography';
+  if (!ramps.has(key)) ramps.set(key, computeRamp(COLORMAPS[key]));
+  return ramps.get(key).slice();
+}
+
+function computeRamp(map) {
   const W = RAMP_TEXELS, out = new Uint8Array(8 * W);
   const fill = (stops, first) => {
     for (let i = 0; i < W; i++) {
