@@ -29,6 +29,9 @@ const s = {
   params: null,        // the metadata's "stream" object
   curve: [],
   baseReceived: false, // the base's bytes arrived (one base per stream; a reconnect does not ask again)
+  helloHandled: null,  // the last hello's handling (it waits for the wasm refiner): the base waits for it
+  refinerFailed: false, // the wasm refiner did not load (reported once; nothing is decoded)
+  baseShown: false,    // the page has drawn the base (its 'baseShown'): the reader may start
   base: null,          // the decoded base mesh once it is set; kept with every chunk: a lower target rewinds
   chunks: new Map(),   // every chunk received: index → bytes (a rewind decodes them again)
   rewinds: 0,
@@ -353,7 +356,7 @@ loadDraco().then(() => mark('dracoLoaded'), () => {});  // a failure shows when 
 
 // Once: boot.js's worker opens from its URL, and main.js then sends 'open' for the same data set.
 async function open({ apiBase, wsBase, dataset, target }) {
-  if (s.dataset) return;
+  if (s.dataset || s.refinerFailed) return;  // a refiner that did not load has been reported
   mark('open');
   s.apiBase = apiBase;
   s.dataset = dataset;
