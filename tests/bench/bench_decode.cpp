@@ -11,8 +11,6 @@
 // records/s, the ratio, and peak RSS growth; writes bench_decode.csv.
 #include <sys/resource.h>
 
-#include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,40 +19,18 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "lodglobe/lod_dataset.hpp"
 
 using namespace lodglobe;
-using Clock = std::chrono::steady_clock;
+using bench::decode_whole_stream;
+using bench::median;
 
 namespace {
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
 
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr, "bench_decode: %s\nusage: bench_decode OUT_DIR FILE.lod [FILE.lod ...] [--repeat R]\n", why.c_str());
   std::exit(2);
-}
-
-struct Run {
-  double seconds = 0;
-  std::vector<double> values;
-  uint64_t helper_records = 0;
-};
-
-Run decode(const LodDataset& d, bool two_threads) {
-  StreamDecoder dec = d.decoder();
-  dec.set_pipelined(two_threads);
-  const auto t0 = Clock::now();
-  dec.refine_to(d.n(), [&](size_t i) { return d.file().chunk_bytes(i); });
-  Run r;
-  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  r.values.resize(d.n());
-  for (uint32_t v = 0; v < d.n(); ++v) r.values[v] = dec.refiner().value(v);
-  r.helper_records = dec.helper_records();
-  return r;
 }
 
 }  // namespace
@@ -87,8 +63,8 @@ int main(int argc, char** argv) {
     std::vector<double> one, two;
     bool same = true, helper_ran = true;
     for (int round = 0; round < repeat; ++round) {
-      const Run a = decode(d, false);
-      const Run b = decode(d, true);
+      const bench::DecodeRun a = decode_whole_stream(d, false);
+      const bench::DecodeRun b = decode_whole_stream(d, true);
       one.push_back(a.seconds);
       two.push_back(b.seconds);
       same = same && a.values == b.values;

@@ -21,20 +21,17 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "lodglobe/lod_dataset.hpp"
 #include "lodglobe/mesh_formats.hpp"
 
 using namespace lodglobe;
 using Clock = std::chrono::steady_clock;
+using bench::median;
 
 namespace {
 
 double ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
 
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr, "bench_mesh_steps: %s\nusage: bench_mesh_steps OUT_DIR --lod FILE.lod [--vertices N] [--repeat R]\n", why.c_str());

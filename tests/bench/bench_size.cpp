@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "lodglobe/draco_io.hpp"
 #include "lodglobe/grid.hpp"
 #include "lodglobe/hierarchy.hpp"
@@ -171,22 +172,14 @@ void run(const std::string& base_name, ScalarMesh mesh, References& ref, const s
     r.raw = ref.raw;
     r.zstd_values = ref.zstd_values;
 
-    // Native decoding speed over the whole stream.
+    // Native decoding speed over the whole stream, on one thread and on two
+    // (StreamDecoder::set_pipelined; bench_decode alternates the two).
     const LodDataset ds = LodDataset::open(path);
-    t0 = std::chrono::steady_clock::now();
-    StreamDecoder dec = ds.decoder();
-    dec.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
-    const double s = seconds_since(t0);
-    r.decode_rate = R / s;
-    // And on two threads (StreamDecoder::set_pipelined; bench_decode alternates the two).
-    t0 = std::chrono::steady_clock::now();
-    StreamDecoder dec2 = ds.decoder();
-    dec2.set_pipelined(true);
-    dec2.refine_to(ds.n(), [&](size_t i) { return ds.file().chunk_bytes(i); });
-    const double s2 = seconds_since(t0);
-    r.decode_rate_two = R / s2;
-    for (uint32_t v = 0; v < ds.n(); ++v)
-      if (dec2.refiner().value(v) != dec.refiner().value(v)) throw std::runtime_error("bench_size: two threads decoded other values");
+    const bench::DecodeRun one = bench::decode_whole_stream(ds, false);
+    const bench::DecodeRun two = bench::decode_whole_stream(ds, true);
+    r.decode_rate = R / one.seconds;
+    r.decode_rate_two = R / two.seconds;
+    if (two.values != one.values) throw std::runtime_error("bench_size: two threads decoded other values");
 
     // Error against bytes received: header, metadata, index and base first, then chunk by chunk.
     std::ofstream csv(out_dir + "/bench_size_" + name + "_curve.csv");
@@ -205,7 +198,7 @@ void run(const std::string& base_name, ScalarMesh mesh, References& ref, const s
       csv << v << "," << bytes << "," << p["relative_l2"].get<double>() << "\n";
     }
     std::printf("  decode: %zu records in %.2f s = %.0f records/s (native, one core); on two threads %.2f s = %.0f records/s\n",
-                h.removal_count(), s, r.decode_rate, s2, r.decode_rate_two);
+                h.removal_count(), one.seconds, r.decode_rate, two.seconds, r.decode_rate_two);
     rows.push_back(r);
   }
 }

@@ -214,14 +214,11 @@ function postStatus() {
 // positions and values (the float32 of the same doubles), the faces in its slot order.
 function postBaseUpdate(base) {
   const { m, value_step: step } = s.params;
-  const positions = Float32Array.from(base.positions);
-  const values = Float32Array.from(base.values, (q) => q * step);
-  const faces = base.triangles.slice();
-  s.updatesPosted += 1;
-  post({ type: 'update', slots: faces.length / 3, firstNewVertex: 0, positions,
-    valueRanges: [{ first: 0, data: values }], faceRanges: [{ first: 0, data: faces }],
-    status: { ...status(), vertices: m } },
-  [positions.buffer, values.buffer, faces.buffer]);
+  const slots = base.triangles.length / 3;
+  // In the shape of a sync (WasmRefiner.sync): everything changed.
+  postUpdateFrom({ vertices: m, slots, firstNewVertex: 0, positions: Float32Array.from(base.positions),
+    values: Float32Array.from(base.values, (q) => q * step), faces: base.triangles,
+    valueRuns: [[0, m]], faceRuns: [[0, slots]] }, { vertices: m });
 }
 
 function postUpdate() {
@@ -272,7 +269,7 @@ const handlers = {
       // second if the page never says so (no WebGL: nothing is drawn).
       setTimeout(startReader, 1000);
       if (s.baseShown) startReader();
-      post({ type: 'status', status: status() });
+      postStatus();
       schedulePump();
     } catch (e) {
       if (!s.refinerFailed) post({ type: 'fatal', message: `base mesh: ${e.message}` });  // else reported
@@ -424,13 +421,15 @@ function hover({ id, origin, dir, lift }) {
   if (u.valueRuns.length || u.faceRuns.length || u.vertices > u.firstNewVertex) postUpdateFrom(u);
 }
 
-function postUpdateFrom(u) {
+// u: a sync's changes (WasmRefiner.sync); statusOverrides: fields of the status it goes with that
+// the refiner cannot tell yet (the base, posted before the refiner has it).
+function postUpdateFrom(u, statusOverrides = {}) {
   s.updatesPosted += 1;
   const values = sliceRuns(u.valueRuns, u.values, 1, MAX_UPDATE_RUNS);
   const faces = sliceRuns(u.faceRuns, u.faces, 3, MAX_UPDATE_RUNS);
   const positions = u.positions.slice(3 * u.firstNewVertex, 3 * u.vertices);
   post({ type: 'update', slots: u.slots, firstNewVertex: u.firstNewVertex, positions,
-    valueRanges: values.ranges, faceRanges: faces.ranges, status: status() },
+    valueRanges: values.ranges, faceRanges: faces.ranges, status: { ...status(), ...statusOverrides } },
   [positions.buffer, ...values.transfer, ...faces.transfer]);
 }
 
@@ -450,7 +449,7 @@ self.onmessage = ({ data: msg }) => {
       s.targetVertices = clampTarget(msg.target);
       s.reader?.postMessage({ type: 'target', vertices: s.targetVertices });
       s.connection.setTarget(msg.target.vertices != null ? { vertices: s.targetVertices } : msg.target);
-      post({ type: 'status', status: status() });
+      postStatus();
       schedulePump();
       break;
     case 'pause':
@@ -458,13 +457,13 @@ self.onmessage = ({ data: msg }) => {
       s.reader?.postMessage({ type: 'pause' });
       if (s.unsynced) postUpdate();
       s.connection?.pause();
-      post({ type: 'status', status: status() });
+      postStatus();
       break;
     case 'resume':
       s.paused = false;
       s.reader?.postMessage({ type: 'resume' });
       s.connection?.resume();
-      post({ type: 'status', status: status() });
+      postStatus();
       schedulePump();
       break;
     case 'baseShown':
