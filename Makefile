@@ -11,6 +11,8 @@ CMAKE_FLAGS ?=
 ETOPO    ?= /usr/share/ferret-vis/data/etopo5.cdf
 DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
+COADS    ?= /usr/share/ferret-vis/data/coads_climatology.cdf
+DEMO_SST_LOD ?= $(BUILD)/data/coads-sst-july-l6.lod
 WERROR   := $(if $(CI),ON,OFF)
 
 .PHONY: all deps npm-deps configure build test configure-asan test-asan configure-tsan test-tsan demo bench clean
@@ -88,23 +90,32 @@ test-tsan: configure-tsan
 HUGE_PAGES ?= glibc.malloc.hugetlb=1
 DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 \
   --max-error 0.5 --cost l2 --cost-refresh lazy --k 1
+# The second data set: COADS sea-surface temperature in July, a 2-degree grid with no data over land
+# (the browser greys it out: codec/README.md, "Missing-value policy"), on the level-6 icosphere
+# (110 km between vertices, finer than the grid's 220 km cells): a few seconds to build.
+DEMO_SST_ARGS = --grid $(COADS):SST:6 --icosphere 6 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
+# $(call demo_lod,FILE,ARGS): builds FILE unless it is readable and was made with ARGS.
+define demo_lod
+if $(BUILD)/server/lodglobe info $(1) >/dev/null 2>&1 && [ "$$(cat $(1).args 2>/dev/null)" = "$(strip $(2))" ]; then \
+	  echo "demo-data: $(1) is up to date (made with: $(strip $(2)))"; \
+	else \
+	  rm -f $(1).args && \
+	  GLIBC_TUNABLES=$(HUGE_PAGES) $(BUILD)/server/lodglobe build $(2) --out $(1) && \
+	  echo "$(strip $(2))" > $(1).args; \
+	fi
+endef
 .PHONY: demo-data
 demo-data: build
 	@mkdir -p $(dir $(DEMO_LOD))
-	@if $(BUILD)/server/lodglobe info $(DEMO_LOD) >/dev/null 2>&1 && [ "$$(cat $(DEMO_LOD).args 2>/dev/null)" = "$(strip $(DEMO_ARGS))" ]; then \
-	  echo "demo-data: $(DEMO_LOD) is up to date (made with: $(strip $(DEMO_ARGS)))"; \
-	else \
-	  rm -f $(DEMO_LOD).args && \
-	  GLIBC_TUNABLES=$(HUGE_PAGES) $(BUILD)/server/lodglobe build $(DEMO_ARGS) --out $(DEMO_LOD) && \
-	  echo "$(strip $(DEMO_ARGS))" > $(DEMO_LOD).args; \
-	fi
+	@$(call demo_lod,$(DEMO_LOD),$(DEMO_ARGS))
+	@$(call demo_lod,$(DEMO_SST_LOD),$(DEMO_SST_ARGS))
 
 DEMO_LISTEN ?= 127.0.0.1:8080
 # The browser globe, when it has been built (web/); the API is served either way. Looked up when the
 # recipe runs, after `build` has made it (a $(wildcard) would be evaluated before).
 demo: build demo-data
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
-	@echo "demo: serving $(DEMO_LOD) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
+	@echo "demo: serving $(DEMO_LOD) and $(DEMO_SST_LOD) (pick it in the page) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
 	@web=""; for d in $(BUILD)/web/dist $(BUILD)/web/site; do if [ -f "$$d/index.html" ]; then web="--web $$d"; break; fi; done; \
 	  exec $(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$web
 

@@ -33,6 +33,7 @@ add_library(lodglobe_codec STATIC
   src/draco_io.cpp
   src/lod_writer.cpp
   src/lod_dataset.cpp
+  src/validity_mask.cpp
   src/mesh_formats.cpp
   src/gltf.cpp
 )

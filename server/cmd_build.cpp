@@ -16,6 +16,7 @@
 #include "lodglobe/sphere_lattice.hpp"
 #include "lodglobe/planar.hpp"
 #include "lodglobe/ply.hpp"
+#include "lodglobe/validity_mask.hpp"
 
 namespace lodglobe::cli {
 
@@ -83,11 +84,24 @@ int run_build(const BuildArgs& a) {
         throw InputError("--sampling must be bilinear or nearest (got '" + a.sampling + "')");
       mesh.values = sample_grid(grid, mesh.positions, a.sampling == "nearest");
       meta["mesh"] = {{"kind", "icosphere"}, {"level", a.icosphere}};
+      // The filled cells are shown as no data (validity_mask.hpp), not as the values made up for them.
+      if (grid.filled_missing > 0) {
+        if (const auto mask = ValidityMask::from_grid(grid)) {
+          meta["mask"] = mask->to_json();
+        } else {
+          std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data: its no-data mask "
+                       "is not stored (more than %u rows or columns, or more than %zu runs)\n",
+                       grid.filled_missing, ValidityMask::kMaxSide, ValidityMask::kMaxRuns);
+        }
+      }
     } else {
       if (a.planar < 4) throw InputError("--planar-random needs at least 4 points (got " + std::to_string(a.planar) + ")");
       mesh = make_planar_random(size_t(a.planar), a.seed);
       const PlanarWindow w = a.window.empty() ? PlanarWindow{} : parse_window(a.window);
       mesh.values = sample_window(grid, mesh.positions, w);
+      if (grid.filled_missing > 0)
+        std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data (a planar data "
+                     "set carries no no-data mask)\n", grid.filled_missing);
       meta["mesh"] = {{"kind", "planar-random"}, {"points", a.planar}, {"seed", a.seed}, {"window", {w.lon0, w.lon1, w.lat0, w.lat1}}};
     }
   } else {

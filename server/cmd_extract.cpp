@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "commands.hpp"
+#include "lodglobe/validity_mask.hpp"
 #include "lodglobe/lod_dataset.hpp"
 #include "lodglobe/lod_file.hpp"
 #include "lodglobe/mesh_formats.hpp"
@@ -114,6 +115,18 @@ int print_info(const InfoArgs& a, const LodFile& f) {
                 num(q, "position_bits"), num(q, "position_step"), num(q, "value_step"),
                 q.contains("lossless") && q["lossless"].is_boolean() && q["lossless"].get<bool>() ? "lossless" : ("max error " + std::to_string(num(q, "max_error"))).c_str(),
                 num(q, "measured_max_error"));
+  }
+  if (md.contains("mask")) {
+    ValidityMask mask;
+    try {
+      mask = ValidityMask::from_json(md["mask"]);
+    } catch (const InputError& e) {
+      throw InputError(a.file + ": " + e.what());
+    }
+    const size_t cells = mask.valid.size(), missing = mask.missing_cells();
+    std::printf("  no data     %zu of %zu grid cells (%.1f %%) were missing: filled for the hierarchy, shown as no data "
+                "(mask %u x %u, %g x %g deg)\n", missing, cells, 100.0 * double(missing) / double(cells), mask.cols, mask.rows,
+                mask.dlon, mask.dlat);
   }
   std::printf("  base mesh   %zu bytes (Draco)\n", f.base_bytes().size());
   if (md.contains("error_curve") && md["error_curve"].is_array() && !md["error_curve"].empty()) {

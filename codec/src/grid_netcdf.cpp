@@ -783,6 +783,10 @@ LatLonGrid read_netcdf_grid(const GridSpec& spec, const MissingPolicy& policy) {
     throw InputError(where + ": " + pct + " are missing (fill value, valid range or NaN), more than the allowed " +
                      fmt(100.0 * policy.max_missing_fraction) + "%; choose another variable or index, or raise the limit");
   }
+  if (missing > 0) {
+    g.missing.resize(g.data.size());
+    for (size_t i = 0; i < g.data.size(); ++i) g.missing[i] = std::isnan(g.data[i]) ? 1 : 0;
+  }
   g.filled_missing = fill_missing(g.data, rows, cols, g.global_lon);
   g.update_stats();
   return g;

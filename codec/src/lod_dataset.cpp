@@ -12,6 +12,14 @@ LodDataset LodDataset::open(const std::string& path) { return LodDataset(LodFile
 LodDataset::LodDataset(LodFile file)
     : file_(std::move(file)), params_(StreamParams::from_json(file_.metadata().at("stream"))) {
   const StreamParams& params = params_;
+  if (file_.metadata().contains("mask")) {
+    if (params.domain != Domain::sphere) throw InputError(file_.name() + ": a no-data mask (metadata \"mask\") on a planar data set");
+    try {
+      mask_ = ValidityMask::from_json(file_.metadata()["mask"]);
+    } catch (const InputError& e) {
+      throw InputError(file_.name() + ": " + e.what());
+    }
+  }
   const DracoDecoded d = decode_draco(file_.base_bytes(), file_.name() + ": base mesh");
   if (d.mesh.vertex_count() != params.m || d.int_values.size() != params.m)
     throw InputError(file_.name() + ": the base mesh has " + std::to_string(d.mesh.vertex_count()) +

@@ -1,10 +1,11 @@
 // End to end: the browser client (build/web/dist) against a real `lodglobe serve` on loopback, in
-// headless Debian Chromium. Builds two small data sets (ETOPO20 on the level-4 icosphere, a planar
-// random set), then checks: the page loads with WebGL2, the base mesh is drawn (coloured pixels),
+// headless Debian Chromium. Builds three small data sets (ETOPO20 on the level-4 icosphere, a planar
+// random set, COADS sea-surface temperature on level 5), then checks: the page loads with WebGL2, the base mesh is drawn (coloured pixels),
 // a target is reached exactly and the refiner's values equal the server's /mesh at that count,
 // pause holds, a killed server is survived by resuming from the last record (restart on the same
 // port), the stream completes with the vertex count shown = n, compare mode, the hover readout, the
-// flat view, and the messages for an unknown data set and an unreachable server.
+// flat view, no data shown as such (sea-surface temperature over land), and the messages for an
+// unknown data set and an unreachable server.
 //   node web_e2e.mjs --lodglobe BIN --web DIST --chromium /usr/bin/chromium --out DIR
 import fs from 'node:fs';
 import path from 'node:path';
@@ -25,6 +26,9 @@ buildLod(args.lodglobe, ['--grid', grid, '--icosphere', '4', '--keep-isovalue', 
   '--base-vertices', '300', '--chunk-records', '256'], path.join(data, 'tiny.lod'));
 buildLod(args.lodglobe, ['--grid', grid, '--planar-random', '1500', '--window=-30,30,-20,20', '--keep-isovalue', '0',
   '--chunk-records', '256'], path.join(data, 'plane.lod'));
+// Sea-surface temperature, whose land (and unobserved sea) the grid does not cover: a no-data mask.
+buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/coads_climatology.cdf:SST:6', '--icosphere', '5',
+  '--max-error', '0.01', '--base-vertices', '400', '--chunk-records', '1024'], path.join(data, 'sst.lod'));
 
 const serverLog = [];
 let server = await startServer({ lodglobe: args.lodglobe, data, web: args.web, log: (s) => serverLog.push(s) });
@@ -299,6 +303,30 @@ await checks.step('flat view (planar data set)', async () => {
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(s.worker.vertices === s.n && px.coloured > 0.05 * px.total, 'planar data set drawn flat and complete', `${px.coloured} px`);
   await page.screenshot({ path: path.join(shots, 'plane.png') });
+});
+
+await checks.step('no data where the grid had none (COADS SST)', async () => {
+  await page.goto(`${base}/?dataset=sst`);
+  await waitFor('the SST stream', isComplete, 30000);
+  await page.waitForTimeout(300);
+  const px = await page.evaluate(() => window.lodglobe.findNoDataPixels());
+  checks.ok(px.grey > 0.15 * px.coloured && px.greyAt && px.colourAt, 'the missing cells (land) are drawn grey',
+    `${px.grey} of ${px.coloured} px`);
+  const ui = await page.evaluate(() => ({ cmap: document.getElementById('colormap').value, legend: document.querySelector('#legend .legend-nodata')?.textContent }));
+  checks.ok(ui.cmap === 'sequential' && /no data/.test(ui.legend ?? ''), 'a temperature opens on the sequential map, the legend shows no data', JSON.stringify(ui));
+  await page.screenshot({ path: path.join(shots, 'sst-no-data.png') });
+  const box = await page.locator('#view canvas').boundingBox();
+  const readoutAt = async ([x, y]) => {
+    await page.mouse.move(box.x + x, box.y + y);
+    return waitFor('the readout', async () => { const st = await state(); return st.hover && st.readout.includes('°') && st; }, 10000);
+  };
+  const land = await readoutAt(px.greyAt);
+  checks.ok(/no data/.test(land.readout) && land.hover.noData, 'the hover readout says no data on a grey pixel', land.readout);
+  const sea = await readoutAt(px.colourAt);
+  checks.ok(/Deg C/.test(sea.readout) && !sea.hover.noData, 'and gives the temperature on a coloured one', sea.readout);
+  // Without the mask the same frame has no grey: the grey is the mask's, not the colour map's.
+  const without = await page.evaluate(() => { window.lodglobe.app.view.setNoData(null); return window.lodglobe.findNoDataPixels(); });
+  checks.ok(without.grey < 0.01 * without.coloured, 'no grey without the mask', `${without.grey} px`);
 });
 
 await checks.step('unknown data set', async () => {

@@ -17,6 +17,7 @@
 
 #include "lodglobe/lod_file.hpp"
 #include "lodglobe/stream.hpp"
+#include "lodglobe/validity_mask.hpp"
 
 namespace {
 
@@ -68,6 +69,21 @@ void exercise(const lodglobe::LodFile& f) {
   if (md.contains("k") && md["k"].is_number_integer()) sink = sink + size_t(md["k"].get<int>());
   if (md.contains("error_curve") && md["error_curve"].is_array())
     for (const auto& e : md["error_curve"]) sink = sink + size_t(e.is_object());
+  // The no-data mask as LodDataset::open reads it: parsed and checked, or InputError; once parsed,
+  // its cells are all there and the rule answers anywhere.
+  if (md.contains("mask")) {
+    try {
+      const lodglobe::ValidityMask mask = lodglobe::ValidityMask::from_json(md["mask"]);
+      if (mask.valid.size() != size_t(mask.rows) * mask.cols) __builtin_trap();
+      for (double lat = -90; lat <= 90; lat += 22.5)
+        for (double lon = -180; lon <= 540; lon += 45) {
+          const double c = mask.coverage(lat, lon);
+          if (!(c >= 0 && c <= 1)) __builtin_trap();
+          sink = sink + size_t(mask.valid_at(lat, lon));
+        }
+    } catch (const lodglobe::InputError&) {
+    }
+  }
   // Every chunk: its bytes lie inside the file (ASan checks the reads) and match the index.
   const auto all = f.bytes();
   uint64_t records = 0;

@@ -40,6 +40,8 @@ LINK_SAN=-fsanitize=fuzzer,address,undefined
 
 # The lodglobe_core sources (codec/CMakeLists.txt): no Draco, no OpenMesh, no CGAL.
 CORE=(local_analysis refiner hierarchy position_grid stream lod_file icosphere sphere_lattice lattice_locator synthesis_pipeline)
+# Plus the metadata's no-data mask parser (lodglobe_codec, but only nlohmann-json and headers).
+CORE+=(validity_mask)
 
 # Newest header the objects depend on: any change there rebuilds everything (simple and safe).
 newest_header=$(find "$SRC/codec/include" "$SRC/codec/src" -name '*.hpp' -newer "$OUT/.stamp" 2>/dev/null | head -1 || true)
@@ -109,6 +111,13 @@ SEEDS="$OUT/seeds"
 rm -rf "$SEEDS"
 mkdir -p "$SEEDS/container" "$SEEDS/stream"
 cp "$LOD" "$SEEDS/container/valid.lod"
+# A file with a no-data mask in its metadata (sea-surface temperature: no data over land).
+MASKED="$DATA/mask.lod"
+if [ ! -s "$MASKED" ] || [ "$LODGLOBE" -nt "$MASKED" ]; then
+  "$LODGLOBE" build --grid /usr/share/ferret-vis/data/coads_climatology.cdf:SST:6 --icosphere 2 --max-error 0.01 \
+    --chunk-records 64 --out "$MASKED" >"$DATA/build-mask.log" 2>&1 || { cat "$DATA/build-mask.log"; exit 1; }
+fi
+cp "$MASKED" "$SEEDS/container/mask.lod"
 size=$(stat -c %s "$LOD")
 for keep in 0 8 55 56 200 $((size / 2)) $((size - 1)); do
   head -c "$keep" "$LOD" >"$SEEDS/container/truncated-$keep.lod"

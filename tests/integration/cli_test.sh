@@ -37,6 +37,16 @@ check "build --cost l2 --cost-refresh lazy exits 0" [ $? -eq 0 ]
 "$LODGLOBE" info --json "$WORK/lazy.lod" >"$WORK/lazy.json"
 check "its metadata names the cost and the refresh" grep -q '"cost_refresh": "lazy"' "$WORK/lazy.json"
 
+# Sea-surface temperature: its missing cells (land) are filled for the hierarchy and recorded as a
+# no-data mask that info reports; a planar set from the same grid says it carries none.
+"$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --max-error 0.01 --out "$WORK/sst.lod" >/dev/null 2>"$WORK/sst.err"
+check "build SST exits 0" [ $? -eq 0 ]
+check "info reports the no-data cells" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -qE 'no data +[0-9]+ of 16200 grid cells \([0-9.]+ %\) were missing.*mask 180 x 90, 2 x 2 deg'"
+check "the metadata holds the mask" bash -c "'$LODGLOBE' info --json '$WORK/sst.lod' | python3 -c 'import json,sys; m=json.load(sys.stdin)[\"mask\"]; assert m[\"rows\"]==90 and m[\"cols\"]==180 and sum(m[\"runs\"])==16200 and m[\"missing_cells\"]>5000'"
+check "ETOPO has no mask" bash -c "! '$LODGLOBE' info '$WORK/a.lod' | grep -q 'no data'"
+"$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --planar-random 500 --window=-60,0,0,50 --max-error 0.01 --out "$WORK/sstp.lod" >/dev/null 2>"$WORK/sstp.err"
+check "a planar SST set builds and says it has no mask" grep -q "planar data set carries no no-data mask" "$WORK/sstp.err"
+
 # --unlock-below: the coastline locks hold down to 1,000 vertices, then every vertex competes.
 "$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered --unlock-below 1000 \
   --base-vertices 300 --out "$WORK/u.lod" >/dev/null 2>&1

@@ -4,7 +4,7 @@
 // value over a range that puts the break inside, at an end, and outside the data.
 //   node tests/unit/web_colormaps.mjs
 import assert from 'node:assert/strict';
-import { COLORMAPS, RAMP_TEXELS, colormapRamp, colormapUniforms, colormapGradient } from '../../web/src/view/colormaps.js';
+import { COLORMAPS, RAMP_TEXELS, colormapRamp, colormapUniforms, colormapGradient, defaultColormap } from '../../web/src/view/colormaps.js';
 
 // "linear-gradient(to right, rgb(r,g,b) p%, ...)" → [{ at: 0..1, rgb: [0..255] }]
 function parseGradient(css) {
@@ -67,4 +67,11 @@ for (const name of Object.keys(COLORMAPS)) {
   assert.deepEqual(rgb(W), t.high[0].map((c) => Math.round(255 * c)));
   assert.notDeepEqual(rgb(W - 1), rgb(W));
 }
-console.log(`web_colormaps: ${checked} texels agree with the legend's gradient`);
+// The map a data set opens with: topography for heights and depths in metres, sequential otherwise.
+assert.equal(defaultColormap({ units: 'METERS', values: { min: -10376, max: 7833 } }), 'topography');
+assert.equal(defaultColormap({ units: 'm', values: { min: -5, max: 5 } }), 'topography');
+assert.equal(defaultColormap({ units: 'Deg C', values: { min: -0.9, max: 32.1 } }), 'sequential');
+assert.equal(defaultColormap({ units: 'm', values: { min: 10, max: 90 } }), 'sequential');  // heights above 0 only
+assert.equal(defaultColormap({ units: '', values: { min: -1, max: 1 } }), 'sequential');
+assert.equal(defaultColormap({}), 'sequential');
+console.log(`web_colormaps: ${checked} texels agree with the legend's gradient; default maps checked`);

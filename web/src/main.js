@@ -8,6 +8,8 @@ import { drawLegend } from './ui/legend.js';
 import { Messages } from './ui/messages.js';
 import { formatCount } from './ui/format.js';
 import { parseTargetInput } from './ui/target_input.js';
+import { decodeNoDataMask, hasData } from './view/no_data.js';
+import { defaultColormap } from './view/colormaps.js';
 
 // The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
 // index.html preloads it.
@@ -44,7 +46,7 @@ function saveUrl() {
     dataset: app.dataset,
     target: formatTarget(app.target),
     cam: app.view?.controls?.state.join(','),
-    cmap: $('colormap').value === 'topography' ? null : $('colormap').value,
+    cmap: $('colormap').value === (app.defaultColormap ?? 'topography') ? null : $('colormap').value,
     relief: $('relief').value === '0' ? null : $('relief').value,
     compare: $('compare').value === 'off' ? null : $('compare').value,
     wire: $('wireframe').checked ? 1 : null,
@@ -86,7 +88,7 @@ function applyColours() {
   const min = meta.values?.min ?? -1, max = meta.values?.max ?? 1;
   const name = $('colormap').value;
   app.view.setColormap(name, min, max);
-  drawLegend($('legend'), { name, min, max, units: meta.units, label: meta.long_name || meta.variable || 'value' });
+  drawLegend($('legend'), { name, min, max, units: meta.units, label: meta.long_name || meta.variable || 'value', noData: !!app.noData });
 }
 
 function applyRelief() {
@@ -179,6 +181,13 @@ async function hoverAt(clientX, clientY) {
     where = `${Math.abs(lat).toFixed(3)}° ${lat >= 0 ? 'N' : 'S'}, ${Math.abs(lon).toFixed(3)}° ${lon >= 0 ? 'E' : 'W'}`;
   } else {
     where = `x ${x.toFixed(3)}, y ${y.toFixed(3)}`;
+  }
+  if (app.sphere && app.noData && !hasData(app.noData, app.hover.lat, app.hover.lon)) {
+    // The value there was filled in for the hierarchy from the nearest data: not shown as data.
+    app.hover.noData = true;
+    out.textContent = `${where}: no data (missing in the source grid)`;
+    out.dataset.value = '';
+    return app.hover;
   }
   const l2 = `${hit.value.toFixed(2)} ${units}`;
   const fin = hit.finalValue != null ? `; original ${hit.finalValue.toFixed(2)} ${units}` : '';
@@ -311,6 +320,9 @@ async function start() {
   const meta = app.detail.metadata, stream = meta.stream;
   $('dataset-info').textContent = describe(app.detail);
   app.sphere = stream.domain === 'sphere';
+  app.noData = app.sphere ? decodeNoDataMask(meta) : null;
+  app.defaultColormap = defaultColormap(meta);
+  if (!url.cmap) $('colormap').value = app.defaultColormap;
   const bounds = app.sphere ? null : planeBounds(stream);
   app.liftPerUnit = liftPerUnit(meta, app.sphere, bounds);
   app.view = await viewCreated;
@@ -318,6 +330,7 @@ async function start() {
   app.marks.viewAllocatedMs = performance.now();
   if (url.cam) app.view.controls.state = url.cam.split(',').map(Number);
   app.view.setWireframe($('wireframe').checked);
+  app.view.setNoData(app.noData);
   applyColours();
   applyRelief();
   app.panel = new ProgressPanel({
@@ -363,6 +376,7 @@ window.lodglobe = {
     };
   },
   countColouredPixels: () => app.view?.countColouredPixels() ?? { coloured: 0, total: 0 },
+  findNoDataPixels: () => app.view?.findNoDataPixels() ?? null,
   frameStats: () => app.view?.frameStats(),
   hoverAt,
 };

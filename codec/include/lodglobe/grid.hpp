@@ -1,6 +1,7 @@
 // Regular latitude/longitude grids read from netCDF (CF conventions), and their sampling onto meshes.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -32,6 +33,7 @@ struct LatLonGrid {
   std::vector<float> data;  // row-major [lat][lon], never NaN
   bool global_lon = false;  // the columns cover the full circle: longitude wraps
   size_t filled_missing = 0;  // cells that were missing and were filled from their neighbours
+  std::vector<uint8_t> missing;  // rows x cols like data, 1 where a cell was missing (filled); empty when none was
   double min_value = 0.0, max_value = 0.0;
   // Values used at the poles: the mean of the row nearest to each pole (NaN = compute on demand).
   double south_pole_value = std::numeric_limits<double>::quiet_NaN();

@@ -2,12 +2,14 @@
 // count made with the refiner. This is what `lodglobe extract`, `lodglobe serve` and the tests use.
 // (Needs Draco for the base mesh, so it lives in lodglobe_codec, not in the WebAssembly core.)
 #pragma once
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "lodglobe/lod_file.hpp"
 #include "lodglobe/mesh.hpp"
 #include "lodglobe/stream.hpp"
+#include "lodglobe/validity_mask.hpp"
 
 namespace lodglobe {
 
@@ -23,6 +25,9 @@ class LodDataset {
   uint64_t m() const { return file_.m(); }
   // The metadata's "stream" object, parsed once at open.
   const StreamParams& params() const { return params_; }
+  // Where the source grid had no data (its cells were filled for the hierarchy), when it had any;
+  // parsed and checked at open.
+  const std::optional<ValidityMask>& mask() const { return mask_; }
 
   // The base mesh as decoded (vertex i is stream vertex i; values are the coarse coefficients).
   const ScalarMesh& base() const { return base_; }
@@ -49,6 +54,7 @@ class LodDataset {
  private:
   LodFile file_;
   StreamParams params_;
+  std::optional<ValidityMask> mask_;
   ScalarMesh base_;
   std::vector<int32_t> base_ints_;
 };

@@ -1,10 +1,12 @@
 // The colour legend: the map's gradient over the value range with its units, the break (for the
-// topography map, 0: the coastline) marked where it falls.
+// topography map, 0: the coastline) marked where it falls; and the grey of "no data" when the data
+// set has missing cells (view/no_data.js).
 import { colormapGradient, COLORMAPS } from '../view/colormaps.js';
+import { NO_DATA_CSS } from '../view/no_data.js';
 
 const fmt = (x) => (Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-2 && x !== 0) ? x.toExponential(2) : (+x.toPrecision(4)).toString());
 
-export function drawLegend(element, { name, min, max, units, label }) {
+export function drawLegend(element, { name, min, max, units, label, noData = false }) {
   const map = COLORMAPS[name];
   const b = Math.min(Math.max(map.breakAt(min, max), min), max);
   const breakPct = (100 * (b - min)) / (max - min || 1);
@@ -27,4 +29,13 @@ export function drawLegend(element, { name, min, max, units, label }) {
   if (breakPct > 12 && breakPct < 88) tick(breakPct, fmt(b));
   tick(100, fmt(max));
   element.append(title, bar, ticks);
+  if (noData) {
+    const note = document.createElement('div');
+    note.className = 'legend-nodata';
+    const swatch = document.createElement('span');
+    swatch.className = 'swatch';
+    swatch.style.background = NO_DATA_CSS;
+    note.append(swatch, 'no data (missing in the source grid)');
+    element.append(note);
+  }
 }

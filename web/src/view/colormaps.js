@@ -107,3 +107,12 @@ vec3 valueColour(float v) {
   return texture(ramp, vec2((texel + 0.5) / (2.0 * W), 0.5)).rgb;
 }
 `;
+
+// The colour map a data set opens with: the topography map (its break at 0 is the coastline) for
+// heights and depths in metres that cross 0; the perceptual sequential map for anything else (a
+// temperature on the topography map would show as land and sea by its sign).
+export function defaultColormap(meta) {
+  const min = meta.values?.min, max = meta.values?.max;
+  const metres = /^(m|metres?|meters?)$/i.test(meta.units ?? '');
+  return metres && min < 0 && max > 0 ? 'topography' : 'sequential';
+}

@@ -5,7 +5,7 @@
 // Also: side-by-side rendering (left: the L2 values, right: the original values at the same
 // vertices), the wireframe overlay, relief, picking rays and frame-time statistics.
 import * as THREE from 'three';
-import { createSurfaceMaterial, setColormap } from './surface_material.js';
+import { createSurfaceMaterial, setColormap, setNoData } from './surface_material.js';
 import { GlobeControls, FlatControls } from './camera_controls.js';
 import { dataDrawDue, dataDrawInterval } from './draw_schedule.js';
 
@@ -205,6 +205,13 @@ export class GlobeView {
     this.dirty = true;
   }
 
+  // Where the source grid had no data (no_data.js decodeNoDataMask; null: everywhere has data).
+  setNoData(mask) {
+    this.noData = mask;
+    for (const m of [this.material, this.wireMaterial]) if (m) setNoData(m, mask);
+    this.dirty = true;
+  }
+
   // Relief: exaggeration × (the value in the data's units converted to the mesh's units).
   setRelief(exaggeration, liftPerUnit) {
     this.lift = exaggeration * liftPerUnit;
@@ -311,6 +318,37 @@ export class GlobeView {
       if (bg > 30) coloured += 1;
     }
     return { coloured, total: w * h };
+  }
+
+  // Pixels drawn in the no-data grey (any shade: r = g = b, unlike every colour map's colours) and
+  // in colour, each with one pixel well inside such a region (7 x 7 pixels of its kind around it), in
+  // CSS pixels from the canvas's top left, for a hover there (null when there is none).
+  findNoDataPixels() {
+    this.render();
+    const gl = this.gl, w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+    const px = new Uint8Array(4 * w * h);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const kind = new Uint8Array(w * h);  // 0 background, 1 colour, 2 grey
+    let grey = 0, coloured = 0;
+    for (let i = 0; i < w * h; ++i) {
+      const r = px[4 * i], g = px[4 * i + 1], b = px[4 * i + 2];
+      if (Math.abs(r - 11) + Math.abs(g - 15) + Math.abs(b - 23) <= 30) continue;
+      coloured += 1;
+      const isGrey = Math.abs(r - g) <= 2 && Math.abs(g - b) <= 2 && r > 40;
+      kind[i] = isGrey ? 2 : 1;
+      if (isGrey) grey += 1;
+    }
+    const scale = this.canvas.clientWidth / w;
+    const inside = (k) => {
+      for (let y = 3; y + 3 < h; y += 2)
+        for (let x = 3; x + 3 < w; x += 2) {
+          let all = true;
+          for (let dy = -3; dy <= 3 && all; ++dy) for (let dx = -3; dx <= 3 && all; ++dx) all = kind[(y + dy) * w + x + dx] === k;
+          if (all) return [x * scale, (h - 1 - y) * scale];  // readPixels rows run bottom up
+        }
+      return null;
+    };
+    return { grey, coloured, total: w * h, greyAt: grey ? inside(2) : null, colourAt: inside(1) };
   }
 
   // Frame intervals (ms) over the last few seconds.

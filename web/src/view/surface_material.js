@@ -2,9 +2,11 @@
 // the coastline's break at 0 stays sharp inside a triangle instead of being blurred by vertex-colour
 // interpolation), optional relief (each vertex lifted by lift × value: radially on the sphere, along
 // z on the plane), and facet shading from screen-space derivatives (the stream carries no normals,
-// and a lifted surface needs real ones to show its relief).
+// and a lifted surface needs real ones to show its relief). On the sphere, where the source grid had
+// no data (no_data.js) the surface is grey instead of the colour of the values filled in there.
 import * as THREE from 'three';
 import { COLORMAP_GLSL, RAMP_TEXELS, colormapRamp, colormapUniforms } from './colormaps.js';
+import { NO_DATA_GLSL, noDataUniforms } from './no_data.js';
 
 const vertexShader = /* glsl */ `
 in float value;
@@ -30,6 +32,7 @@ void main() {
 const fragmentShader = /* glsl */ `
 precision highp float;
 ${COLORMAP_GLSL}
+${NO_DATA_GLSL}
 uniform bool sphere;
 uniform bool wireframe;
 in float vValue;
@@ -42,7 +45,8 @@ void main() {
   // Light from above-left of the viewer, so relief reads the same whichever way the globe turns.
   vec3 light = normalize(vec3(-0.4, 0.6, 0.7));
   float diffuse = abs(dot(n, light));
-  vec3 c = valueColour(vValue) * (0.45 + 0.55 * diffuse);
+  vec3 base = noDataOn && sphere && dataCoverage(normalize(vUnit)) < 0.5 ? NO_DATA_RGB : valueColour(vValue);
+  vec3 c = base * (0.45 + 0.55 * diffuse);
   outColour = vec4(c, 1.0);
 }
 `;
@@ -61,6 +65,13 @@ export function createSurfaceMaterial({ sphere, wireframe = false }) {
   uniforms.ramp = { value: ramp };
   const cm = colormapUniforms('topography', -1, 1);
   for (const [k, v] of Object.entries(cm)) uniforms[k] = { value: v };
+  // No mask until a data set has one: a 1 x 1 texture keeps the sampler bound.
+  uniforms.noDataMask = { value: maskTexture(new Uint8Array([255]), 1, 1, false) };
+  uniforms.noDataOn = { value: false };
+  uniforms.noDataGeo = { value: new THREE.Vector4(0, 1, 0, 1) };
+  uniforms.noDataSize = { value: new THREE.Vector2(1, 1) };
+  uniforms.noDataWrap = { value: false };
+  uniforms.noDataCaps = { value: new THREE.Vector2(0, 0) };
   return new THREE.ShaderMaterial({
     glslVersion: THREE.GLSL3,
     uniforms,
@@ -80,6 +91,31 @@ export function createSurfaceMaterial({ sphere, wireframe = false }) {
     // the triangles per draw.
     side: THREE.FrontSide,
   });
+}
+
+function maskTexture(texels, cols, rows, wrap) {
+  const t = new THREE.DataTexture(texels, cols, rows, THREE.RedFormat, THREE.UnsignedByteType);
+  t.magFilter = t.minFilter = THREE.LinearFilter;  // the bilinear validity of no_data.js
+  t.generateMipmaps = false;
+  t.unpackAlignment = 1;  // rows of `cols` bytes, any width
+  t.wrapS = wrap ? THREE.RepeatWrapping : THREE.ClampToEdgeWrapping;
+  t.wrapT = THREE.ClampToEdgeWrapping;
+  t.needsUpdate = true;
+  return t;
+}
+
+// The data set's no-data mask (no_data.js decodeNoDataMask), or null for none.
+export function setNoData(material, mask) {
+  const u = material.uniforms;
+  const values = noDataUniforms(mask);
+  u.noDataOn.value = values.noDataOn;
+  if (!mask) return;
+  u.noDataMask.value.dispose();
+  u.noDataMask.value = maskTexture(mask.texels, mask.cols, mask.rows, mask.wrapLon);
+  u.noDataGeo.value.set(...values.noDataGeo);
+  u.noDataSize.value.set(...values.noDataSize);
+  u.noDataWrap.value = values.noDataWrap;
+  u.noDataCaps.value.set(...values.noDataCaps);
 }
 
 export function setColormap(material, name, min, max) {

@@ -1,0 +1,59 @@
+// Where the source grid had no data. A grid with missing cells (sea-surface temperature over land,
+// a regional grid's outside) is filled from its valid neighbours before sampling (grid.hpp), because
+// the hierarchy needs a value at every vertex; the filled values are an artefact, not data. The
+// mask remembers which cells were filled so that a viewer can show them as "no data" instead of as
+// made-up values. It travels in the .lod metadata ("mask", codec/FORMAT.md), run-length coded, and
+// is evaluated per pixel by the browser (web/src/view/no_data.js, the same rule as valid_at), so the
+// missing region keeps the grid's own outline at every level of detail.
+#pragma once
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "lodglobe/grid.hpp"
+
+namespace lodglobe {
+
+struct ValidityMask {
+  // Uniform cell centres: row r at latitude lat0 + r * dlat (south to north), column c at longitude
+  // lon0 + c * dlon (degrees). A grid with uneven spacing is resampled to its own counts (each
+  // uniform cell takes the validity of the nearest grid cell).
+  uint32_t rows = 0, cols = 0;
+  double lat0 = 0, dlat = 1, lon0 = 0, dlon = 1;
+  bool wrap_lon = false;       // the columns cover the full circle
+  std::vector<uint8_t> valid;  // rows * cols, row-major: 1 = data, 0 = missing (filled)
+
+  // Runs longer than this are not stored (the metadata would outweigh the base mesh a client loads
+  // first): `from_grid` then returns nothing and the build says so.
+  static constexpr size_t kMaxRuns = 200000;
+  // At most this many rows or columns: a view samples the mask as one texture, and WebGL
+  // implementations guarantee 4096-16384 texels a side (so a finer grid's mask is not stored).
+  static constexpr uint32_t kMaxSide = 8192;
+
+  // The mask of a grid's missing cells; nothing when none were missing, or when the grid has more
+  // than kMaxSide rows or columns or its mask more than kMaxRuns runs.
+  static std::optional<ValidityMask> from_grid(const LatLonGrid& grid);
+
+  size_t missing_cells() const;
+  // Alternating run lengths over `valid` in row-major order, starting with a run of valid cells
+  // (0 when the first cell is missing).
+  std::vector<uint64_t> runs() const;
+
+  // The metadata object: {rows, cols, lat0, dlat, lon0, dlon, wrap_lon, missing_cells, runs}.
+  nlohmann::json to_json() const;
+  // Parses and checks that object; throws InputError naming the field ("mask.runs: ...").
+  static ValidityMask from_json(const nlohmann::json& j);
+
+  // Whether (lat, lon) in degrees shows data: the validity (1 or 0) interpolated bilinearly between
+  // cell centres is at least 1/2. Beyond the outermost rows it is clamped when they reach within a
+  // row spacing of the pole (a global grid, as LatLonGrid::sample treats them) and missing farther
+  // than half a cell out otherwise; likewise in longitude for a grid that does not wrap.
+  bool valid_at(double lat_deg, double lon_deg) const;
+  // The interpolated validity itself (0..1; 0 outside a regional grid).
+  double coverage(double lat_deg, double lon_deg) const;
+};
+
+}  // namespace lodglobe
