@@ -305,10 +305,38 @@ L2ErrorMeter::L2ErrorMeter(const ScalarMesh& reference, ErrorOptions options)
   if (options_.subdivision < 0 || options_.subdivision > 5)
     throw InputError("error metric: subdivision " + std::to_string(options_.subdivision) + " is outside 0..5");
   for (const QuadPoint& q : subdivided_rule(options_.subdivision, options_.rule)) rule_.push_back({q.l0, q.l1, q.l2, q.w});
-  reference_norm_ = l2_norm(reference);
-  if (!(reference_norm_ > 0)) throw InputError("error metric: the reference field is zero; the relative error is undefined");
-  for (const Triangle& t : reference.triangles)
-    area_ += triangle_area(reference.positions[t[0]], reference.positions[t[1]], reference.positions[t[2]]);
+  if (options_.has_data) {
+    // The region with data, point by point; both norms are the quadrature's over it.
+    const size_t q = rule_.size();
+    counts_.assign(reference.triangles.size() * q, 0);
+    double sum = 0;
+    for (size_t f = 0; f < reference.triangles.size(); ++f) {
+      const Triangle& t = reference.triangles[f];
+      const Vec3 &a = reference.positions[t[0]], &b = reference.positions[t[1]], &c = reference.positions[t[2]];
+      const double fa = reference.values[t[0]], fb = reference.values[t[1]], fc = reference.values[t[2]];
+      const double area = triangle_area(a, b, c);
+      double tri = 0, tri_area = 0;
+      for (size_t k = 0; k < q; ++k) {
+        const auto& [l0, l1, l2, weight] = rule_[k];
+        const Vec3 p{l0 * a[0] + l1 * b[0] + l2 * c[0], l0 * a[1] + l1 * b[1] + l2 * c[1], l0 * a[2] + l1 * b[2] + l2 * c[2]};
+        if (!options_.has_data(p)) continue;
+        counts_[f * q + k] = 1;
+        const double fr = l0 * fa + l1 * fb + l2 * fc;
+        tri += weight * fr * fr;
+        tri_area += weight;
+      }
+      sum += area * tri;
+      area_ += area * tri_area;
+    }
+    reference_norm_ = std::sqrt(sum);
+    if (!(reference_norm_ > 0))
+      throw InputError("error metric: the reference field is zero where it has data; the relative error is undefined");
+  } else {
+    reference_norm_ = l2_norm(reference);
+    if (!(reference_norm_ > 0)) throw InputError("error metric: the reference field is zero; the relative error is undefined");
+    for (const Triangle& t : reference.triangles)
+      area_ += triangle_area(reference.positions[t[0]], reference.positions[t[1]], reference.positions[t[2]]);
+  }
 
   // Morton order of the centroids within the bounding box.
   Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
@@ -358,7 +386,11 @@ std::vector<double> L2ErrorMeter::relative_errors(const std::vector<Vec3>& posit
     const double fa = ref_.values[rt[0]], fb = ref_.values[rt[1]], fc = ref_.values[rt[2]];
     const double area = triangle_area(a, b, c);
     std::fill(tri_sum.begin(), tri_sum.end(), 0.0);
-    for (const auto& [l0, l1, l2, weight] : rule_) {
+    const uint8_t* counts = counts_.empty() ? nullptr : &counts_[size_t(f) * rule_.size()];
+    for (size_t q = 0; q < rule_.size(); ++q) {
+      if (counts && !counts[q]) continue;
+      ++stats.points;
+      const auto& [l0, l1, l2, weight] = rule_[q];
       const Vec3 p = lift(domain, Vec3{l0 * a[0] + l1 * b[0] + l2 * c[0], l0 * a[1] + l1 * b[1] + l2 * c[1],
                                        l0 * a[2] + l1 * b[2] + l2 * c[2]});
       const double fr = l0 * fa + l1 * fb + l2 * fc;
@@ -371,7 +403,6 @@ std::vector<double> L2ErrorMeter::relative_errors(const std::vector<Vec3>& posit
         tri_sum[k] += weight * e * e;
       }
     }
-    stats.points += rule_.size();
     // Neumaier summation over ~10^6 triangles keeps the total at full precision.
     for (size_t k = 0; k < sets; ++k) {
       const double x = area * tri_sum[k], t = sum[k] + x;

@@ -9,6 +9,7 @@
 #include "lodglobe/draco_io.hpp"
 #include "lodglobe/error_metric.hpp"
 #include "lodglobe/lod_file.hpp"
+#include "lodglobe/validity_mask.hpp"
 
 namespace lodglobe {
 
@@ -67,7 +68,17 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
     // The degree-2 rule on the split pieces: 12 quadrature points per input triangle instead of 48,
     // with the same pieces (where the error left is) as bench_rd's meter (error_metric.hpp); the
     // curve took two thirds of writing a level-8 file.
-    meter = std::make_unique<L2ErrorMeter>(input, ErrorOptions{.subdivision = 1, .rule = ErrorOptions::Rule::degree2});
+    ErrorOptions eo{.subdivision = 1, .rule = ErrorOptions::Rule::degree2};
+    // Over the region with data when the grid had missing cells: the values filled in there are
+    // not data, and a viewer greys them out (ValidityMask).
+    if (metadata.contains("mask")) {
+      auto mask = std::make_shared<const ValidityMask>(ValidityMask::from_json(metadata["mask"]));
+      eo.has_data = [mask](const Vec3& p) {
+        constexpr double kDeg = 180.0 / 3.14159265358979323846;
+        return mask->valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg);
+      };
+    }
+    meter = std::make_unique<L2ErrorMeter>(input, eo);
     const double a = std::log(double(h.m())), b = std::log(double(h.n()));
     for (int i = 0; i < options.curve_points; ++i) {
       const uint64_t c = uint64_t(std::llround(std::exp(a + (b - a) * i / (options.curve_points - 1))));

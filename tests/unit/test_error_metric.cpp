@@ -198,6 +198,40 @@ TEST_CASE("error metric: sphere, nested icospheres") {
   CHECK(e1 < 0.3);
 }
 
+TEST_CASE("error metric: with a no-data region, only the region with data counts") {
+  // Data north of the equator only. The approximation is the reference with its values south of
+  // z = -0.3 changed: every point with z > 0 lies in a level-3 triangle whose corners all have
+  // z > -0.3 (edges are ~0.15 long), so over the data its error is exactly zero.
+  const ScalarMesh ref = icosphere_with(3, sphere_field);
+  ScalarMesh approx = ref;
+  for (size_t i = 0; i < approx.positions.size(); ++i)
+    if (approx.positions[i][2] < -0.3) approx.values[i] += 500.0;
+  ErrorOptions north;
+  north.has_data = [](const Vec3& p) { return p[2] > 0; };
+  const L2ErrorMeter everywhere(ref), masked(ref, north);
+  CHECK(everywhere.relative_error(approx) > 0.01);
+  CHECK(masked.relative_error(approx) <= 1e-13);
+  // The region's measure: about half the chord area (the points are a symmetric rule's, and the
+  // icosphere is symmetric about z = 0 up to the points on the equator).
+  CHECK(masked.area() == Approx(everywhere.area() / 2).epsilon(0.02));
+  // A constant offset c over the data gives |c| sqrt(area) / ||F|| as without a mask.
+  ScalarMesh shifted = ref;
+  for (double& v : shifted.values) v += 2.5;
+  CHECK(masked.relative_error(shifted) == Approx(2.5 * std::sqrt(masked.area()) / masked.reference_norm()).epsilon(1e-12));
+  // Data everywhere: the quadrature's norm equals the exact one (F^2 is quadratic on each
+  // triangle, which both rules integrate exactly), and the errors agree.
+  ErrorOptions all;
+  all.has_data = [](const Vec3&) { return true; };
+  const L2ErrorMeter full(ref, all);
+  CHECK(full.reference_norm() == Approx(everywhere.reference_norm()).epsilon(1e-12));
+  CHECK(full.area() == Approx(everywhere.area()).epsilon(1e-12));
+  CHECK(full.relative_error(approx) == Approx(everywhere.relative_error(approx)).epsilon(1e-12));
+  // No data at all: refused, not a division by zero.
+  ErrorOptions none;
+  none.has_data = [](const Vec3&) { return false; };
+  CHECK_THROWS_WITH(L2ErrorMeter(ref, none), Catch::Contains("where it has data"));
+}
+
 TEST_CASE("error metric: bad input is refused") {
   ScalarMesh m = grid(4, 4, smooth);
   ScalarMesh zero = m;

@@ -15,6 +15,7 @@
 #pragma once
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -34,6 +35,12 @@ struct ErrorOptions {
   // (test_error_metric.cpp). At a quarter of the points, for error curves that are drawn.
   enum class Rule { degree6, degree2 };
   Rule rule = Rule::degree6;
+  // Where the field is data (null: everywhere): both norms are then integrated over that region
+  // only, each quadrature point counting when has_data(point) (sphere: a point of the chord
+  // triangle, on the ray through its place on the sphere). For a grid's missing cells, which the
+  // input fills from their neighbours (ValidityMask): their error is not the approximation's.
+  // With it the reference norm is the quadrature's too instead of exact.
+  std::function<bool(const Vec3&)> has_data;
 };
 
 struct ErrorStats {
@@ -73,6 +80,9 @@ class L2ErrorMeter {
   ErrorOptions options_;
   std::vector<uint32_t> order_;  // reference triangles in Morton order of their centroids
   std::vector<std::array<double, 4>> rule_;  // quadrature points: barycentric l0, l1, l2, weight
+  // With ErrorOptions::has_data: whether quadrature point q of reference triangle f counts, at
+  // f * rule_.size() + q (empty without a mask: every point counts).
+  std::vector<uint8_t> counts_;
   double reference_norm_ = 0, area_ = 0;
 };
 
