@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "commands.hpp"
 #include "lodglobe/grid.hpp"
@@ -43,6 +44,7 @@ struct BuildArgs {
   unsigned chunk_records = 4096;
   int curve_points = 30;
   std::string sampling = "bilinear";
+  std::string no_data_first = "on";
   double value_step = 0;
 };
 
@@ -63,7 +65,10 @@ int run_build(const BuildArgs& a) {
   if (a.max_error == 0 || (a.max_error < 0 && a.max_error != -1)) throw InputError("--max-error must be positive");
   if (a.chunk_records < 1 || a.chunk_records > (1u << 20)) throw InputError("--chunk-records must be in 1..1048576");
 
+  if (a.no_data_first != "on" && a.no_data_first != "off")
+    throw InputError("--no-data-first must be on or off (got '" + a.no_data_first + "')");
   ScalarMesh mesh;
+  std::optional<ValidityMask> no_data;
   nlohmann::json meta;
   meta["lodglobe_version"] = LODGLOBE_VERSION;
   meta["command"] = g_command_line;
@@ -88,6 +93,7 @@ int run_build(const BuildArgs& a) {
       if (grid.filled_missing > 0) {
         if (const auto mask = ValidityMask::from_grid(grid)) {
           meta["mask"] = mask->to_json();
+          no_data = mask;
         } else {
           std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data: its no-data mask "
                        "is not stored (more than %u rows or columns, or more than %zu runs)\n",
@@ -145,6 +151,19 @@ int run_build(const BuildArgs& a) {
   opt.threads = a.threads;
   opt.lock_mode = parse_lock_mode(a.locks);
   opt.keep_isovalues = a.isovalues;
+  if (no_data && a.no_data_first == "on") {
+    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+    opt.has_data.resize(mesh.vertex_count());
+    for (size_t i = 0; i < mesh.vertex_count(); ++i) {
+      const Vec3& p = mesh.positions[i];
+      opt.has_data[i] = no_data->valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg) ? 1 : 0;
+    }
+    // A vertex next to data carries it too: its triangles cover data up to the coast.
+    const std::vector<uint8_t> at_vertex = opt.has_data;
+    for (const Triangle& t : mesh.triangles)
+      if (at_vertex[t[0]] || at_vertex[t[1]] || at_vertex[t[2]]) opt.has_data[t[0]] = opt.has_data[t[1]] = opt.has_data[t[2]] = 1;
+    meta["no_data_first"] = true;
+  }
   opt.base_vertices = size_t(a.base_vertices);
   if (!a.unlock_below.empty()) {
     const std::string& u = a.unlock_below;
@@ -256,6 +275,9 @@ Run add_build(CLI::App& app) {
                 "that is not the features alone");
   c->add_option("--base-vertices", a->base_vertices, "stop at this many vertices (default: as few as allowed)");
   c->add_option("--max-missing", a->max_missing, "refuse grids with a larger fraction of missing cells (default 0.5)");
+  c->add_option("--no-data-first", a->no_data_first,
+                "on (default) or off: with a grid's missing cells (shown as no data), scale each removal's cost by the "
+                "share of data around the vertex, so the meshes spend their vertices where there is data");
   c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");
   CLI::Option* bits = c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 20 with --icosphere, else 16)");
   c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");

@@ -650,11 +650,23 @@ class Builder {
         s.ring_val.push_back(values_[u]);
       });
       if (s.ring_pos.size() < 3 || s.ring_pos.size() > size_t(kMaxRingSize)) return {};
-      return {Evaluation::queued, paper_cost(in_.domain, pos_[v], values_[v], s.ring_pos, s.ring_val)};
+      return {Evaluation::queued, paper_cost(in_.domain, pos_[v], values_[v], s.ring_pos, s.ring_val) * data_weight(v)};
     }
     // Not removable now: waits for a change around it.
     if (!try_removal(v, /*check_gain=*/false, s)) return {Evaluation::blocked, 0};
-    return {Evaluation::queued, opt_.cost == CostKind::detail ? std::abs(s.detail) : std::sqrt(s.op.removal_error2(s.af.data()))};
+    const double cost = opt_.cost == CostKind::detail ? std::abs(s.detail) : std::sqrt(s.op.removal_error2(s.af.data()));
+    return {Evaluation::queued, cost * data_weight(v)};
+  }
+
+  // BuildOptions::has_data: the share of data among v and its current neighbours (1 without a mask).
+  double data_weight(uint32_t v) const {
+    if (opt_.has_data.empty()) return 1.0;
+    int with = opt_.has_data[v], all = 1;
+    view_.for_each_neighbour(v, [&](uint32_t u) {
+      with += opt_.has_data[u];
+      ++all;
+    });
+    return std::max(BuildOptions::kNoDataCostWeight, double(with) / double(all));
   }
 
   void apply(uint32_t v, const Evaluation& e) {
@@ -717,6 +729,9 @@ class Builder {
 }  // namespace
 
 Hierarchy build_hierarchy(const ScalarMesh& mesh, const BuildOptions& options, BuildStats* stats) {
+  if (!options.has_data.empty() && options.has_data.size() != mesh.vertex_count())
+    throw InputError("build: has_data holds " + std::to_string(options.has_data.size()) + " flags for " +
+                     std::to_string(mesh.vertex_count()) + " vertices");
   Builder b(mesh, options);
   return b.run(stats);
 }

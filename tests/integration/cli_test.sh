@@ -44,6 +44,10 @@ check "build SST exits 0" [ $? -eq 0 ]
 check "info reports the no-data cells" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -qE 'no data +[0-9]+ of 16200 grid cells \([0-9.]+ %\) were missing.*mask 180 x 90, 2 x 2 deg'"
 check "the metadata holds the mask" bash -c "'$LODGLOBE' info --json '$WORK/sst.lod' | python3 -c 'import json,sys; m=json.load(sys.stdin)[\"mask\"]; assert m[\"rows\"]==90 and m[\"cols\"]==180 and sum(m[\"runs\"])==16200 and m[\"missing_cells\"]>5000'"
 check "ETOPO has no mask" bash -c "! '$LODGLOBE' info '$WORK/a.lod' | grep -q 'no data'"
+check "its vertices are removed first by default" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -q 'its vertices removed first'"
+"$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --max-error 0.01 --no-data-first off --out "$WORK/sst-off.lod" >/dev/null 2>&1
+check "--no-data-first off: a mask, an ordinary order" bash -c "'$LODGLOBE' info '$WORK/sst-off.lod' | grep 'no data' | grep -vq 'removed first'"
+expect_exit2 "--no-data-first not on/off" "no-data-first must be on or off" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --no-data-first maybe --out "$WORK/x.lod"
 "$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --planar-random 500 --window=-60,0,0,50 --max-error 0.01 --out "$WORK/sstp.lod" >/dev/null 2>"$WORK/sstp.err"
 check "a planar SST set builds and says it has no mask" grep -q "planar data set carries no no-data mask" "$WORK/sstp.err"
 

@@ -393,3 +393,42 @@ TEST_CASE("lazy cost refresh: exact, deterministic, as good as eager at a fracti
   CHECK(parse_cost_refresh("lazy") == CostRefresh::lazy);
   CHECK_THROWS_AS(parse_cost_refresh("sometimes"), InputError);
 }
+
+TEST_CASE("no-data region: its vertices go first, the data gets the vertices, reconstruction stays exact") {
+  const int level = testing::small_test_sizes() ? 3 : 4;
+  const ScalarMesh mesh = test_sphere(level);
+  // Data north of z = -0.2 (flags as lodglobe build dilates them: a vertex next to data has data).
+  BuildOptions plain;
+  plain.cost = CostKind::l2;
+  plain.refresh = CostRefresh::lazy;
+  plain.base_vertices = 150;
+  BuildOptions masked = plain;
+  masked.has_data.resize(mesh.vertex_count());
+  for (size_t i = 0; i < mesh.vertex_count(); ++i) masked.has_data[i] = mesh.positions[i][2] > -0.2 ? 1 : 0;
+  const size_t with_data = size_t(std::count(masked.has_data.begin(), masked.has_data.end(), 1));
+  const Hierarchy hp = build_hierarchy(mesh, plain), hm = build_hierarchy(mesh, masked);
+  CHECK(back_up_error(hm, mesh.values, 7) <= 1e-9 * range_of(mesh.values));
+  // The first removals (the stream's last records) are of no-data vertices: of the first tenth,
+  // at least 95 %, where the plain build takes them in proportion to their share (~40 %).
+  const size_t tenth = hm.removed.size() / 10;
+  size_t masked_first = 0, plain_first = 0;
+  for (size_t r = 0; r < tenth; ++r) {
+    masked_first += masked.has_data[hm.removed[r]] == 0;
+    plain_first += masked.has_data[hp.removed[r]] == 0;
+  }
+  INFO("no-data vertices among the first " << tenth << " removals: masked " << masked_first << ", plain " << plain_first);
+  CHECK(masked_first >= 0.95 * double(tenth));
+  CHECK(plain_first < 0.6 * double(tenth));
+  // Over the data, the masked build's meshes are closer to the input at every count tried.
+  ErrorOptions north;
+  north.has_data = [](const Vec3& p) { return p[2] > -0.2 * std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]); };
+  const L2ErrorMeter meter(mesh, north);
+  for (size_t N : {size_t(300), size_t(600), with_data}) {
+    const double ep = meter.relative_error(reconstruct(hp, N)), em = meter.relative_error(reconstruct(hm, N));
+    INFO("N = " << N << ": over the data, plain " << ep << ", masked " << em);
+    CHECK(em < ep);
+  }
+  BuildOptions wrong = masked;
+  wrong.has_data.pop_back();
+  CHECK_THROWS_WITH(build_hierarchy(mesh, wrong), Catch::Contains("has_data holds"));
+}

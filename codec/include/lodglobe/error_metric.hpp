@@ -40,7 +40,7 @@ struct ErrorOptions {
   // triangle, on the ray through its place on the sphere). For a grid's missing cells, which the
   // input fills from their neighbours (ValidityMask): their error is not the approximation's.
   // With it the reference norm is the quadrature's too instead of exact.
-  std::function<bool(const Vec3&)> has_data;
+  std::function<bool(const Vec3&)> has_data = nullptr;
 };
 
 struct ErrorStats {

@@ -74,6 +74,12 @@ struct BuildOptions {
   int threads = 0;
   // Called about every 0.25 s with (removed so far, removals planned at most).
   std::function<void(size_t, size_t)> progress;
+  // Per input vertex: 1 where the input is data, 0 where its value was filled in for a missing
+  // cell (ValidityMask); empty: data everywhere. A removal's cost is scaled by the share of data
+  // among the vertex and its neighbours (at least kNoDataCostWeight), so the vertices of the
+  // no-data region go first and the meshes spend their vertices where there is data.
+  std::vector<uint8_t> has_data;
+  static constexpr double kNoDataCostWeight = 1e-3;
 };
 
 struct Hierarchy {
