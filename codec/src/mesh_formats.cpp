@@ -55,7 +55,17 @@ std::vector<uint8_t> encode_json(const ScalarMesh& m, const MeshFormatOptions& o
   for (const Triangle& t : m.triangles) w.value(uint64_t{t[0]}).value(uint64_t{t[1]}).value(uint64_t{t[2]});
   w.end_array().key("values").begin_array();
   for (double v : m.values) w.value(v);
-  w.end_array().end_object();
+  w.end_array();
+  if (o.no_data && m.domain == Domain::sphere) {
+    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+    w.key("no_data").begin_array();
+    for (size_t i = 0; i < n; ++i) {
+      const Vec3& p = m.positions[i];
+      if (!o.no_data->valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg)) w.value(uint64_t{i});
+    }
+    w.end_array();
+  }
+  w.end_object();
   std::string& s = w.text();
   s += '\n';
   return std::vector<uint8_t>(s.begin(), s.end());

@@ -42,7 +42,7 @@ std::string mesh_format_names() {
   return s;
 }
 
-std::string encode_mesh_for_http(const ScalarMesh& mesh, const MeshFormatInfo& format) {
+std::string encode_mesh_for_http(const ScalarMesh& mesh, const MeshFormatInfo& format, const ValidityMask* no_data) {
   if (format.name == kValues) {
     std::string out(mesh.values.size() * sizeof(double), '\0');
     for (size_t i = 0; i < mesh.values.size(); ++i) {
@@ -53,7 +53,9 @@ std::string encode_mesh_for_http(const ScalarMesh& mesh, const MeshFormatInfo& f
     return out;
   }
   // The same encoder and options as `lodglobe extract`, so the bytes are identical.
-  const std::vector<uint8_t> b = encode_mesh(mesh, parse_mesh_format(format.name == "gltf" ? "glb-raw" : format.name));
+  MeshFormatOptions o;
+  o.no_data = no_data;
+  const std::vector<uint8_t> b = encode_mesh(mesh, parse_mesh_format(format.name == "gltf" ? "glb-raw" : format.name), o);
   return std::string(b.begin(), b.end());
 }
 

@@ -326,7 +326,7 @@ std::string Router::mesh_key(const Dataset& d, uint64_t n, const MeshFormatInfo&
 MeshCache::Compute Router::mesh_compute(const Dataset& d, uint64_t n, const MeshFormatInfo& f, bool gz,
                                         const std::atomic<bool>* cancel) const {
   return [lod = d.lod, n, f, gz, keyframes = &catalog_.keyframes(), id = d.id, cancel]() -> Blob {
-    std::string body = encode_mesh_for_http(keyframes->mesh_at(id, *lod, n, cancel), f);
+    std::string body = encode_mesh_for_http(keyframes->mesh_at(id, *lod, n, cancel), f, lod->mask() ? &*lod->mask() : nullptr);
     if (gz) body = gzip_compress(body);
     return std::make_shared<const std::string>(std::move(body));
   };

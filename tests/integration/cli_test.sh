@@ -44,6 +44,8 @@ check "build SST exits 0" [ $? -eq 0 ]
 check "info reports the no-data cells" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -qE 'no data +[0-9]+ of 16200 grid cells \([0-9.]+ %\) were missing.*mask 180 x 90, 2 x 2 deg'"
 check "the metadata holds the mask" bash -c "'$LODGLOBE' info --json '$WORK/sst.lod' | python3 -c 'import json,sys; m=json.load(sys.stdin)[\"mask\"]; assert m[\"rows\"]==90 and m[\"cols\"]==180 and sum(m[\"runs\"])==16200 and m[\"missing_cells\"]>5000'"
 check "ETOPO has no mask" bash -c "! '$LODGLOBE' info '$WORK/a.lod' | grep -q 'no data'"
+"$LODGLOBE" extract "$WORK/sst.lod" --vertices 300 --out "$WORK/sst.json" >/dev/null 2>&1
+check "extract json lists the no-data vertices" python3 -c "import json; j=json.load(open('$WORK/sst.json')); assert 0 < len(j['no_data']) < j['vertex_count'], len(j['no_data'])"
 check "its vertices are removed first by default" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -q 'its vertices removed first'"
 "$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --max-error 0.01 --no-data-first off --out "$WORK/sst-off.lod" >/dev/null 2>&1
 check "--no-data-first off: a mask, an ordinary order" bash -c "'$LODGLOBE' info '$WORK/sst-off.lod' | grep 'no data' | grep -vq 'removed first'"

@@ -16,6 +16,7 @@
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/lod_dataset.hpp"
 #include "lodglobe/lod_writer.hpp"
+#include "lodglobe/mesh_formats.hpp"
 #include "lodglobe/validity_mask.hpp"
 
 using namespace lodglobe;
@@ -220,4 +221,33 @@ TEST_CASE("mask: a .lod carries it, and a damaged one is refused at open naming 
   write_lod(bad, h, input, pg, {{"name", "bad"}, {"mask", broken}}, wo);
   CHECK_THROWS_WITH(LodDataset::open(bad), Catch::Contains("bad.lod") && Catch::Contains("mask.runs"));
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("mask: the JSON mesh lists the vertices where the source had no data", "[mask]") {
+  // The southern half missing: rows 0 and 1 (latitudes -67.5, -22.5), so the rule's boundary is the
+  // equator (coverage 1/2 at 0 degrees).
+  const auto mask = ValidityMask::from_grid(small_grid({{0, 0}, {0, 1}, {0, 2}, {0, 3}, {0, 4}, {0, 5}, {0, 6}, {0, 7},
+                                                        {1, 0}, {1, 1}, {1, 2}, {1, 3}, {1, 4}, {1, 5}, {1, 6}, {1, 7}}));
+  REQUIRE(mask);
+  ScalarMesh m = make_icosphere(2);
+  MeshFormatOptions o;
+  o.no_data = &*mask;
+  const std::vector<uint8_t> bytes = encode_mesh(m, MeshFormat::json, o);
+  const nlohmann::json j = nlohmann::json::parse(bytes.begin(), bytes.end());
+  REQUIRE(j.contains("no_data"));
+  std::vector<uint8_t> listed(m.vertex_count(), 0);
+  for (const auto& v : j["no_data"]) listed.at(v.get<size_t>()) = 1;
+  size_t south = 0;
+  for (size_t i = 0; i < m.vertex_count(); ++i) {
+    const double z = m.positions[i][2];
+    if (z < -0.05) {
+      CHECK(listed[i] == 1);
+      ++south;
+    }
+    if (z > 0.05) CHECK(listed[i] == 0);
+  }
+  CHECK(south > 50);
+  // Without a mask (or off the sphere) there is no such list.
+  const std::vector<uint8_t> plain = encode_mesh(m, MeshFormat::json);
+  CHECK_FALSE(nlohmann::json::parse(plain.begin(), plain.end()).contains("no_data"));
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "lodglobe/mesh.hpp"
+#include "lodglobe/validity_mask.hpp"
 
 namespace lodglobe {
 
@@ -34,6 +35,9 @@ struct MeshFormatOptions {
   bool ascii_ply = false;      // ply: ascii instead of binary little-endian
   std::string value_name = "value";  // ply property, Draco attribute name, glTF/JSON metadata
   std::string units;           // of the value, e.g. "m": Draco metadata, glTF extras, JSON
+  // json, on the sphere: also "no_data", the (ascending) vertices that lie where the source grid
+  // had no data by the mask's rule (their values were filled in for the hierarchy). Not owned.
+  const ValidityMask* no_data = nullptr;
 };
 
 // The whole file in memory. Throws InputError for options out of range or a value that does not fit
