@@ -12,7 +12,7 @@ ETOPO    ?= /usr/share/ferret-vis/data/etopo5.cdf
 DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 COADS    ?= /usr/share/ferret-vis/data/coads_climatology.cdf
-DEMO_SST_LOD ?= $(BUILD)/data/coads-sst-july-l6.lod
+DEMO_SST_LOD ?= $(BUILD)/data/coads-sst-jul-l6.lod
 WERROR   := $(if $(CI),ON,OFF)
 
 .PHONY: all deps npm-deps configure build test configure-asan test-asan configure-tsan test-tsan demo bench clean
