@@ -12,7 +12,7 @@ ETOPO    ?= /usr/share/ferret-vis/data/etopo5.cdf
 DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 COADS    ?= /usr/share/ferret-vis/data/coads_climatology.cdf
-DEMO_SST_LOD ?= $(BUILD)/data/coads-sst-jul-l6.lod
+DEMO_SST_LOD ?= $(BUILD)/data/sst-coads-jul-l6.lod
 WERROR   := $(if $(CI),ON,OFF)
 
 .PHONY: all deps npm-deps configure build test configure-asan test-asan configure-tsan test-tsan demo bench clean
@@ -92,7 +92,8 @@ DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --l
   --max-error 0.5 --cost l2 --cost-refresh lazy --k 1
 # The second data set: COADS sea-surface temperature in July, a 2-degree grid with no data over land
 # (the browser greys it out: codec/README.md, "Missing-value policy"), on the level-6 icosphere
-# (110 km between vertices, finer than the grid's 220 km cells): a few seconds to build.
+# (110 km between vertices, finer than the grid's 220 km cells): a few seconds to build. Named so
+# that it sorts after etopo5-*: the page opens the first data set of the list (sorted by id).
 DEMO_SST_ARGS = --grid $(COADS):SST:6 --icosphere 6 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
 # $(call demo_lod,FILE,ARGS): builds FILE unless it is readable and was made with ARGS.
 define demo_lod

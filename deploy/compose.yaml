@@ -30,7 +30,7 @@ services:
           echo "$$id: built"
         }
         build etopo5-l8 --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 8 --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1
-        build coads-sst-jul-l6 --grid /usr/share/ferret-vis/data/coads_climatology.cdf:SST:6 --icosphere 6 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
+        build sst-coads-jul-l6 --grid /usr/share/ferret-vis/data/coads_climatology.cdf:SST:6 --icosphere 6 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
     volumes:
       - data:/data
 
