@@ -105,9 +105,17 @@ int run_build(const BuildArgs& a) {
       mesh = make_planar_random(size_t(a.planar), a.seed);
       const PlanarWindow w = a.window.empty() ? PlanarWindow{} : parse_window(a.window);
       mesh.values = sample_window(grid, mesh.positions, w);
-      if (grid.filled_missing > 0)
-        std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data (a planar data "
-                     "set carries no no-data mask)\n", grid.filled_missing);
+      if (grid.filled_missing > 0) {
+        if (auto mask = ValidityMask::from_grid(grid)) {
+          mask->plane = ValidityMask::PlaneWindow{w.lon0, w.lon1, w.lat0, w.lat1};
+          meta["mask"] = mask->to_json();
+          no_data = mask;
+        } else {
+          std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data: its no-data mask "
+                       "is not stored (more than %u rows or columns, or more than %zu runs)\n",
+                       grid.filled_missing, ValidityMask::kMaxSide, ValidityMask::kMaxRuns);
+        }
+      }
       meta["mesh"] = {{"kind", "planar-random"}, {"points", a.planar}, {"seed", a.seed}, {"window", {w.lon0, w.lon1, w.lat0, w.lat1}}};
     }
   } else {
@@ -152,16 +160,7 @@ int run_build(const BuildArgs& a) {
   opt.lock_mode = parse_lock_mode(a.locks);
   opt.keep_isovalues = a.isovalues;
   if (no_data && a.no_data_first == "on") {
-    constexpr double kDeg = 180.0 / 3.14159265358979323846;
-    opt.has_data.resize(mesh.vertex_count());
-    for (size_t i = 0; i < mesh.vertex_count(); ++i) {
-      const Vec3& p = mesh.positions[i];
-      opt.has_data[i] = no_data->valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg) ? 1 : 0;
-    }
-    // A vertex next to data carries it too: its triangles cover data up to the coast.
-    const std::vector<uint8_t> at_vertex = opt.has_data;
-    for (const Triangle& t : mesh.triangles)
-      if (at_vertex[t[0]] || at_vertex[t[1]] || at_vertex[t[2]]) opt.has_data[t[0]] = opt.has_data[t[1]] = opt.has_data[t[2]] = 1;
+    opt.has_data = vertex_has_data(mesh, *no_data);
     meta["no_data_first"] = true;
   }
   opt.base_vertices = size_t(a.base_vertices);

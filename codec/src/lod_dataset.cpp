@@ -13,12 +13,15 @@ LodDataset::LodDataset(LodFile file)
     : file_(std::move(file)), params_(StreamParams::from_json(file_.metadata().at("stream"))) {
   const StreamParams& params = params_;
   if (file_.metadata().contains("mask")) {
-    if (params.domain != Domain::sphere) throw InputError(file_.name() + ": a no-data mask (metadata \"mask\") on a planar data set");
     try {
       mask_ = ValidityMask::from_json(file_.metadata()["mask"]);
     } catch (const InputError& e) {
       throw InputError(file_.name() + ": " + e.what());
     }
+    // A planar set's mask says how its plane maps to the grid; a sphere's needs no such window.
+    if ((params.domain == Domain::plane) != mask_->plane.has_value())
+      throw InputError(file_.name() + (params.domain == Domain::plane ? ": the no-data mask of a planar data set has no \"plane\" window"
+                                                                      : ": the no-data mask of a sphere data set has a \"plane\" window"));
   }
   const DracoDecoded d = decode_draco(file_.base_bytes(), file_.name() + ": base mesh");
   if (d.mesh.vertex_count() != params.m || d.int_values.size() != params.m)

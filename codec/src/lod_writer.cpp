@@ -73,10 +73,7 @@ LodWriteResult write_lod(const std::string& path, const Hierarchy& h, const Scal
     // not data, and a viewer greys them out (ValidityMask).
     if (metadata.contains("mask")) {
       auto mask = std::make_shared<const ValidityMask>(ValidityMask::from_json(metadata["mask"]));
-      eo.has_data = [mask](const Vec3& p) {
-        constexpr double kDeg = 180.0 / 3.14159265358979323846;
-        return mask->valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg);
-      };
+      eo.has_data = [mask](const Vec3& p) { return mask->valid_at_point(p); };
     }
     meter = std::make_unique<L2ErrorMeter>(input, eo);
     const double a = std::log(double(h.m())), b = std::log(double(h.n()));

@@ -56,13 +56,10 @@ std::vector<uint8_t> encode_json(const ScalarMesh& m, const MeshFormatOptions& o
   w.end_array().key("values").begin_array();
   for (double v : m.values) w.value(v);
   w.end_array();
-  if (o.no_data && m.domain == Domain::sphere) {
-    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  if (o.no_data && (m.domain == Domain::plane) == o.no_data->plane.has_value()) {
     w.key("no_data").begin_array();
-    for (size_t i = 0; i < n; ++i) {
-      const Vec3& p = m.positions[i];
-      if (!o.no_data->valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg)) w.value(uint64_t{i});
-    }
+    for (size_t i = 0; i < n; ++i)
+      if (!o.no_data->valid_at_point(m.positions[i])) w.value(uint64_t{i});
     w.end_array();
   }
   w.end_object();

@@ -86,9 +86,11 @@ std::vector<uint64_t> ValidityMask::runs() const {
 }
 
 nlohmann::json ValidityMask::to_json() const {
-  return {{"rows", rows}, {"cols", cols},         {"lat0", lat0},
-          {"dlat", dlat}, {"lon0", lon0},         {"dlon", dlon},
-          {"wrap_lon", wrap_lon}, {"missing_cells", missing_cells()}, {"runs", runs()}};
+  nlohmann::json j = {{"rows", rows}, {"cols", cols},         {"lat0", lat0},
+                      {"dlat", dlat}, {"lon0", lon0},         {"dlon", dlon},
+                      {"wrap_lon", wrap_lon}, {"missing_cells", missing_cells()}, {"runs", runs()}};
+  if (plane) j["plane"] = {{"lon0", plane->lon0}, {"lon1", plane->lon1}, {"lat0", plane->lat0}, {"lat1", plane->lat1}};
+  return j;
 }
 
 ValidityMask ValidityMask::from_json(const nlohmann::json& j) {
@@ -134,6 +136,18 @@ ValidityMask ValidityMask::from_json(const nlohmann::json& j) {
     count_of(run, length);
     m.valid.insert(m.valid.end(), size_t(length), value);
     value ^= 1;
+  }
+  if (j.contains("plane")) {
+    const auto& w = j["plane"];
+    if (!w.is_object()) bad("plane", "not an object {lon0, lon1, lat0, lat1}");
+    PlaneWindow pw;
+    for (auto [name, field] : {std::pair{"lon0", &pw.lon0}, {"lon1", &pw.lon1}, {"lat0", &pw.lat0}, {"lat1", &pw.lat1}}) {
+      if (!w.contains(name) || !w[name].is_number() || !std::isfinite(w[name].get<double>()))
+        bad(std::string("plane.") + name, "missing or not a finite number");
+      *field = w[name].get<double>();
+    }
+    if (!(pw.lon1 > pw.lon0) || !(pw.lat1 > pw.lat0)) bad("plane", "the window must have lon1 > lon0 and lat1 > lat0");
+    m.plane = pw;
   }
   uint64_t stated = 0;
   if (j.contains("missing_cells") && (!count_of(j["missing_cells"], stated) || stated != m.missing_cells()))
@@ -181,5 +195,21 @@ double ValidityMask::coverage(double lat_deg, double lon_deg) const {
 }
 
 bool ValidityMask::valid_at(double lat_deg, double lon_deg) const { return coverage(lat_deg, lon_deg) >= 0.5; }
+
+bool ValidityMask::valid_at_point(const Vec3& p) const {
+  if (plane) return valid_at(plane->lat0 + p[1] * (plane->lat1 - plane->lat0), plane->lon0 + p[0] * (plane->lon1 - plane->lon0));
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  // atan2 of z against the equatorial radius equals asin(z / |p|) and tolerates points off the sphere.
+  return valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg);
+}
+
+std::vector<uint8_t> vertex_has_data(const ScalarMesh& mesh, const ValidityMask& mask) {
+  std::vector<uint8_t> at(mesh.vertex_count());
+  for (size_t i = 0; i < at.size(); ++i) at[i] = mask.valid_at_point(mesh.positions[i]) ? 1 : 0;
+  std::vector<uint8_t> out = at;
+  for (const Triangle& t : mesh.triangles)
+    if (at[t[0]] || at[t[1]] || at[t[2]]) out[t[0]] = out[t[1]] = out[t[2]] = 1;
+  return out;
+}
 
 }  // namespace lodglobe

@@ -1,6 +1,6 @@
 // End to end: the browser client (build/web/dist) against a real `lodglobe serve` on loopback, in
 // headless Debian Chromium. Builds three small data sets (ETOPO20 on the level-4 icosphere, a planar
-// random set, COADS sea-surface temperature on level 5), then checks: the page loads with WebGL2, the base mesh is drawn (coloured pixels),
+// random set, COADS sea-surface temperature on level 5 and on a planar window), then checks: the page loads with WebGL2, the base mesh is drawn (coloured pixels),
 // a target is reached exactly and the refiner's values equal the server's /mesh at that count,
 // pause holds, a killed server is survived by resuming from the last record (restart on the same
 // port), the stream completes with the vertex count shown = n, compare mode, the hover readout, the
@@ -29,6 +29,8 @@ buildLod(args.lodglobe, ['--grid', grid, '--planar-random', '1500', '--window=-3
 // Sea-surface temperature, whose land (and unobserved sea) the grid does not cover: a no-data mask.
 buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/coads_climatology.cdf:SST:6', '--icosphere', '5',
   '--max-error', '0.01', '--base-vertices', '400', '--chunk-records', '1024'], path.join(data, 'sst.lod'));
+buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/coads_climatology.cdf:SST:6', '--planar-random', '3000',
+  '--window=-30,60,-40,50', '--max-error', '0.01', '--chunk-records', '1024'], path.join(data, 'sst-plane.lod'));
 
 const serverLog = [];
 let server = await startServer({ lodglobe: args.lodglobe, data, web: args.web, log: (s) => serverLog.push(s) });
@@ -327,6 +329,17 @@ await checks.step('no data where the grid had none (COADS SST)', async () => {
   // Without the mask the same frame has no grey: the grey is the mask's, not the colour map's.
   const without = await page.evaluate(() => { window.lodglobe.app.view.setNoData(null); return window.lodglobe.findNoDataPixels(); });
   checks.ok(without.grey < 0.01 * without.coloured, 'no grey without the mask', `${without.grey} px`);
+  // The same on the plane: a window over the Atlantic and Africa, flat, its land grey.
+  await page.goto(`${base}/?dataset=sst-plane`);
+  await waitFor('the planar SST stream', isComplete, 30000);
+  await page.waitForTimeout(300);
+  const flat = await page.evaluate(() => window.lodglobe.findNoDataPixels());
+  checks.ok(flat.grey > 0.15 * flat.coloured && flat.greyAt, 'the planar set\'s land is grey too', `${flat.grey} of ${flat.coloured} px`);
+  await page.screenshot({ path: path.join(shots, 'sst-plane-no-data.png') });
+  const flatBox = await page.locator('#view canvas').boundingBox();
+  await page.mouse.move(flatBox.x + flat.greyAt[0], flatBox.y + flat.greyAt[1]);
+  const flatLand = await waitFor('the readout', async () => { const st = await state(); return st.hover && /x .*y/.test(st.readout) && st; }, 10000);
+  checks.ok(/no data/.test(flatLand.readout), 'and the readout says no data there', flatLand.readout);
 });
 
 await checks.step('unknown data set', async () => {

@@ -51,7 +51,9 @@ check "its vertices are removed first by default" bash -c "'$LODGLOBE' info '$WO
 check "--no-data-first off: a mask, an ordinary order" bash -c "'$LODGLOBE' info '$WORK/sst-off.lod' | grep 'no data' | grep -vq 'removed first'"
 expect_exit2 "--no-data-first not on/off" "no-data-first must be on or off" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --no-data-first maybe --out "$WORK/x.lod"
 "$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --planar-random 500 --window=-60,0,0,50 --max-error 0.01 --out "$WORK/sstp.lod" >/dev/null 2>"$WORK/sstp.err"
-check "a planar SST set builds and says it has no mask" grep -q "planar data set carries no no-data mask" "$WORK/sstp.err"
+check "a planar SST set carries the mask too" bash -c "'$LODGLOBE' info '$WORK/sstp.lod' | grep -q 'no data .*were missing'"
+"$LODGLOBE" extract "$WORK/sstp.lod" --vertices 500 --out "$WORK/sstp.json" >/dev/null 2>&1
+check "its JSON lists the no-data vertices (the window covers land)" python3 -c "import json; j=json.load(open('$WORK/sstp.json')); assert 0 < len(j['no_data']) < j['vertex_count'], len(j['no_data'])"
 
 # --unlock-below: the coastline locks hold down to 1,000 vertices, then every vertex competes.
 "$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered --unlock-below 1000 \

@@ -251,3 +251,29 @@ TEST_CASE("mask: the JSON mesh lists the vertices where the source had no data",
   const std::vector<uint8_t> plain = encode_mesh(m, MeshFormat::json);
   CHECK_FALSE(nlohmann::json::parse(plain.begin(), plain.end()).contains("no_data"));
 }
+
+TEST_CASE("mask: a planar set's window maps its plane onto the grid", "[mask]") {
+  auto mask = ValidityMask::from_grid(small_grid({{1, 2}}));  // the cell at (-22.5, 112.5)
+  REQUIRE(mask);
+  mask->plane = ValidityMask::PlaneWindow{90.0, 135.0, -45.0, 0.0};  // x: 90..135 E, y: 45 S..0
+  const ValidityMask back = ValidityMask::from_json(mask->to_json());
+  REQUIRE(back.plane);
+  CHECK(back.plane->lon1 == 135.0);
+  // (x, y) = (0.5, 0.5) is (-22.5, 112.5), the missing centre; (0, 1) is (0, 90): 3/4 valid.
+  CHECK_FALSE(back.valid_at_point(Vec3{0.5, 0.5, 0}));
+  CHECK(back.valid_at_point(Vec3{0.0, 1.0, 0}));
+  CHECK(back.coverage(0.0, 90.0) == Approx(0.75));
+  nlohmann::json j = mask->to_json();
+  j["plane"]["lat1"] = -60.0;
+  CHECK(error_of(j).find("mask.plane") != std::string::npos);
+  j["plane"] = {{"lon0", 0}};
+  CHECK(error_of(j).find("mask.plane.lon1") != std::string::npos);
+  // The builder's flags: a vertex has data when it or a neighbour in the mesh does.
+  ScalarMesh m;
+  m.domain = Domain::plane;
+  m.positions = {{0.5, 0.5, 0}, {0.45, 0.55, 0}, {0.5, 0.45, 0}, {0.0, 1.0, 0}, {0.1, 1.0, 0}};
+  m.triangles = {{0, 2, 1}, {3, 1, 4}};
+  m.values.assign(5, 0.0);
+  const std::vector<uint8_t> flags = vertex_has_data(m, back);
+  CHECK(flags == std::vector<uint8_t>{0, 1, 0, 1, 1});  // 1 is next to 3 (data); 0 and 2 only to each other and 1
+}

@@ -4,11 +4,11 @@
 // uniforms the page sets).
 //   node tests/unit/web_no_data.mjs
 import assert from 'node:assert/strict';
-import { decodeNoDataMask, noDataCoverage, hasData, noDataUniforms, NO_DATA_GLSL } from '../../web/src/view/no_data.js';
+import { decodeNoDataMask, noDataCoverage, hasData, noDataUniforms, planeLatLon, NO_DATA_GLSL } from '../../web/src/view/no_data.js';
 
 // The 4 x 8 global grid of the C++ test (centres at latitudes -67.5 + 45 r, longitudes 22.5 + 45 c)
 // with the cells `missing` ([row, col]) gone, as lodglobe build writes it.
-function smallMask(missing) {
+function smallMaskJson(missing) {
   const valid = new Array(32).fill(1);
   for (const [r, c] of missing) valid[r * 8 + c] = 0;
   const runs = [];
@@ -18,8 +18,9 @@ function smallMask(missing) {
     length += 1;
   }
   runs.push(length);
-  return decodeNoDataMask({ mask: { rows: 4, cols: 8, lat0: -67.5, dlat: 45, lon0: 22.5, dlon: 45, wrap_lon: true, missing_cells: missing.length, runs } });
+  return { rows: 4, cols: 8, lat0: -67.5, dlat: 45, lon0: 22.5, dlon: 45, wrap_lon: true, missing_cells: missing.length, runs };
 }
+const smallMask = (missing) => decodeNoDataMask({ mask: smallMaskJson(missing) });
 const near = (a, b) => Math.abs(a - b) <= 1e-12;
 let checked = 0;
 const check = (ok, what) => { assert.ok(ok, what); checked += 1; };
@@ -46,6 +47,14 @@ for (const [lat, lon] of [[12.6, 352], [9.4, 352], [11, 353.6], [11, 349.4], [11
   check(!hasData(regional, lat, lon), `outside or missing at ${lat}, ${lon}`);
 check(hasData(regional, 11, 349.6), 'within half a cell west');
 
+// A planar set's window (the C++ test's): x 90..135 E, y 45 S..0.
+const planar = decodeNoDataMask({ mask: { ...smallMaskJson([[1, 2]]), plane: { lon0: 90, lon1: 135, lat0: -45, lat1: 0 } } });
+check(planar.plane && planar.plane.lon1 === 135, 'plane window decoded');
+check(!hasData(planar, ...planeLatLon(planar, 0.5, 0.5)) && hasData(planar, ...planeLatLon(planar, 0, 1)), 'plane points');
+check(near(noDataCoverage(planar, ...planeLatLon(planar, 0, 1)), 0.75), 'plane (0, 1) is (0, 90): 3/4');
+check(decodeNoDataMask({ mask: { ...smallMaskJson([]), plane: { lon0: 10, lon1: 5, lat0: 0, lat1: 1 } } }) === null, 'an empty window');
+check(noDataUniforms(planar).noDataPlane.join() === '90,135,-45,0', 'the window as a uniform');
+
 // Metadata without a mask, or an inconsistent one, gives none.
 check(decodeNoDataMask({}) === null && decodeNoDataMask(null) === null, 'no mask');
 const bad = (mask) => decodeNoDataMask({ mask }) === null;
@@ -61,4 +70,5 @@ for (const name of Object.keys(u)) check(NO_DATA_GLSL.includes(`uniform ${name =
 check(u.noDataCaps[0] === 1 && u.noDataCaps[1] === 1 && u.noDataSize[0] === 8 && u.noDataGeo[3] === 45, 'uniform values');
 check(noDataUniforms(null).noDataOn === false, 'off without a mask');
 check(NO_DATA_GLSL.includes('fr < -0.5') && NO_DATA_GLSL.includes('0.5 * noDataGeo.w'), 'half-cell edges in the shader');
+check(NO_DATA_GLSL.includes('noDataPlane.z + xy.y * (noDataPlane.w - noDataPlane.z)'), 'the window in the shader as in planeLatLon');
 console.log(`web_no_data: ${checked} checks passed`);

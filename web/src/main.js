@@ -8,7 +8,7 @@ import { drawLegend } from './ui/legend.js';
 import { Messages } from './ui/messages.js';
 import { formatCount } from './ui/format.js';
 import { parseTargetInput } from './ui/target_input.js';
-import { decodeNoDataMask, hasData } from './view/no_data.js';
+import { decodeNoDataMask, hasData, planeLatLon } from './view/no_data.js';
 import { defaultColormap } from './view/colormaps.js';
 
 // The view (three.js, bundled) loads and compiles while the data set list and metadata arrive;
@@ -182,7 +182,8 @@ async function hoverAt(clientX, clientY) {
   } else {
     where = `x ${x.toFixed(3)}, y ${y.toFixed(3)}`;
   }
-  if (app.sphere && app.noData && !hasData(app.noData, app.hover.lat, app.hover.lon)) {
+  const [lat, lon] = app.sphere ? [app.hover.lat, app.hover.lon] : app.noData ? planeLatLon(app.noData, x, y) : [0, 0];
+  if (app.noData && !hasData(app.noData, lat, lon)) {
     // The value there was filled in for the hierarchy from the nearest data: not shown as data.
     app.hover.noData = true;
     out.textContent = `${where}: no data (missing in the source grid)`;
@@ -320,7 +321,9 @@ async function start() {
   const meta = app.detail.metadata, stream = meta.stream;
   $('dataset-info').textContent = describe(app.detail);
   app.sphere = stream.domain === 'sphere';
-  app.noData = app.sphere ? decodeNoDataMask(meta) : null;
+  // A mask fits a sphere, or a plane with the window it was sampled through.
+  const mask = decodeNoDataMask(meta);
+  app.noData = mask && app.sphere === !mask.plane ? mask : null;
   app.defaultColormap = defaultColormap(meta);
   if (!url.cmap) $('colormap').value = app.defaultColormap;
   const bounds = app.sphere ? null : planeBounds(stream);

@@ -35,8 +35,9 @@ struct MeshFormatOptions {
   bool ascii_ply = false;      // ply: ascii instead of binary little-endian
   std::string value_name = "value";  // ply property, Draco attribute name, glTF/JSON metadata
   std::string units;           // of the value, e.g. "m": Draco metadata, glTF extras, JSON
-  // json, on the sphere: also "no_data", the (ascending) vertices that lie where the source grid
-  // had no data by the mask's rule (their values were filled in for the hierarchy). Not owned.
+  // json: also "no_data", the (ascending) vertices that lie where the source grid had no data by
+  // the mask's rule (ValidityMask::valid_at_point; their values were filled in for the
+  // hierarchy), when the mask fits the mesh's domain. Not owned.
   const ValidityMask* no_data = nullptr;
 };
 

@@ -25,6 +25,12 @@ struct ValidityMask {
   double lat0 = 0, dlat = 1, lon0 = 0, dlon = 1;
   bool wrap_lon = false;       // the columns cover the full circle
   std::vector<uint8_t> valid;  // rows * cols, row-major: 1 = data, 0 = missing (filled)
+  // A planar data set sampled from a lon/lat window of the grid (lodglobe build --planar-random
+  // --window): the plane's (x, y) in [0, 1]^2 is (lon0 + x (lon1 - lon0), lat0 + y (lat1 - lat0)).
+  struct PlaneWindow {
+    double lon0 = -180, lon1 = 180, lat0 = -90, lat1 = 90;
+  };
+  std::optional<PlaneWindow> plane;
 
   // Runs longer than this are not stored (the metadata would outweigh the base mesh a client loads
   // first): `from_grid` then returns nothing and the build says so.
@@ -54,6 +60,14 @@ struct ValidityMask {
   bool valid_at(double lat_deg, double lon_deg) const;
   // The interpolated validity itself (0..1; 0 outside a regional grid).
   double coverage(double lat_deg, double lon_deg) const;
+  // valid_at for a point of the data set's mesh: latitude and longitude of the ray through p on the
+  // sphere, or of the plane's (x, y) through `plane`.
+  bool valid_at_point(const Vec3& p) const;
 };
+
+// Per vertex of `mesh` (the input of a build): 1 where it has data by valid_at_point, or where a
+// vertex it shares a triangle with does (its triangles cover data up to the coast); for
+// BuildOptions::has_data.
+std::vector<uint8_t> vertex_has_data(const ScalarMesh& mesh, const ValidityMask& mask);
 
 }  // namespace lodglobe

@@ -28,11 +28,17 @@ export function decodeNoDataMask(meta) {
     value ^= 1;
   }
   if (at !== cells) return null;
+  let plane = null;
+  if (j.plane) {
+    const { lon0: a, lon1: b, lat0: c, lat1: d } = j.plane;
+    if (![a, b, c, d].every(Number.isFinite) || !(b > a && d > c)) return null;
+    plane = { lon0: a, lon1: b, lat0: c, lat1: d };
+  }
   const texels = new Uint8Array(cells);
   for (let i = 0; i < cells; ++i) texels[i] = valid[i] ? 255 : 0;
   const last = rows - 1;
   return {
-    rows, cols, lat0, dlat, lon0, dlon, wrapLon: !!j.wrap_lon, valid, texels,
+    rows, cols, lat0, dlat, lon0, dlon, wrapLon: !!j.wrap_lon, valid, texels, plane,
     // The rows reach the pole (within 1.01 row spacings, as the grid's sampling allows).
     southCap: lat0 + 90 <= 1.01 * dlat,
     northCap: 90 - (lat0 + last * dlat) <= 1.01 * dlat,
@@ -83,6 +89,12 @@ export function hasData(mask, lat, lon) {
   return !mask || noDataCoverage(mask, lat, lon) >= 0.5;
 }
 
+// A planar data set's point (x, y) in [0, 1]^2 as the latitude and longitude it was sampled at.
+export function planeLatLon(mask, x, y) {
+  const w = mask.plane;
+  return [w.lat0 + y * (w.lat1 - w.lat0), w.lon0 + x * (w.lon1 - w.lon0)];
+}
+
 // The uniforms' values for a mask (the texture is the caller's: surface_material.js).
 export function noDataUniforms(mask) {
   if (!mask) return { noDataOn: false };
@@ -92,22 +104,28 @@ export function noDataUniforms(mask) {
     noDataSize: [mask.cols, mask.rows],
     noDataWrap: mask.wrapLon,
     noDataCaps: [mask.southCap ? 1 : 0, mask.northCap ? 1 : 0],
+    noDataPlane: mask.plane ? [mask.plane.lon0, mask.plane.lon1, mask.plane.lat0, mask.plane.lat1] : [-180, 180, -90, 90],
   };
 }
 
 // The same rule per fragment; the texture (cols x rows, one byte a cell, linear filtering, repeated
-// across longitude when the mask wraps) does the bilinear interpolation.
+// across longitude when the mask wraps) does the bilinear interpolation. noDataLatLon gives the
+// place of a fragment: from its direction on the sphere, through the window on the plane.
 export const NO_DATA_GLSL = /* glsl */ `
 uniform sampler2D noDataMask;
 uniform bool noDataOn;
-uniform vec4 noDataGeo;   // lat0, dlat, lon0, dlon (degrees)
-uniform vec2 noDataSize;  // cols, rows
+uniform vec4 noDataGeo;    // lat0, dlat, lon0, dlon (degrees)
+uniform vec2 noDataSize;   // cols, rows
 uniform bool noDataWrap;
-uniform vec2 noDataCaps;  // 1: the rows reach the south / north pole
+uniform vec2 noDataCaps;   // 1: the rows reach the south / north pole
+uniform vec4 noDataPlane;  // a planar set's window: lon0, lon1, lat0, lat1
 const vec3 NO_DATA_RGB = vec3(${NO_DATA_RGB.map((c) => c.toFixed(3)).join(', ')});
-float dataCoverage(vec3 unit) {
-  float lat = degrees(asin(clamp(unit.z, -1.0, 1.0)));
-  float lon = degrees(atan(unit.y, unit.x));
+vec2 noDataLatLon(bool onSphere, vec3 unit, vec2 xy) {
+  if (onSphere) return vec2(degrees(asin(clamp(unit.z, -1.0, 1.0))), degrees(atan(unit.y, unit.x)));
+  return vec2(noDataPlane.z + xy.y * (noDataPlane.w - noDataPlane.z), noDataPlane.x + xy.x * (noDataPlane.y - noDataPlane.x));
+}
+float dataCoverage(vec2 latLon) {
+  float lat = latLon.x, lon = latLon.y;
   float last = noDataSize.y - 1.0;
   float fr = (lat - noDataGeo.x) / noDataGeo.y;
   if (fr < 0.0) {

@@ -2,8 +2,8 @@
 // the coastline's break at 0 stays sharp inside a triangle instead of being blurred by vertex-colour
 // interpolation), optional relief (each vertex lifted by lift × value: radially on the sphere, along
 // z on the plane), and facet shading from screen-space derivatives (the stream carries no normals,
-// and a lifted surface needs real ones to show its relief). On the sphere, where the source grid had
-// no data (no_data.js) the surface is grey instead of the colour of the values filled in there.
+// and a lifted surface needs real ones to show its relief). Where the source grid had no data
+// (no_data.js) the surface is grey instead of the colour of the values filled in there.
 import * as THREE from 'three';
 import { COLORMAP_GLSL, RAMP_TEXELS, colormapRamp, colormapUniforms } from './colormaps.js';
 import { NO_DATA_GLSL, noDataUniforms } from './no_data.js';
@@ -17,12 +17,14 @@ uniform bool sphere;
 out float vValue;
 out vec3 vView;
 out vec3 vUnit;
+out vec2 vXY;
 void main() {
   float v = mix(value, finalValue, useFinal);
   vec3 p = position;
   if (sphere) p *= 1.0 + lift * v; else p.z += lift * v;
   vValue = v;
   vUnit = normalize(position);
+  vXY = position.xy;
   vec4 view = modelViewMatrix * vec4(p, 1.0);
   vView = view.xyz;
   gl_Position = projectionMatrix * view;
@@ -38,6 +40,7 @@ uniform bool wireframe;
 in float vValue;
 in vec3 vView;
 in vec3 vUnit;
+in vec2 vXY;
 out vec4 outColour;
 void main() {
   if (wireframe) { outColour = vec4(0.05, 0.05, 0.05, 0.55); return; }
@@ -45,7 +48,7 @@ void main() {
   // Light from above-left of the viewer, so relief reads the same whichever way the globe turns.
   vec3 light = normalize(vec3(-0.4, 0.6, 0.7));
   float diffuse = abs(dot(n, light));
-  vec3 base = noDataOn && sphere && dataCoverage(normalize(vUnit)) < 0.5 ? NO_DATA_RGB : valueColour(vValue);
+  vec3 base = noDataOn && dataCoverage(noDataLatLon(sphere, normalize(vUnit), vXY)) < 0.5 ? NO_DATA_RGB : valueColour(vValue);
   vec3 c = base * (0.45 + 0.55 * diffuse);
   outColour = vec4(c, 1.0);
 }
@@ -72,6 +75,7 @@ export function createSurfaceMaterial({ sphere, wireframe = false }) {
   uniforms.noDataSize = { value: new THREE.Vector2(1, 1) };
   uniforms.noDataWrap = { value: false };
   uniforms.noDataCaps = { value: new THREE.Vector2(0, 0) };
+  uniforms.noDataPlane = { value: new THREE.Vector4(-180, 180, -90, 90) };
   return new THREE.ShaderMaterial({
     glslVersion: THREE.GLSL3,
     uniforms,
@@ -116,6 +120,7 @@ export function setNoData(material, mask) {
   u.noDataSize.value.set(...values.noDataSize);
   u.noDataWrap.value = values.noDataWrap;
   u.noDataCaps.value.set(...values.noDataCaps);
+  u.noDataPlane.value.set(...values.noDataPlane);
 }
 
 export function setColormap(material, name, min, max) {
