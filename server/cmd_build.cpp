@@ -83,39 +83,34 @@ int run_build(const BuildArgs& a) {
     meta["units"] = grid.units;
     meta["long_name"] = grid.long_name;
     meta["grid"] = {{"rows", grid.rows()}, {"cols", grid.cols()}, {"filled_missing", grid.filled_missing}, {"index", spec.index}};
+    // The filled cells, and the outside of a regional grid, are shown as no data (validity_mask.hpp),
+    // not as the values made up for them; a planar set's mask maps its plane through its window.
+    auto attach_mask = [&](std::optional<ValidityMask::PlaneWindow> window) {
+      if (grid.filled_missing == 0 && ValidityMask::covers_sphere(grid)) return;
+      std::optional<ValidityMask> mask = ValidityMask::from_grid(grid);
+      if (!mask) {
+        std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells (and any outside of a regional grid) are filled "
+                     "and shown as data: its no-data mask is not stored (more than %u rows or columns, or more than %zu runs)\n",
+                     grid.filled_missing, ValidityMask::kMaxSide, ValidityMask::kMaxRuns);
+        return;
+      }
+      mask->plane = window;
+      meta["mask"] = mask->to_json();
+      no_data = std::move(mask);
+    };
     if (a.icosphere >= 0) {
       mesh = make_icosphere(a.icosphere);
       if (a.sampling != "bilinear" && a.sampling != "nearest")
         throw InputError("--sampling must be bilinear or nearest (got '" + a.sampling + "')");
       mesh.values = sample_grid(grid, mesh.positions, a.sampling == "nearest");
       meta["mesh"] = {{"kind", "icosphere"}, {"level", a.icosphere}};
-      // The filled cells are shown as no data (validity_mask.hpp), not as the values made up for them.
-      if (grid.filled_missing > 0) {
-        if (const auto mask = ValidityMask::from_grid(grid)) {
-          meta["mask"] = mask->to_json();
-          no_data = mask;
-        } else {
-          std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data: its no-data mask "
-                       "is not stored (more than %u rows or columns, or more than %zu runs)\n",
-                       grid.filled_missing, ValidityMask::kMaxSide, ValidityMask::kMaxRuns);
-        }
-      }
+      attach_mask(std::nullopt);
     } else {
       if (a.planar < 4) throw InputError("--planar-random needs at least 4 points (got " + std::to_string(a.planar) + ")");
       mesh = make_planar_random(size_t(a.planar), a.seed);
       const PlanarWindow w = a.window.empty() ? PlanarWindow{} : parse_window(a.window);
       mesh.values = sample_window(grid, mesh.positions, w);
-      if (grid.filled_missing > 0) {
-        if (auto mask = ValidityMask::from_grid(grid)) {
-          mask->plane = ValidityMask::PlaneWindow{w.lon0, w.lon1, w.lat0, w.lat1};
-          meta["mask"] = mask->to_json();
-          no_data = mask;
-        } else {
-          std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells are filled and shown as data: its no-data mask "
-                       "is not stored (more than %u rows or columns, or more than %zu runs)\n",
-                       grid.filled_missing, ValidityMask::kMaxSide, ValidityMask::kMaxRuns);
-        }
-      }
+      attach_mask(ValidityMask::PlaneWindow{w.lon0, w.lon1, w.lat0, w.lat1});
       meta["mesh"] = {{"kind", "planar-random"}, {"points", a.planar}, {"seed", a.seed}, {"window", {w.lon0, w.lon1, w.lat0, w.lat1}}};
     }
   } else {

@@ -126,9 +126,10 @@ int print_info(const InfoArgs& a, const LodFile& f) {
     }
     const size_t cells = mask.valid.size(), missing = mask.missing_cells();
     const bool first = md.contains("no_data_first") && md["no_data_first"].is_boolean() && md["no_data_first"].get<bool>();
-    std::printf("  no data     %zu of %zu grid cells (%.1f %%) were missing: filled for the hierarchy, shown as no data "
-                "(mask %u x %u, %g x %g deg)%s\n", missing, cells, 100.0 * double(missing) / double(cells), mask.cols, mask.rows,
-                mask.dlon, mask.dlat, first ? "; its vertices removed first" : "");
+    std::printf("  no data     %zu of %zu grid cells (%.1f %%) were missing%s: filled for the hierarchy, shown as no data "
+                "(mask %u x %u, %g x %g deg)%s\n", missing, cells, 100.0 * double(missing) / double(cells),
+                mask.covers_sphere() || mask.plane ? "" : ", and the sphere outside the grid's region",
+                mask.cols, mask.rows, mask.dlon, mask.dlat, first ? "; its vertices removed first" : "");
   }
   std::printf("  base mesh   %zu bytes (Draco)\n", f.base_bytes().size());
   if (md.contains("error_curve") && md["error_curve"].is_array() && !md["error_curve"].empty()) {

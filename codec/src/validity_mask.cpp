@@ -40,9 +40,21 @@ double number(const nlohmann::json& j, const char* field) {
 
 }  // namespace
 
+bool ValidityMask::covers_sphere(const LatLonGrid& grid) {
+  const size_t nr = grid.rows();
+  if (nr < 2 || !grid.global_lon) return false;
+  return reaches_pole(grid.lat.front() + 90.0, grid.lat[1] - grid.lat[0]) &&
+         reaches_pole(90.0 - grid.lat.back(), grid.lat[nr - 1] - grid.lat[nr - 2]);
+}
+
+bool ValidityMask::covers_sphere() const {
+  return wrap_lon && reaches_pole(lat0 + 90.0, dlat) && reaches_pole(90.0 - (lat0 + double(rows - 1) * dlat), dlat);
+}
+
 std::optional<ValidityMask> ValidityMask::from_grid(const LatLonGrid& grid) {
   const size_t nr = grid.rows(), nc = grid.cols();
-  if (grid.missing.empty() || grid.missing.size() != nr * nc || nr < 2 || nc < 2 || nr > kMaxSide || nc > kMaxSide)
+  if (grid.missing.empty() && covers_sphere(grid)) return std::nullopt;
+  if ((!grid.missing.empty() && grid.missing.size() != nr * nc) || nr < 2 || nc < 2 || nr > kMaxSide || nc > kMaxSide)
     return std::nullopt;
   ValidityMask m;
   m.rows = uint32_t(nr);
@@ -62,7 +74,8 @@ std::optional<ValidityMask> ValidityMask::from_grid(const LatLonGrid& grid) {
   for (size_t c = 0; c < nc; ++c) src_col[c] = nearest_index(grid.lon, m.lon0 + double(c) * m.dlon);
   m.valid.resize(nr * nc);
   for (size_t r = 0; r < nr; ++r)
-    for (size_t c = 0; c < nc; ++c) m.valid[r * nc + c] = grid.missing[src_row[r] * nc + src_col[c]] ? 0 : 1;
+    for (size_t c = 0; c < nc; ++c)
+      m.valid[r * nc + c] = !grid.missing.empty() && grid.missing[src_row[r] * nc + src_col[c]] ? 0 : 1;
   if (m.runs().size() > kMaxRuns) return std::nullopt;
   return m;
 }

@@ -14,6 +14,7 @@
 
 #include "lodglobe/grid.hpp"
 #include "lodglobe/icosphere.hpp"
+#include "lodglobe/validity_mask.hpp"
 
 using namespace lodglobe;
 namespace fs = std::filesystem;
@@ -399,6 +400,16 @@ TEST_CASE("duplicated wrap column, shifted and regional longitudes", "[grid]") {
   CHECK(h.sample(50.0, -100.0) == Approx(10.0));  // west of it: the west edge
   CHECK(h.sample(80.0, -20.0) == Approx(20.0));   // regional in latitude: clamp, no pole value
   CHECK(h.sample(-10.0, 0.0) == Approx(2.0));
+  // What the clamping makes up outside the region is not data: the mask says so (validity_mask.hpp).
+  const auto outside = ValidityMask::from_grid(h);
+  REQUIRE(outside);
+  CHECK(outside->missing_cells() == 0);
+  CHECK(outside->valid_at(50.0, 5.0));
+  CHECK(outside->valid_at(50.0, -20.0));
+  CHECK_FALSE(outside->valid_at(50.0, 60.0));
+  CHECK_FALSE(outside->valid_at(50.0, -100.0));
+  CHECK_FALSE(outside->valid_at(80.0, -20.0));
+  CHECK_FALSE(ValidityMask::from_grid(g));  // the wrapping grid reaches both poles' rows: nothing to mask
 
   TestFile d = t;
   d.lon = range(350, -30, 12);  // descending 350 .. 20

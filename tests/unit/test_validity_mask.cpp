@@ -126,6 +126,21 @@ TEST_CASE("mask: a regional grid has no data outside its cells", "[mask]") {
   CHECK(mask->valid_at(11.0, 349.6));
   CHECK_FALSE(mask->valid_at(11.0, 170.0));  // the far side of the globe
   CHECK_FALSE(mask->valid_at(10.0, 350.0));  // the missing cell itself
+
+  // With no cell missing a regional grid still has a mask: no data outside its region.
+  g.missing.clear();
+  g.filled_missing = 0;
+  CHECK_FALSE(ValidityMask::covers_sphere(g));
+  const auto outside = ValidityMask::from_grid(g);
+  REQUIRE(outside);
+  CHECK(outside->missing_cells() == 0);
+  CHECK_FALSE(outside->covers_sphere());
+  CHECK(outside->valid_at(10.0, 350.0));
+  CHECK_FALSE(outside->valid_at(11.0, 170.0));
+  CHECK_FALSE(outside->valid_at(-60.0, 351.0));
+  // A global grid's mask covers the sphere.
+  CHECK(ValidityMask::covers_sphere(small_grid({})));
+  CHECK(ValidityMask::from_grid(small_grid({{1, 2}}))->covers_sphere());
 }
 
 TEST_CASE("mask: an unevenly spaced axis takes the nearest grid row", "[mask]") {

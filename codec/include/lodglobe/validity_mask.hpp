@@ -39,9 +39,15 @@ struct ValidityMask {
   // implementations guarantee 4096-16384 texels a side (so a finer grid's mask is not stored).
   static constexpr uint32_t kMaxSide = 8192;
 
-  // The mask of a grid's missing cells; nothing when none were missing, or when the grid has more
-  // than kMaxSide rows or columns or its mask more than kMaxRuns runs.
+  // The mask of a grid's missing cells, and of the outside of a regional grid (values sampled
+  // there are the edge's, clamped: no data either). Nothing when the grid covers the sphere with
+  // no cell missing, or when it has more than kMaxSide rows or columns or its mask more than
+  // kMaxRuns runs.
   static std::optional<ValidityMask> from_grid(const LatLonGrid& grid);
+  // Whether the grid's cells cover the whole sphere: its columns wrap and its rows reach within a
+  // row spacing of both poles (as LatLonGrid::sample decides).
+  static bool covers_sphere(const LatLonGrid& grid);
+  bool covers_sphere() const;
 
   size_t missing_cells() const;
   // Alternating run lengths over `valid` in row-major order, starting with a run of valid cells
