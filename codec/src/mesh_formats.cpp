@@ -90,6 +90,10 @@ std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const Mes
       PlyWriteOptions p;
       p.binary = !o.ascii_ply;
       p.property = o.value_name;
+      if (o.no_data && (mesh.domain == Domain::plane) == o.no_data->plane.has_value()) {
+        p.no_data.resize(mesh.vertex_count());
+        for (size_t i = 0; i < p.no_data.size(); ++i) p.no_data[i] = o.no_data->valid_at_point(mesh.positions[i]) ? 0 : 1;
+      }
       return write_ply_bytes(mesh, p);
     }
     case MeshFormat::drc: {

@@ -507,6 +507,10 @@ void check_ply_writable(const ScalarMesh& m, const PlyWriteOptions& o) {
   if (!valid_name(o.property)) throw InputError("PLY property name '" + o.property + "' must be non-empty without spaces");
   if (!m.keep.empty() && (!valid_name(o.keep_property) || o.keep_property == o.property))
     throw InputError("PLY keep property name '" + o.keep_property + "' must be non-empty, without spaces and differ from the scalar's");
+  if (!o.no_data.empty() && o.no_data.size() != nv) throw std::invalid_argument("write_ply: no_data and positions differ in size");
+  if (!o.no_data.empty() && (!valid_name(o.no_data_property) || o.no_data_property == o.property ||
+                             (!m.keep.empty() && o.no_data_property == o.keep_property)))
+    throw InputError("PLY no-data property name '" + o.no_data_property + "' must be non-empty, without spaces and differ from the others");
   if (!o.double_precision)
     for (size_t i = 0; i < nv; ++i)
       if (std::abs(m.values[i]) > std::numeric_limits<float>::max())
@@ -531,6 +535,7 @@ void emit_ply(const ScalarMesh& m, const PlyWriteOptions& o, Sink&& sink) {
   for (const char* c : {"x", "y", "z"}) s += std::string("property ") + ftype + " " + c + "\n";
   s += std::string("property ") + ftype + " " + o.property + "\n";
   if (!m.keep.empty()) s += "property uchar " + o.keep_property + "\n";
+  if (!o.no_data.empty()) s += "property uchar " + o.no_data_property + "\n";
   s += "element face " + std::to_string(m.triangles.size()) + "\nproperty list uchar uint vertex_indices\nend_header\n";
 
   auto flush = [&](bool force) {
@@ -551,6 +556,11 @@ void emit_ply(const ScalarMesh& m, const PlyWriteOptions& o, Sink&& sink) {
     }
     if (!m.keep.empty()) {
       const uint8_t k = m.keep[i] ? 1 : 0;
+      if (o.binary) put(s, k);
+      else s += k ? " 1" : " 0";
+    }
+    if (!o.no_data.empty()) {
+      const uint8_t k = o.no_data[i] ? 1 : 0;
       if (o.binary) put(s, k);
       else s += k ? " 1" : " 0";
     }

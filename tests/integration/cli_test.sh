@@ -46,6 +46,8 @@ check "the metadata holds the mask" bash -c "'$LODGLOBE' info --json '$WORK/sst.
 check "ETOPO has no mask" bash -c "! '$LODGLOBE' info '$WORK/a.lod' | grep -q 'no data'"
 "$LODGLOBE" extract "$WORK/sst.lod" --vertices 300 --out "$WORK/sst.json" >/dev/null 2>&1
 check "extract json lists the no-data vertices" python3 -c "import json; j=json.load(open('$WORK/sst.json')); assert 0 < len(j['no_data']) < j['vertex_count'], len(j['no_data'])"
+"$LODGLOBE" extract "$WORK/sst.lod" --vertices 300 --ascii --out "$WORK/sst.ply" >/dev/null 2>&1
+check "extract ply carries a no_data property" grep -q "property uchar no_data" "$WORK/sst.ply"
 check "its vertices are removed first by default" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -q 'its vertices removed first'"
 "$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --max-error 0.01 --no-data-first off --out "$WORK/sst-off.lod" >/dev/null 2>&1
 check "--no-data-first off: a mask, an ordinary order" bash -c "'$LODGLOBE' info '$WORK/sst-off.lod' | grep 'no data' | grep -vq 'removed first'"

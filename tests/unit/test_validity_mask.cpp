@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "lodglobe/grid.hpp"
@@ -17,6 +18,7 @@
 #include "lodglobe/lod_dataset.hpp"
 #include "lodglobe/lod_writer.hpp"
 #include "lodglobe/mesh_formats.hpp"
+#include "lodglobe/ply.hpp"
 #include "lodglobe/validity_mask.hpp"
 
 using namespace lodglobe;
@@ -262,6 +264,19 @@ TEST_CASE("mask: the JSON mesh lists the vertices where the source had no data",
     if (z > 0.05) CHECK(listed[i] == 0);
   }
   CHECK(south > 50);
+  // PLY carries the same vertices as a uchar property, read back here as PLY's keep mask.
+  const std::vector<uint8_t> ply = encode_mesh(m, MeshFormat::ply, o);
+  const auto path = std::filesystem::temp_directory_path() / ("lodglobe-mask-ply-" + std::to_string(::getpid()) + ".ply");
+  {
+    std::ofstream f(path, std::ios::binary);
+    f.write(reinterpret_cast<const char*>(ply.data()), std::streamsize(ply.size()));
+  }
+  PlyReadOptions ro;
+  ro.keep_property = "no_data";
+  const ScalarMesh back = read_ply(path.string(), ro);
+  std::filesystem::remove(path);
+  REQUIRE(back.keep.size() == m.vertex_count());
+  CHECK(back.keep == listed);
   // Without a mask (or off the sphere) there is no such list.
   const std::vector<uint8_t> plain = encode_mesh(m, MeshFormat::json);
   CHECK_FALSE(nlohmann::json::parse(plain.begin(), plain.end()).contains("no_data"));

@@ -37,7 +37,8 @@ struct MeshFormatOptions {
   std::string units;           // of the value, e.g. "m": Draco metadata, glTF extras, JSON
   // json: also "no_data", the (ascending) vertices that lie where the source grid had no data by
   // the mask's rule (ValidityMask::valid_at_point; their values were filled in for the
-  // hierarchy), when the mask fits the mesh's domain. Not owned.
+  // hierarchy); ply: the uchar vertex property no_data (1 there); when the mask fits the mesh's
+  // domain. Not owned.
   const ValidityMask* no_data = nullptr;
 };
 

@@ -32,6 +32,10 @@ struct PlyWriteOptions {
   std::string property = "value";  // name of the scalar property
   bool double_precision = false;   // float (viewer-friendly) or double for x, y, z and the scalar
   std::string keep_property = "keep";  // written as uchar when mesh.keep is not empty
+  // When not empty (one per vertex): written as the uchar property no_data_property, 1 where the
+  // vertex lies where the source grid had no data (ValidityMask; its value was filled in).
+  std::vector<uint8_t> no_data;
+  std::string no_data_property = "no_data";
 };
 
 // Writes vertices (x, y, z, the scalar, optionally the keep mask) and faces as
