@@ -86,7 +86,7 @@ int run_build(const BuildArgs& a) {
     // The filled cells, and the outside of a regional grid, are shown as no data (validity_mask.hpp),
     // not as the values made up for them; a planar set's mask maps its plane through its window.
     auto attach_mask = [&](std::optional<ValidityMask::PlaneWindow> window) {
-      if (grid.filled_missing == 0 && ValidityMask::covers_sphere(grid)) return;
+      if (!ValidityMask::needed_for(grid)) return;
       std::optional<ValidityMask> mask = ValidityMask::from_grid(grid);
       if (!mask) {
         std::fprintf(stderr, "lodglobe build: note: the grid's %zu missing cells (and any outside of a regional grid) are filled "

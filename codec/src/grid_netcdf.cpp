@@ -903,14 +903,10 @@ double LatLonGrid::sample_nearest(double lat_deg, double lon_deg) const {
 }
 
 std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions, bool nearest) {
-  constexpr double kDeg = 180.0 / 3.14159265358979323846;
   std::vector<double> out(unit_positions.size());
   for (size_t i = 0; i < unit_positions.size(); ++i) {
-    const Vec3& p = unit_positions[i];
-    // atan2 of z against the equatorial radius equals asin(z) for unit vectors and tolerates rounding.
-    const double lat = std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg;
-    const double lon = std::atan2(p[1], p[0]) * kDeg;
-    out[i] = nearest ? grid.sample_nearest(lat, lon) : grid.sample(lat, lon);
+    const LatLon g = lat_lon_degrees(unit_positions[i]);
+    out[i] = nearest ? grid.sample_nearest(g.lat, g.lon) : grid.sample(g.lat, g.lon);
   }
   return out;
 }

@@ -19,7 +19,7 @@ LodDataset::LodDataset(LodFile file)
       throw InputError(file_.name() + ": " + e.what());
     }
     // A planar set's mask says how its plane maps to the grid; a sphere's needs no such window.
-    if ((params.domain == Domain::plane) != mask_->plane.has_value())
+    if (!mask_->applies_to(params.domain))
       throw InputError(file_.name() + (params.domain == Domain::plane ? ": the no-data mask of a planar data set has no \"plane\" window"
                                                                       : ": the no-data mask of a sphere data set has a \"plane\" window"));
   }

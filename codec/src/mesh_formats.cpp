@@ -56,10 +56,10 @@ std::vector<uint8_t> encode_json(const ScalarMesh& m, const MeshFormatOptions& o
   w.end_array().key("values").begin_array();
   for (double v : m.values) w.value(v);
   w.end_array();
-  if (o.no_data && (m.domain == Domain::plane) == o.no_data->plane.has_value()) {
+  if (const std::vector<uint8_t> flags = o.no_data ? no_data_flags(m, *o.no_data) : std::vector<uint8_t>{}; !flags.empty()) {
     w.key("no_data").begin_array();
     for (size_t i = 0; i < n; ++i)
-      if (!o.no_data->valid_at_point(m.positions[i])) w.value(uint64_t{i});
+      if (flags[i]) w.value(uint64_t{i});
     w.end_array();
   }
   w.end_object();
@@ -90,10 +90,7 @@ std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const Mes
       PlyWriteOptions p;
       p.binary = !o.ascii_ply;
       p.property = o.value_name;
-      if (o.no_data && (mesh.domain == Domain::plane) == o.no_data->plane.has_value()) {
-        p.no_data.resize(mesh.vertex_count());
-        for (size_t i = 0; i < p.no_data.size(); ++i) p.no_data[i] = o.no_data->valid_at_point(mesh.positions[i]) ? 0 : 1;
-      }
+      if (o.no_data) p.no_data = no_data_flags(mesh, *o.no_data);
       return write_ply_bytes(mesh, p);
     }
     case MeshFormat::drc: {

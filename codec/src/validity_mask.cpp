@@ -51,9 +51,11 @@ bool ValidityMask::covers_sphere() const {
   return wrap_lon && reaches_pole(lat0 + 90.0, dlat) && reaches_pole(90.0 - (lat0 + double(rows - 1) * dlat), dlat);
 }
 
+bool ValidityMask::needed_for(const LatLonGrid& grid) { return !grid.missing.empty() || !covers_sphere(grid); }
+
 std::optional<ValidityMask> ValidityMask::from_grid(const LatLonGrid& grid) {
   const size_t nr = grid.rows(), nc = grid.cols();
-  if (grid.missing.empty() && covers_sphere(grid)) return std::nullopt;
+  if (!needed_for(grid)) return std::nullopt;
   if ((!grid.missing.empty() && grid.missing.size() != nr * nc) || nr < 2 || nc < 2 || nr > kMaxSide || nc > kMaxSide)
     return std::nullopt;
   ValidityMask m;
@@ -211,15 +213,22 @@ bool ValidityMask::valid_at(double lat_deg, double lon_deg) const { return cover
 
 bool ValidityMask::valid_at_point(const Vec3& p) const {
   if (plane) return valid_at(plane->lat0 + p[1] * (plane->lat1 - plane->lat0), plane->lon0 + p[0] * (plane->lon1 - plane->lon0));
-  constexpr double kDeg = 180.0 / 3.14159265358979323846;
-  // atan2 of z against the equatorial radius equals asin(z / |p|) and tolerates points off the sphere.
-  return valid_at(std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg);
+  const LatLon g = lat_lon_degrees(p);
+  return valid_at(g.lat, g.lon);
+}
+
+std::vector<uint8_t> no_data_flags(const ScalarMesh& mesh, const ValidityMask& mask) {
+  std::vector<uint8_t> out;
+  if (!mask.applies_to(mesh.domain)) return out;
+  out.resize(mesh.vertex_count());
+  for (size_t i = 0; i < out.size(); ++i) out[i] = mask.valid_at_point(mesh.positions[i]) ? 0 : 1;
+  return out;
 }
 
 std::vector<uint8_t> vertex_has_data(const ScalarMesh& mesh, const ValidityMask& mask) {
-  std::vector<uint8_t> at(mesh.vertex_count());
-  for (size_t i = 0; i < at.size(); ++i) at[i] = mask.valid_at_point(mesh.positions[i]) ? 1 : 0;
-  std::vector<uint8_t> out = at;
+  std::vector<uint8_t> out(mesh.vertex_count());
+  for (size_t i = 0; i < out.size(); ++i) out[i] = mask.valid_at_point(mesh.positions[i]) ? 1 : 0;
+  const std::vector<uint8_t> at = out;
   for (const Triangle& t : mesh.triangles)
     if (at[t[0]] || at[t[1]] || at[t[2]]) out[t[0]] = out[t[1]] = out[t[2]] = 1;
   return out;

@@ -182,8 +182,7 @@ async function hoverAt(clientX, clientY) {
   } else {
     where = `x ${x.toFixed(3)}, y ${y.toFixed(3)}`;
   }
-  const [lat, lon] = app.sphere ? [app.hover.lat, app.hover.lon] : app.noData ? planeLatLon(app.noData, x, y) : [0, 0];
-  if (app.noData && !hasData(app.noData, lat, lon)) {
+  if (app.noData && !hasData(app.noData, ...(app.sphere ? [app.hover.lat, app.hover.lon] : planeLatLon(app.noData, x, y)))) {
     // The value there was filled in for the hierarchy from the nearest data: not shown as data.
     app.hover.noData = true;
     out.textContent = `${where}: no data (missing in the source grid)`;

@@ -1,5 +1,6 @@
 // Regular latitude/longitude grids read from netCDF (CF conventions), and their sampling onto meshes.
 #pragma once
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -62,6 +63,16 @@ struct LatLonGrid {
 // neighbours unless their fraction exceeds policy.max_missing_fraction. Throws InputError for any
 // problem with the file, the variable or the indices.
 LatLonGrid read_netcdf_grid(const GridSpec& spec, const MissingPolicy& policy = {});
+
+// Latitude and longitude in degrees of the ray through p (any length): atan2 of z against the
+// equatorial radius equals asin(z / |p|) and tolerates rounding.
+struct LatLon {
+  double lat, lon;
+};
+inline LatLon lat_lon_degrees(const Vec3& p) {
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  return {std::atan2(p[2], std::hypot(p[0], p[1])) * kDeg, std::atan2(p[1], p[0]) * kDeg};
+}
 
 // Samples the grid at unit vectors: lat = asin(z), lon = atan2(y, x).
 std::vector<double> sample_grid(const LatLonGrid& grid, const std::vector<Vec3>& unit_positions, bool nearest = false);

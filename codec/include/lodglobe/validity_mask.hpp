@@ -44,10 +44,15 @@ struct ValidityMask {
   // no cell missing, or when it has more than kMaxSide rows or columns or its mask more than
   // kMaxRuns runs.
   static std::optional<ValidityMask> from_grid(const LatLonGrid& grid);
+  // Whether the grid has anything to mask: a missing cell, or an outside (it does not cover the
+  // sphere). When it has, and from_grid gives nothing, the mask was too large to store.
+  static bool needed_for(const LatLonGrid& grid);
   // Whether the grid's cells cover the whole sphere: its columns wrap and its rows reach within a
   // row spacing of both poles (as LatLonGrid::sample decides).
   static bool covers_sphere(const LatLonGrid& grid);
   bool covers_sphere() const;
+  // Whether the mask fits a data set on domain d: a plane's has the window, a sphere's has none.
+  bool applies_to(Domain d) const { return (d == Domain::plane) == plane.has_value(); }
 
   size_t missing_cells() const;
   // Alternating run lengths over `valid` in row-major order, starting with a run of valid cells
@@ -70,6 +75,10 @@ struct ValidityMask {
   // sphere, or of the plane's (x, y) through `plane`.
   bool valid_at_point(const Vec3& p) const;
 };
+
+// Per vertex of `mesh`: 1 where it lies where the source had no data (not valid_at_point); empty
+// when the mask does not apply to the mesh's domain. What the JSON and PLY outputs flag.
+std::vector<uint8_t> no_data_flags(const ScalarMesh& mesh, const ValidityMask& mask);
 
 // Per vertex of `mesh` (the input of a build): 1 where it has data by valid_at_point, or where a
 // vertex it shares a triangle with does (its triangles cover data up to the coast); for

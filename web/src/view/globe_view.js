@@ -15,6 +15,11 @@ const SLOT_SLACK = 1024;  // face slots beyond 2n: freed slots are reused first,
 // upload came before the base's first frame, for a base of 4,000 vertices.
 const firstCapacity = (n, m) => Math.min(n, Math.max(8192, 4 * (m ?? 16384)));
 
+// Pixel i of an RGBA read-back is the page's background colour (#0b0f17), within a small tolerance.
+function isBackground(px, i) {
+  return Math.abs(px[4 * i] - 11) + Math.abs(px[4 * i + 1] - 15) + Math.abs(px[4 * i + 2] - 23) <= 30;
+}
+
 export class GlobeView {
   constructor(container, onCameraChange) {
     this.container = container;
@@ -305,18 +310,22 @@ export class GlobeView {
     return { origin: ray.ray.origin.toArray(), dir: ray.ray.direction.toArray(), useFinal: vp.useFinal };
   }
 
-  // Renders now and counts pixels that differ from the background (a test and a sanity check that
-  // the mesh is drawn; read in the same task as the render, so no preserveDrawingBuffer is needed).
-  countColouredPixels() {
+  // Renders now and reads the frame back (in the same task as the render, so no
+  // preserveDrawingBuffer is needed): RGBA rows bottom up.
+  readFrame() {
     this.render();
     const gl = this.gl, w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
     const px = new Uint8Array(4 * w * h);
     gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    return { px, w, h };
+  }
+
+  // Renders now and counts pixels that differ from the background (a test and a sanity check that
+  // the mesh is drawn).
+  countColouredPixels() {
+    const { px, w, h } = this.readFrame();
     let coloured = 0;
-    for (let i = 0; i < px.length; i += 4) {
-      const bg = Math.abs(px[i] - 11) + Math.abs(px[i + 1] - 15) + Math.abs(px[i + 2] - 23);
-      if (bg > 30) coloured += 1;
-    }
+    for (let i = 0; i < w * h; ++i) if (!isBackground(px, i)) coloured += 1;
     return { coloured, total: w * h };
   }
 
@@ -324,16 +333,13 @@ export class GlobeView {
   // in colour, each with one pixel well inside such a region (7 x 7 pixels of its kind around it), in
   // CSS pixels from the canvas's top left, for a hover there (null when there is none).
   findNoDataPixels() {
-    this.render();
-    const gl = this.gl, w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
-    const px = new Uint8Array(4 * w * h);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const { px, w, h } = this.readFrame();
     const kind = new Uint8Array(w * h);  // 0 background, 1 colour, 2 grey
     let grey = 0, coloured = 0;
     for (let i = 0; i < w * h; ++i) {
-      const r = px[4 * i], g = px[4 * i + 1], b = px[4 * i + 2];
-      if (Math.abs(r - 11) + Math.abs(g - 15) + Math.abs(b - 23) <= 30) continue;
+      if (isBackground(px, i)) continue;
       coloured += 1;
+      const r = px[4 * i], g = px[4 * i + 1], b = px[4 * i + 2];
       const isGrey = Math.abs(r - g) <= 2 && Math.abs(g - b) <= 2 && r > 40;
       kind[i] = isGrey ? 2 : 1;
       if (isGrey) grey += 1;
