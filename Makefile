@@ -13,6 +13,8 @@ DEMO_LEVEL ?= 8
 DEMO_LOD ?= $(BUILD)/data/etopo5-l$(DEMO_LEVEL).lod
 COADS    ?= /usr/share/ferret-vis/data/coads_climatology.cdf
 DEMO_SST_LOD ?= $(BUILD)/data/sst-coads-jul-l6.lod
+EGM96    ?= /usr/share/proj/egm96_15.gtx
+DEMO_GEOID_LOD ?= $(BUILD)/data/geoid-egm96-l7.lod
 WERROR   := $(if $(CI),ON,OFF)
 
 .PHONY: all deps npm-deps configure build test configure-asan test-asan configure-tsan test-tsan demo bench clean
@@ -95,6 +97,11 @@ DEMO_ARGS = --grid $(ETOPO):ROSE --icosphere $(DEMO_LEVEL) --keep-isovalue 0 --l
 # (110 km between vertices, finer than the grid's 220 km cells): a few seconds to build. Named so
 # that it sorts after etopo5-*: the page opens the first data set of the list (sorted by id).
 DEMO_SST_ARGS = --grid $(COADS):SST:6 --icosphere 6 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
+# The third: the EGM96 geoid (proj-data's GTX grid, 15' nodes), heights of the geoid above the
+# ellipsoid from -107 to +85 m, on the level-7 icosphere (55 km between vertices: EGM96 is a model
+# of spherical-harmonic degree 360, whose shortest half-wavelength is 0.5 degree, about as fine);
+# the viewer opens it on the diverging map (FORMAT.md, display). About 8 s to build.
+DEMO_GEOID_ARGS = --grid $(EGM96) --icosphere 7 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
 # $(call demo_lod,FILE,ARGS): builds FILE unless it is readable and was made with ARGS.
 define demo_lod
 if $(BUILD)/server/lodglobe info $(1) >/dev/null 2>&1 && [ "$$(cat $(1).args 2>/dev/null)" = "$(strip $(2))" ]; then \
@@ -110,13 +117,14 @@ demo-data: build
 	@mkdir -p $(dir $(DEMO_LOD))
 	@$(call demo_lod,$(DEMO_LOD),$(DEMO_ARGS))
 	@$(call demo_lod,$(DEMO_SST_LOD),$(DEMO_SST_ARGS))
+	@$(call demo_lod,$(DEMO_GEOID_LOD),$(DEMO_GEOID_ARGS))
 
 DEMO_LISTEN ?= 127.0.0.1:8080
 # The browser globe, when it has been built (web/); the API is served either way. Looked up when the
 # recipe runs, after `build` has made it (a $(wildcard) would be evaluated before).
 demo: build demo-data
 	$(BUILD)/server/lodglobe info $(DEMO_LOD)
-	@echo "demo: serving $(DEMO_LOD) and $(DEMO_SST_LOD) (pick it in the page) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
+	@echo "demo: serving $(DEMO_LOD), $(DEMO_SST_LOD) and $(DEMO_GEOID_LOD) (pick them in the page) at http://$(DEMO_LISTEN)/ (API: http://$(DEMO_LISTEN)/api/v1/datasets; Ctrl-C stops)"
 	@web=""; for d in $(BUILD)/web/dist $(BUILD)/web/site; do if [ -f "$$d/index.html" ]; then web="--web $$d"; break; fi; done; \
 	  exec $(BUILD)/server/lodglobe serve --data $(dir $(DEMO_LOD)) --listen $(DEMO_LISTEN) $$web
 

@@ -27,6 +27,8 @@ add_library(lodglobe_codec STATIC
   src/builder.cpp
   src/mesh_check.cpp
   src/error_metric.cpp
+  src/grid.cpp
+  src/grid_gtx.cpp
   src/grid_netcdf.cpp
   src/planar_random.cpp
   src/ply.cpp

@@ -31,6 +31,7 @@ services:
         }
         build etopo5-l8 --grid /usr/share/ferret-vis/data/etopo5.cdf:ROSE --icosphere 8 --keep-isovalue 0 --locks tiered --unlock-below 2x --base-vertices 4000 --cost l2 --cost-refresh lazy --k 1
         build sst-coads-jul-l6 --grid /usr/share/ferret-vis/data/coads_climatology.cdf:SST:6 --icosphere 6 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
+        build geoid-egm96-l7 --grid /usr/share/proj/egm96_15.gtx --icosphere 7 --base-vertices 500 --max-error 0.01 --cost l2 --cost-refresh lazy --k 1
     volumes:
       - data:/data
 

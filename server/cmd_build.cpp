@@ -45,6 +45,7 @@ struct BuildArgs {
   int curve_points = 30;
   std::string sampling = "bilinear";
   std::string no_data_first = "on";
+  std::string colormap;
   double value_step = 0;
 };
 
@@ -67,6 +68,9 @@ int run_build(const BuildArgs& a) {
 
   if (a.no_data_first != "on" && a.no_data_first != "off")
     throw InputError("--no-data-first must be on or off (got '" + a.no_data_first + "')");
+  if (!a.colormap.empty() && a.colormap != "topography" && a.colormap != "sequential" && a.colormap != "diverging")
+    throw InputError("--colormap must be topography, sequential or diverging (got '" + a.colormap + "')");
+  std::string colormap = a.colormap;
   ScalarMesh mesh;
   std::optional<ValidityMask> no_data;
   nlohmann::json meta;
@@ -77,7 +81,11 @@ int run_build(const BuildArgs& a) {
     const GridSpec spec = parse_grid_spec(a.grid);
     MissingPolicy policy;
     policy.max_missing_fraction = a.max_missing;
-    const LatLonGrid grid = read_netcdf_grid(spec, policy);
+    const LatLonGrid grid = read_grid(spec, policy);
+    // A GTX grid holds heights of a reference surface (a geoid) above the ellipsoid: signed, and
+    // their 0 is no coastline, so the viewer opens it on the diverging map, not the topography map
+    // its metres crossing 0 would otherwise choose (web/src/view/colormaps.js, defaultColormap).
+    if (colormap.empty() && is_gtx_path(spec.path)) colormap = "diverging";
     meta["source"] = grid.path;
     meta["variable"] = grid.variable;
     meta["units"] = grid.units;
@@ -126,6 +134,7 @@ int run_build(const BuildArgs& a) {
     meta["units"] = "";
     meta["mesh"] = {{"kind", "ply"}};
   }
+  if (!colormap.empty()) meta["display"] = {{"colormap", colormap}};
   meta["name"] = a.name.empty() ? std::filesystem::path(a.out).stem().string() : a.name;
   if (!mesh.values.empty()) {
     const auto [lo, hi] = std::minmax_element(mesh.values.begin(), mesh.values.end());
@@ -239,7 +248,7 @@ int run_build(const BuildArgs& a) {
 Run add_build(CLI::App& app) {
   auto a = std::make_shared<BuildArgs>();
   CLI::App* c = app.add_subcommand("build", "Build a hierarchy from a grid sampled on a mesh, or from a PLY mesh");
-  c->add_option("--grid", a->grid, "netCDF lat/lon grid: FILE[:VARIABLE[:INDEX[,INDEX...]]]");
+  c->add_option("--grid", a->grid, "lat/lon grid: a netCDF FILE[:VARIABLE[:INDEX[,INDEX...]]] or a GTX FILE.gtx (geoid heights)");
   c->add_option("--icosphere", a->icosphere, "sample the grid on an icosphere of this level (0..11)");
   c->add_option("--planar-random", a->planar, "sample the grid on N random points in a square, Delaunay-triangulated");
   c->add_option("--window", a->window, "lon/lat window for --planar-random: LON0,LON1,LAT0,LAT1 (default the globe)");
@@ -272,6 +281,10 @@ Run add_build(CLI::App& app) {
   c->add_option("--no-data-first", a->no_data_first,
                 "on (default) or off: with a grid's missing cells (shown as no data), scale each removal's cost by the "
                 "share of data around the vertex, so the meshes spend their vertices where there is data");
+  c->add_option("--colormap", a->colormap,
+                "the colour map the viewer opens the data set with: topography, sequential or diverging (default: "
+                "diverging for a GTX grid, else the viewer's choice: topography for metres crossing 0, sequential "
+                "otherwise)");
   c->add_option("--sampling", a->sampling, "grid on an icosphere: bilinear (default) or nearest (integer data stay integers)");
   CLI::Option* bits = c->add_option("--position-bits", a->position_bits, "position quantization, bits per axis (8..24 as float precision allows: 22 on the sphere; default 20 with --icosphere, else 16)");
   c->add_option("--max-error", a->max_error, "bound on the final values' error, in their units (default: lossless)");

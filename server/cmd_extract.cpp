@@ -110,6 +110,9 @@ int print_info(const InfoArgs& a, const LodFile& f) {
   if (md.contains("values") && md["values"].is_object())
     std::printf("  values      %g .. %g (mean %g, std %g)\n", num(md["values"], "min"), num(md["values"], "max"),
                 num(md["values"], "mean"), num(md["values"], "std"));
+  if (md.contains("display") && md["display"].is_object() && md["display"].contains("colormap") &&
+      md["display"]["colormap"].is_string())
+    std::printf("  colour map  %s (the viewer opens it so)\n", md["display"]["colormap"].get<std::string>().c_str());
   if (md.contains("quantization") && md["quantization"].is_object()) {
     const auto& q = md["quantization"];
     std::printf("  precision   positions %g bits (step %.3g), values step %g, %s, measured max error %g\n",

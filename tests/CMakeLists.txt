@@ -7,6 +7,7 @@ add_executable(lodglobe_unit_tests
   unit/test_mesh_check.cpp
   unit/test_icosphere.cpp
   unit/test_grid.cpp
+  unit/test_grid_gtx.cpp
   unit/test_validity_mask.cpp
   unit/test_planar.cpp
   unit/test_ply.cpp

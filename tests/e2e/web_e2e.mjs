@@ -31,6 +31,9 @@ buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/coads_climatology
   '--max-error', '0.01', '--base-vertices', '400', '--chunk-records', '1024'], path.join(data, 'sst.lod'));
 buildLod(args.lodglobe, ['--grid', '/usr/share/ferret-vis/data/coads_climatology.cdf:SST:6', '--planar-random', '3000',
   '--window=-30,60,-40,50', '--max-error', '0.01', '--chunk-records', '1024'], path.join(data, 'sst-plane.lod'));
+// Geoid heights (EGM96 from proj-data, a GTX grid): metres crossing 0 that are not a coastline.
+buildLod(args.lodglobe, ['--grid', '/usr/share/proj/egm96_15.gtx', '--icosphere', '4', '--max-error', '0.01',
+  '--base-vertices', '300', '--chunk-records', '1024'], path.join(data, 'geoid.lod'));
 
 const serverLog = [];
 let server = await startServer({ lodglobe: args.lodglobe, data, web: args.web, log: (s) => serverLog.push(s) });
@@ -340,6 +343,22 @@ await checks.step('no data where the grid had none (COADS SST)', async () => {
   await page.mouse.move(flatBox.x + flat.greyAt[0], flatBox.y + flat.greyAt[1]);
   const flatLand = await waitFor('the readout', async () => { const st = await state(); return st.hover && /x .*y/.test(st.readout) && st; }, 10000);
   checks.ok(/no data/.test(flatLand.readout), 'and the readout says no data there', flatLand.readout);
+});
+
+await checks.step('geoid heights (EGM96, a GTX grid) open on the diverging map', async () => {
+  await page.goto(`${base}/?dataset=geoid`);
+  const s = await waitFor('the geoid stream', isComplete, 30000);
+  await page.waitForTimeout(300);
+  const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
+  checks.ok(s.worker.vertices === s.n && px.coloured > 0.05 * px.total, 'the geoid globe is drawn and complete', `${px.coloured} px`);
+  const ui = await page.evaluate(() => ({ cmap: document.getElementById('colormap').value, legend: document.getElementById('legend').textContent }));
+  checks.ok(ui.cmap === 'diverging' && /geoid height above the ellipsoid \(m\)/.test(ui.legend), 'the metadata\'s map (diverging) and the legend\'s label', JSON.stringify(ui));
+  const box = await page.locator('#view canvas').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  const hover = await waitFor('the readout', async () => { const st = await state(); return st.hover && st.readout.includes('°') && st; }, 10000);
+  const metres = Number(/(-?[\d.]+) m\b/.exec(hover.readout)?.[1]);
+  checks.ok(metres > -108 && metres < 86, 'the readout gives a geoid height in metres', hover.readout);
+  await page.screenshot({ path: path.join(shots, 'geoid.png') });
 });
 
 await checks.step('unknown data set', async () => {

@@ -57,6 +57,28 @@ check "a planar SST set carries the mask too" bash -c "'$LODGLOBE' info '$WORK/s
 "$LODGLOBE" extract "$WORK/sstp.lod" --vertices 500 --out "$WORK/sstp.json" >/dev/null 2>&1
 check "its JSON lists the no-data vertices (the window covers land)" python3 -c "import json; j=json.load(open('$WORK/sstp.json')); assert 0 < len(j['no_data']) < j['vertex_count'], len(j['no_data'])"
 
+# EGM96 geoid heights from proj-data's GTX grid (read by the file's name), opened on the diverging map.
+EGM96=/usr/share/proj/egm96_15.gtx
+"$LODGLOBE" build --grid "$EGM96" --icosphere 3 --max-error 0.01 --out "$WORK/geoid.lod" >/dev/null 2>&1
+check "build from a GTX grid exits 0" [ $? -eq 0 ]
+"$LODGLOBE" info "$WORK/geoid.lod" >"$WORK/geoid.info"
+check "info: the GTX source, its variable and units" grep -qE "source +$EGM96  variable height  units m" "$WORK/geoid.info"
+check "info: the colour map the viewer opens it with" grep -qE "colour map +diverging" "$WORK/geoid.info"
+check "a global GTX grid has no no-data mask" bash -c "! grep -q 'no data' '$WORK/geoid.info'"
+"$LODGLOBE" extract "$WORK/geoid.lod" --fraction 1 --out "$WORK/geoid.json" >/dev/null 2>&1
+check "its values are the geoid's (-107 .. 85 m, sd ~30 m)" python3 -c "
+import json, statistics
+v = json.load(open('$WORK/geoid.json'))['values']
+assert -108 < min(v) < -60 and 40 < max(v) < 86, (min(v), max(v))
+assert 20 < statistics.pstdev(v) < 40, statistics.pstdev(v)"
+"$LODGLOBE" build --grid "$EGM96" --icosphere 3 --max-error 0.01 --colormap sequential --out "$WORK/geoid-seq.lod" >/dev/null 2>&1
+check "--colormap overrides the GTX default" bash -c "'$LODGLOBE' info '$WORK/geoid-seq.lod' | grep -qE 'colour map +sequential'"
+check "ETOPO names no colour map (the viewer chooses)" bash -c "! '$LODGLOBE' info '$WORK/a.lod' | grep -q 'colour map'"
+expect_exit2 "a GTX grid with a variable" "GTX grid, which holds one field" build --grid "$EGM96:N" --icosphere 3 --out "$WORK/x.lod"
+head -c 100000 "$EGM96" >"$WORK/cut.gtx"
+expect_exit2 "a truncated GTX grid" "cut.gtx.*truncated" build --grid "$WORK/cut.gtx" --icosphere 3 --out "$WORK/x.lod"
+expect_exit2 "--colormap unknown" "colormap must be topography, sequential or diverging" build --grid "$EGM96" --icosphere 3 --colormap jet --out "$WORK/x.lod"
+
 # --unlock-below: the coastline locks hold down to 1,000 vertices, then every vertex competes.
 "$LODGLOBE" build --grid "$DATA/etopo60.cdf:ROSE" --icosphere 4 --keep-isovalue 0 --locks tiered --unlock-below 1000 \
   --base-vertices 300 --out "$WORK/u.lod" >/dev/null 2>&1

@@ -74,4 +74,11 @@ assert.equal(defaultColormap({ units: 'Deg C', values: { min: -0.9, max: 32.1 } 
 assert.equal(defaultColormap({ units: 'm', values: { min: 10, max: 90 } }), 'sequential');  // heights above 0 only
 assert.equal(defaultColormap({ units: '', values: { min: -1, max: 1 } }), 'sequential');
 assert.equal(defaultColormap({}), 'sequential');
+// The map the metadata names wins (a geoid: metres crossing 0, but no coastline); an unknown name
+// or a non-string is ignored.
+assert.equal(defaultColormap({ units: 'm', values: { min: -107, max: 85 }, display: { colormap: 'diverging' } }), 'diverging');
+assert.equal(defaultColormap({ units: 'Deg C', values: { min: -1, max: 32 }, display: { colormap: 'topography' } }), 'topography');
+assert.equal(defaultColormap({ units: 'm', values: { min: -107, max: 85 }, display: { colormap: 'rainbow' } }), 'topography');
+assert.equal(defaultColormap({ units: 'm', values: { min: -107, max: 85 }, display: { colormap: 'constructor' } }), 'topography');
+assert.equal(defaultColormap({ units: 'm', values: { min: -107, max: 85 }, display: { colormap: 7 } }), 'topography');
 console.log(`web_colormaps: ${checked} texels agree with the legend's gradient; default maps checked`);

@@ -1,4 +1,5 @@
-// Regular latitude/longitude grids read from netCDF (CF conventions), and their sampling onto meshes.
+// Regular latitude/longitude grids read from netCDF (CF conventions) or GTX (geoid models), and their
+// sampling onto meshes.
 #pragma once
 #include <cmath>
 #include <cstddef>
@@ -63,6 +64,17 @@ struct LatLonGrid {
 // neighbours unless their fraction exceeds policy.max_missing_fraction. Throws InputError for any
 // problem with the file, the variable or the indices.
 LatLonGrid read_netcdf_grid(const GridSpec& spec, const MissingPolicy& policy = {});
+
+// Reads a GTX grid (NOAA VDatum's big-endian binary grid; PROJ's geoid models, e.g. proj-data's
+// /usr/share/proj/egm96_15.gtx; layout in grid_gtx.cpp) into the same layout: variable "height",
+// units "m"; -88.8888 (GTX's no-data value) is missing, handled as in read_netcdf_grid. The spec
+// must name the file alone (a GTX grid has one field). Throws InputError for a header that does not
+// describe the file (checked before anything is allocated), a truncated file or too many cells.
+LatLonGrid read_gtx_grid(const GridSpec& spec, const MissingPolicy& policy = {});
+// Whether a grid file is read as GTX: its name ends in .gtx (any case; the format has no magic).
+bool is_gtx_path(const std::string& path);
+// read_gtx_grid for a .gtx file, read_netcdf_grid for anything else.
+LatLonGrid read_grid(const GridSpec& spec, const MissingPolicy& policy = {});
 
 // Latitude and longitude in degrees of the ray through p (any length): atan2 of z against the
 // equatorial radius equals asin(z / |p|) and tolerates rounding.

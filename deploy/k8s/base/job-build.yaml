@@ -7,7 +7,7 @@ metadata:
   name: lodglobe-build
 spec:
   completionMode: Indexed
-  completions: 2          # = lines in datasets.txt
+  completions: 3          # = lines in datasets.txt
   parallelism: 2
   backoffLimitPerIndex: 2 # a failing data set does not use up the other's retries
   maxFailedIndexes: 0

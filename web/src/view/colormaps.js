@@ -108,10 +108,14 @@ vec3 valueColour(float v) {
 }
 `;
 
-// The colour map a data set opens with: the topography map (its break at 0 is the coastline) for
-// heights and depths in metres that cross 0; the perceptual sequential map for anything else (a
+// The colour map a data set opens with: the one its metadata names (`display.colormap`, from
+// `lodglobe build --colormap`; a GTX geoid grid gets the diverging map, its heights are signed but
+// their 0 is no coastline), else the topography map (its break at 0 is the coastline) for heights
+// and depths in metres that cross 0, and the perceptual sequential map for anything else (a
 // temperature on the topography map would show as land and sea by its sign).
 export function defaultColormap(meta) {
+  const named = meta.display?.colormap;
+  if (typeof named === 'string' && Object.hasOwn(COLORMAPS, named)) return named;
   const min = meta.values?.min, max = meta.values?.max;
   const metres = /^(m|metres?|meters?)$/i.test(meta.units ?? '');
   return metres && min < 0 && max > 0 ? 'topography' : 'sequential';
