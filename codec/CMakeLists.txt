@@ -30,6 +30,7 @@ add_library(lodglobe_codec STATIC
   src/grid.cpp
   src/grid_gtx.cpp
   src/grid_netcdf.cpp
+  src/read_grid.cpp
   src/planar_random.cpp
   src/ply.cpp
   src/draco_io.cpp

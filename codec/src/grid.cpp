@@ -84,6 +84,10 @@ LonLayout arrange_lon(const std::vector<double>& raw, const std::string& where) 
       out.lon[j] = v[j] - shift;
       out.src[j] = idx[j];
     }
+    // A start just below a whole turn lands on 360 itself (-1e-229 + 360 rounds to 360; found by
+    // fuzz_grid_gtx): one turn back makes it 0.
+    if (out.lon[0] >= 360.0)
+      for (double& x : out.lon) x -= 360.0;
   }
   return out;
 }
@@ -173,10 +177,6 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
 }  // namespace
 
 using grid_detail::mod360;
-
-LatLonGrid read_grid(const GridSpec& spec, const MissingPolicy& policy) {
-  return is_gtx_path(spec.path) ? read_gtx_grid(spec, policy) : read_netcdf_grid(spec, policy);
-}
 
 GridSpec parse_grid_spec(const std::string& spec) {
   const std::string form = "; expected FILE[:VAR[:I[,J...]]], e.g. data.nc:SST:0";

@@ -103,6 +103,9 @@ LatLonGrid read_gtx_grid(const GridSpec& spec, const MissingPolicy& policy) {
   g.long_name = std::string("geoid height above the ellipsoid");
   g.lat.resize(rows);
   for (size_t r = 0; r < rows; ++r) g.lat[r] = std::clamp(lat0 + double(r) * dlat, -90.0, 90.0);
+  // A step too small for doubles at these latitudes gives rows at the same latitude (found by
+  // fuzz_grid_gtx): the sampling would divide by their zero spacing.
+  (void)ascending_order(g.lat, "the latitudes of " + header);
   std::vector<double> raw_lon(cols);
   for (size_t c = 0; c < cols; ++c) raw_lon[c] = lon0 + double(c) * dlon;
   const LonLayout lon = arrange_lon(raw_lon, "the longitudes of " + header);

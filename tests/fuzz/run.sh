@@ -42,6 +42,8 @@ LINK_SAN=-fsanitize=fuzzer,address,undefined
 CORE=(local_analysis refiner hierarchy position_grid stream lod_file icosphere sphere_lattice lattice_locator synthesis_pipeline)
 # Plus the metadata's no-data mask parser (lodglobe_codec, but only nlohmann-json and headers).
 CORE+=(validity_mask)
+# Plus the grid layout and the GTX reader (lodglobe_codec, the standard library only) for fuzz_grid_gtx.
+CORE+=(grid grid_gtx)
 
 # Newest header the objects depend on: any change there rebuilds everything (simple and safe).
 newest_header=$(find "$SRC/codec/include" "$SRC/codec/src" -name '*.hpp' -newer "$OUT/.stamp" 2>/dev/null | head -1 || true)
@@ -75,7 +77,7 @@ for s in "${CORE[@]}"; do
   needs "$o" "$SRC/codec/src/$s.cpp" "$HERE/run.sh" && compile "$SRC/codec/src/$s.cpp" "$o" "$san"
   objs+=("$o")
 done
-TARGETS=(fuzz_lod_container fuzz_stream_decode)
+TARGETS=(fuzz_lod_container fuzz_stream_decode fuzz_grid_gtx)
 for t in "${TARGETS[@]}"; do
   needs "$OUT/obj/$t.o" "$HERE/$t.cpp" "$HERE/run.sh" && compile "$HERE/$t.cpp" "$OUT/obj/$t.o" "$LINK_SAN"
 done
@@ -133,6 +135,10 @@ done
 # it already parses the file; LODGLOBE_FUZZ_WRITE_SEEDS makes it do that and exit.
 LODGLOBE_FUZZ_WRITE_SEEDS="$SEEDS/stream" "$OUT/fuzz_stream_decode" >/dev/null 2>"$OUT/seeds.log" \
   || { cat "$OUT/seeds.log"; exit 1; }
+# The GTX target writes small grids of each kind (global, regional, with no-data nodes, truncated).
+mkdir -p "$SEEDS/gtx"
+LODGLOBE_FUZZ_WRITE_SEEDS="$SEEDS/gtx" "$OUT/fuzz_grid_gtx" >/dev/null 2>"$OUT/seeds-gtx.log" \
+  || { cat "$OUT/seeds-gtx.log"; exit 1; }
 
 status=0
 # Regressions: every input that once found a bug is replayed (libFuzzer runs file arguments once).
@@ -147,14 +153,15 @@ replay() {  # replay TARGET DIR
 }
 replay fuzz_lod_container "$HERE/regressions/container"
 replay fuzz_stream_decode "$HERE/regressions/stream"
+replay fuzz_grid_gtx "$HERE/regressions/gtx"
 
-run() {  # run TARGET SEEDDIR
-  local t="$1" corpus="$OUT/corpus-${1#fuzz_}"
+run() {  # run TARGET SEEDDIR [SECONDS]
+  local t="$1" corpus="$OUT/corpus-${1#fuzz_}" seconds="${3:-$SECONDS_PER_TARGET}"
   rm -rf "$corpus"
   cp -r "$2" "$corpus"
   mkdir -p "$OUT/artifacts"
-  echo "fuzz: $t for ${SECONDS_PER_TARGET}s on $(ls "$corpus" | wc -l) seeds"
-  if "$OUT/$t" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 \
+  echo "fuzz: $t for ${seconds}s on $(ls "$corpus" | wc -l) seeds"
+  if "$OUT/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 \
        -print_final_stats=1 -artifact_prefix="$OUT/artifacts/$t-" "$corpus" >"$OUT/$t.log" 2>&1; then
     echo "fuzz: $t: clean, $(grep -o 'stat::number_of_executed_units: *[0-9]*' "$OUT/$t.log" | grep -o '[0-9]*$') runs," \
          "$(grep -o 'cov: [0-9]*' "$OUT/$t.log" | tail -1)"
@@ -164,6 +171,9 @@ run() {  # run TARGET SEEDDIR
 }
 run fuzz_lod_container "$SEEDS/container"
 run fuzz_stream_decode "$SEEDS/stream"
+# A 40-byte header and a loop over the values: a third of the others' time covers it (its coverage
+# stops growing within seconds).
+run fuzz_grid_gtx "$SEEDS/gtx" $(( SECONDS_PER_TARGET < 20 ? SECONDS_PER_TARGET : SECONDS_PER_TARGET / 3 ))
 
-if [ $status -eq 0 ]; then echo "fuzz: 2 passed, 0 failed"; else echo "fuzz: failures above"; fi
+if [ $status -eq 0 ]; then echo "fuzz: 3 passed, 0 failed"; else echo "fuzz: failures above"; fi
 exit $status

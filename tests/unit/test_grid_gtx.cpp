@@ -146,6 +146,12 @@ TEST_CASE("GTX no-data nodes are missing and filled, and a regional GTX grid is 
   CHECK(reg.lon.back() == 300.0);
   CHECK(reg.lat.front() == 20.0);
   CHECK_FALSE(ValidityMask::from_grid(reg)->covers_sphere());
+  // Starting a hair west of 0 it starts at 0, not at 360 (the shift by a turn rounds there).
+  r.lon0 = -1e-229;
+  const LatLonGrid hair = read(write(dir, "hair.gtx", gtx_bytes(r)));
+  CHECK(hair.lon.front() == 0.0);
+  CHECK(hair.lon[1] == 10.0);
+  CHECK(hair.sample(30.0, 5.0) == Approx(1.5));
 
   // Too many no-data nodes: the policy refuses, as for netCDF.
   Gtx m = g;
@@ -187,6 +193,13 @@ TEST_CASE("damaged GTX files give one clear InputError before anything is alloca
   bad = ok;
   bad.dlon = 0;
   CHECK_THROWS_WITH(fails("flat.gtx", gtx_bytes(bad)), Catch::Contains("steps must be positive"));
+  bad = ok;
+  bad.dlat = 1e-300;  // positive, but -90 + 1e-300 is -90: rows at one latitude
+  CHECK_THROWS_WITH(fails("tiny.gtx", gtx_bytes(bad)), Catch::Contains("not strictly monotonic"));
+  bad = ok;
+  bad.lon0 = 100;
+  bad.dlon = 1e-300;
+  CHECK_THROWS_WITH(fails("tiny-lon.gtx", gtx_bytes(bad)), Catch::Contains("not strictly monotonic"));
   bad = ok;
   bad.lat0 = NAN;
   CHECK_THROWS_WITH(fails("nan.gtx", gtx_bytes(bad)), Catch::Contains("non-finite"));
