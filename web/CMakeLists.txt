@@ -61,6 +61,7 @@ if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/
   add_custom_target(web_client ALL DEPENDS ${LODGLOBE_WEB_DIST}/.built)
   # The colour maps' ramp texture against the legend's gradient (plain node, no browser).
   add_test(NAME web_colormaps COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_colormaps.mjs)
+  add_test(NAME web_colour_range COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_colour_range.mjs)
   # The no-data rule of the page and the shader against hand-worked cases (plain node).
   add_test(NAME web_no_data COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_no_data.mjs)
   # The page's count formatter against Intl.NumberFormat (plain node).

@@ -84,10 +84,12 @@ LonLayout arrange_lon(const std::vector<double>& raw, const std::string& where) 
       out.lon[j] = v[j] - shift;
       out.src[j] = idx[j];
     }
-    // A start just below a whole turn lands on 360 itself (-1e-229 + 360 rounds to 360; found by
-    // fuzz_grid_gtx): one turn back makes it 0.
-    if (out.lon[0] >= 360.0)
-      for (double& x : out.lon) x -= 360.0;
+    // A start within rounding of a whole turn can miss [0, 360) (found by fuzz_grid_gtx: -1e-229
+    // + 360 rounds to 360, and -2e-323 / 360 to -0, so nothing is shifted): it starts at 0 then.
+    if (!(out.lon[0] >= 0.0 && out.lon[0] < 360.0)) {
+      const double start = mod360(v[0]);
+      for (size_t j = 0; j < n; ++j) out.lon[j] = start + (v[j] - v[0]);
+    }
   }
   return out;
 }

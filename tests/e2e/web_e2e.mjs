@@ -359,6 +359,32 @@ await checks.step('geoid heights (EGM96, a GTX grid) open on the diverging map',
   const metres = Number(/(-?[\d.]+) m\b/.exec(hover.readout)?.[1]);
   checks.ok(metres > -108 && metres < 86, 'the readout gives a geoid height in metres', hover.readout);
   await page.screenshot({ path: path.join(shots, 'geoid.png') });
+  // The colour range: -20..20 m saturates the high and the low (the legend says so), a typo is
+  // reported and changes nothing, the range goes into the URL, and "Data" restores the data's.
+  const before = await page.locator('#view canvas').screenshot();
+  await page.fill('#range-min', '-20');
+  await page.fill('#range-max', '20');
+  await page.press('#range-max', 'Enter');
+  const ranged = await waitFor('the new range', async () => { const st = await state(); return st.colourRange?.max === 20 && st; }, 5000);
+  await page.waitForTimeout(400);  // the URL is written 200 ms after a change
+  const legend = await page.evaluate(() => document.getElementById('legend').textContent);
+  const after = await page.locator('#view canvas').screenshot();
+  checks.ok(ranged.colourRange.min === -20 && /≤ -20/.test(legend) && /≥ 20/.test(legend) && !before.equals(after),
+    'a colour range is applied, the legend marks both ends as clipped, the globe is drawn anew', legend);
+  checks.ok(/[?&]range=-20,20(&|$)/.test(page.url()), 'the range is in the URL', page.url());
+  await page.fill('#range-min', 'abc');
+  await page.press('#range-min', 'Enter');
+  const typo = await waitFor('the message', async () => { const st = await state(); return st.messages.find((x) => x.key === 'range') && st; }, 5000);
+  checks.ok(typo.colourRange.min === -20 && /"abc" is not a number/.test(typo.messages.find((x) => x.key === 'range').text),
+    'a typo in the range is reported and changes nothing', typo.messages.find((x) => x.key === 'range').text);
+  await page.click('#range-reset');
+  const reset = await waitFor('the data range', async () => { const st = await state(); return st.colourRange?.max > 80 && st; }, 5000);
+  checks.ok(!reset.messages.some((x) => x.key === 'range') && reset.colourRange.min < -100, 'Data restores the data\'s range and clears the message',
+    JSON.stringify(reset.colourRange));
+  // A shared link with a range opens with it.
+  await page.goto(`${base}/?dataset=geoid&range=,10`);
+  const shared = await waitFor('the shared range', async () => { const st = await state(); return st.colourRange && st; }, 30000);
+  checks.ok(shared.colourRange.max === 10 && shared.colourRange.min < -100, 'a link\'s range=,10 opens with the maximum at 10', JSON.stringify(shared.colourRange));
 });
 
 await checks.step('unknown data set', async () => {

@@ -152,6 +152,10 @@ TEST_CASE("GTX no-data nodes are missing and filled, and a regional GTX grid is 
   CHECK(hair.lon.front() == 0.0);
   CHECK(hair.lon[1] == 10.0);
   CHECK(hair.sample(30.0, 5.0) == Approx(1.5));
+  r.lon0 = -2e-323;  // divided by 360 it is -0: no turn to shift by
+  const LatLonGrid denormal = read(write(dir, "denormal.gtx", gtx_bytes(r)));
+  CHECK(denormal.lon.front() == 0.0);
+  CHECK(denormal.lon[1] == 10.0);
 
   // Too many no-data nodes: the policy refuses, as for netCDF.
   Gtx m = g;

@@ -5,8 +5,9 @@ import { readUrlState, writeUrlState, parseTarget, formatTarget } from './url_st
 import { StreamClient } from './stream_client.js';
 import { ProgressPanel } from './ui/progress_panel.js';
 import { drawLegend } from './ui/legend.js';
+import { parseColourRange, formatRangeParam, parseRangeParam } from './ui/colour_range.js';
 import { Messages } from './ui/messages.js';
-import { formatCount } from './ui/format.js';
+import { formatCount, formatValue } from './ui/format.js';
 import { parseTargetInput } from './ui/target_input.js';
 import { decodeNoDataMask, hasData, planeLatLon } from './view/no_data.js';
 import { defaultColormap } from './view/colormaps.js';
@@ -47,6 +48,7 @@ function saveUrl() {
     target: formatTarget(app.target),
     cam: app.view?.controls?.state.join(','),
     cmap: $('colormap').value === (app.defaultColormap ?? 'topography') ? null : $('colormap').value,
+    range: formatRangeParam($('range-min').value, $('range-max').value),
     relief: $('relief').value === '0' ? null : $('relief').value,
     compare: $('compare').value === 'off' ? null : $('compare').value,
     wire: $('wireframe').checked ? 1 : null,
@@ -83,12 +85,31 @@ function planeBounds(stream) {
   return { minX: g.origin[0], maxX: g.origin[0] + g.range, minY: g.origin[1], maxY: g.origin[1] + g.range };
 }
 
+// The colour map over the range in the panel's boxes (empty: the data's bounds). A range that does
+// not read is reported and the colours stay as they were. Returns whether it was applied.
 function applyColours() {
   const meta = app.detail.metadata;
-  const min = meta.values?.min ?? -1, max = meta.values?.max ?? 1;
+  const data = { min: meta.values?.min ?? -1, max: meta.values?.max ?? 1 };
+  $('range-min').placeholder = formatValue(data.min);
+  $('range-max').placeholder = formatValue(data.max);
+  let range = parseColourRange($('range-min').value, $('range-max').value, data);
+  if (range.problem) {
+    messages.show('range', 'error', range.problem);
+    // The first colours (a shared link's range that does not read) are the data's; later, the last good ones.
+    if (app.colourRange) return false;
+    range = data;
+  } else {
+    messages.clear('range');
+  }
+  const { min, max } = range;
   const name = $('colormap').value;
+  app.colourRange = { min, max };
   app.view.setColormap(name, min, max);
-  drawLegend($('legend'), { name, min, max, units: meta.units, label: meta.long_name || meta.variable || 'value', noData: !!app.noData });
+  drawLegend($('legend'), {
+    name, min, max, units: meta.units, label: meta.long_name || meta.variable || 'value', noData: !!app.noData,
+    clippedLow: min > data.min, clippedHigh: max < data.max,
+  });
+  return true;
 }
 
 function applyRelief() {
@@ -217,6 +238,8 @@ function wireControls() {
   $('pause').onclick = () => app.client.pause();
   $('resume').onclick = () => app.client.resume();
   $('colormap').onchange = () => { applyColours(); saveUrl(); };
+  for (const id of ['range-min', 'range-max']) $(id).onchange = () => { if (applyColours()) saveUrl(); };
+  $('range-reset').onclick = () => { $('range-min').value = $('range-max').value = ''; applyColours(); saveUrl(); };
   $('relief').oninput = () => { applyRelief(); saveUrl(); };
   $('wireframe').onchange = () => { app.view.setWireframe($('wireframe').checked); saveUrl(); };
   $('compare').onchange = () => { applyCompare(); saveUrl(); };
@@ -244,6 +267,7 @@ function wireControls() {
 
 async function start() {
   if (url.cmap) $('colormap').value = url.cmap;
+  if (url.range) ({ lo: $('range-min').value, hi: $('range-max').value } = parseRangeParam(url.range));
   if (url.relief) $('relief').value = url.relief;
   if (url.compare) $('compare').value = url.compare;
   $('wireframe').checked = url.wire === '1';
@@ -365,6 +389,7 @@ window.lodglobe = {
       finalValuesLoaded: !!app.finalValues,
       hover: app.hover,
       readout: $('readout').textContent,
+      colourRange: app.colourRange ?? null,
       fatal: app.fatal,
       // Milliseconds since navigation started (performance.now()'s origin).
       timings: {

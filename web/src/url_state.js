@@ -1,6 +1,6 @@
 // What a shared link carries, in the URL's query: ?dataset=ID&target=v:N|e:E&cam=a,b,c&cmap=NAME
-// &relief=X&compare=off|final|split&wire=1. Written with replaceState (no history entry per drag).
-const KEYS = ['dataset', 'target', 'cam', 'cmap', 'relief', 'compare', 'wire'];
+// &range=LO,HI (either may be empty)&relief=X&compare=off|final|split&wire=1. Written with replaceState (no history entry per drag).
+const KEYS = ['dataset', 'target', 'cam', 'cmap', 'range', 'relief', 'compare', 'wire'];
 
 export function readUrlState() {
   const q = new URLSearchParams(location.search);

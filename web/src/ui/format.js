@@ -5,3 +5,9 @@
 export function formatCount(n) {
   return String(Math.round(n)).replace(/\B(?=(\d{3})+(?!\d))/g, ',');
 }
+
+// A value for the legend's ticks and the colour range's placeholders: four significant digits,
+// exponents for the very large and the very small (-10376, 0.0123, 1.23e+05).
+export function formatValue(x) {
+  return Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-2 && x !== 0) ? x.toExponential(2) : (+x.toPrecision(4)).toString();
+}

@@ -3,10 +3,13 @@
 // set has missing cells (view/no_data.js).
 import { colormapGradient, COLORMAPS } from '../view/colormaps.js';
 import { NO_DATA_CSS } from '../view/no_data.js';
+import { formatValue } from './format.js';
 
-const fmt = (x) => (Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-2 && x !== 0) ? x.toExponential(2) : (+x.toPrecision(4)).toString());
+const fmt = formatValue;
 
-export function drawLegend(element, { name, min, max, units, label, noData = false }) {
+// clippedLow / clippedHigh: the data reach beyond min / max (a colour range set in the panel), whose
+// ticks then read "≤ min" / "≥ max": the end colours stand for everything beyond.
+export function drawLegend(element, { name, min, max, units, label, noData = false, clippedLow = false, clippedHigh = false }) {
   const map = COLORMAPS[name];
   const b = Math.min(Math.max(map.breakAt(min, max), min), max);
   const breakPct = (100 * (b - min)) / (max - min || 1);
@@ -25,9 +28,9 @@ export function drawLegend(element, { name, min, max, units, label, noData = fal
     s.textContent = text;
     ticks.appendChild(s);
   };
-  tick(0, fmt(min));
-  if (breakPct > 12 && breakPct < 88) tick(breakPct, fmt(b));
-  tick(100, fmt(max));
+  tick(0, `${clippedLow ? '≤ ' : ''}${fmt(min)}`);
+  if (breakPct > 15 && breakPct < 85) tick(breakPct, fmt(b));
+  tick(100, `${clippedHigh ? '≥ ' : ''}${fmt(max)}`);
   element.append(title, bar, ticks);
   if (noData) {
     const note = document.createElement('div');
