@@ -51,7 +51,7 @@ int run_extract(const ExtractArgs& a) {
   const ScalarMesh m = a.subsample ? d.subsample_at(uint64_t(n), two) : d.mesh_at(uint64_t(n), two);
   MeshFormatOptions o;
   o.ascii_ply = a.ascii;
-  o.no_data = d.mask() ? &*d.mask() : nullptr;  // json and ply: the vertices where the source had no data
+  o.no_data = d.mask() ? &*d.mask() : nullptr;  // every format flags the vertices where the source had no data
   if (a.ascii && format != MeshFormat::ply) throw InputError("--ascii applies to PLY only");
   if (a.draco_speed_given) {
     if (format != MeshFormat::drc && format != MeshFormat::glb) throw InputError("--draco-speed applies to drc and glb only");

@@ -22,7 +22,8 @@ add_executable(lodglobe_unit_tests
 )
 # lodglobe_http, not lodglobe_serve: the unit tests need no sockets, hence no Beast (server/CMakeLists.txt).
 # zlib: the glb tests inflate the texture's PNG and check its chunks' CRCs.
-target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_http lodglobe_codec Catch2::Catch2 ZLIB::ZLIB lodglobe_warnings)
+# draco: the no-data test decodes the glb and drc outputs with Draco itself.
+target_link_libraries(lodglobe_unit_tests PRIVATE lodglobe_http lodglobe_codec Catch2::Catch2 ZLIB::ZLIB draco::draco lodglobe_warnings)
 # -w NoTests: a ctest entry whose filter matches no test case fails instead of passing empty (a
 # test name with ';' is split by CMake's lists into a name that matches nothing).
 catch_discover_tests(lodglobe_unit_tests EXTRA_ARGS -w NoTests PROPERTIES TIMEOUT 600)

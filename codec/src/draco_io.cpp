@@ -130,6 +130,7 @@ void validate_payload(const detail::DracoPayload& p, const DracoEncodeOptions& o
   if (p.int_values.empty() ? p.values.size() != n : p.int_values.size() != n)
     throw std::invalid_argument("encode_draco: values and positions differ in size");
   if (!p.texcoords.empty() && p.texcoords.size() != n) throw std::invalid_argument("encode_draco: texcoords and positions differ in size");
+  if (!p.no_data.empty() && p.no_data.size() != n) throw std::invalid_argument("encode_draco: no_data and positions differ in size");
   for (size_t i = 0; i < p.texcoords.size(); ++i)
     if (!std::isfinite(p.texcoords[i][0]) || !std::isfinite(p.texcoords[i][1]))
       throw std::invalid_argument("encode_draco: texcoord " + std::to_string(i) + " is not finite");
@@ -307,6 +308,7 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   const int val_id = ints ? add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_INT32, false, p.int_values.data(), 4)
                           : add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_FLOAT32, false, p.values.data(), 4);
   const int tex_id = p.texcoords.empty() ? -1 : add_attribute(dm, draco::GeometryAttribute::TEX_COORD, 2, draco::DT_FLOAT32, false, p.texcoords.data(), 8);
+  const int no_data_id = p.no_data.empty() ? -1 : add_attribute(dm, draco::GeometryAttribute::GENERIC, 1, draco::DT_UINT8, false, p.no_data.data(), 1);
   dm.SetNumFaces(p.triangles.size());
   for (size_t t = 0; t < p.triangles.size(); ++t) {
     const Triangle& tr = p.triangles[t];
@@ -322,6 +324,11 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
     if (!o.value_name.empty()) am->AddEntryString("name", o.value_name);
     if (!o.units.empty()) am->AddEntryString("units", o.units);
     if (am->num_entries() > 0) dm.AddAttributeMetadata(val_id, std::move(am));
+    if (no_data_id >= 0) {
+      auto nm = std::make_unique<draco::AttributeMetadata>();
+      nm->AddEntryString("name", "no_data");
+      dm.AddAttributeMetadata(no_data_id, std::move(nm));
+    }
   }
 
   draco::Encoder enc;
@@ -360,6 +367,7 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
     out.position_id = static_cast<int>(dm.attribute(pos_id)->unique_id());
     out.value_id = static_cast<int>(dm.attribute(val_id)->unique_id());
     out.texcoord_id = tex_id < 0 ? -1 : static_cast<int>(dm.attribute(tex_id)->unique_id());
+    out.no_data_id = no_data_id < 0 ? -1 : static_cast<int>(dm.attribute(no_data_id)->unique_id());
     out.decoded_points = static_cast<uint32_t>(points);  // a split vertex keeps its position: same bounds
     out.decoded_faces = static_cast<uint32_t>(p.triangles.size());
     out.position_min.fill(std::numeric_limits<float>::infinity());
@@ -391,12 +399,19 @@ DracoEncoded encode_draco_payload(const DracoPayload& p, const DracoEncodeOption
   if (!decoded.ok()) throw std::runtime_error("Draco cannot decode what it encoded: " + decoded.status().error_msg_string());
   const std::unique_ptr<draco::Mesh> back = std::move(decoded).value();
   const draco::PointAttribute* pos = back->GetNamedAttribute(draco::GeometryAttribute::POSITION);
-  const draco::PointAttribute* val = back->GetNamedAttribute(draco::GeometryAttribute::GENERIC);
+  // By unique id (kept by decoding): with a no-data attribute there are two GENERIC ones.
+  const draco::PointAttribute* val = back->GetAttributeByUniqueId(dm.attribute(val_id)->unique_id());
   const draco::PointAttribute* tex = back->GetNamedAttribute(draco::GeometryAttribute::TEX_COORD);
   if (!pos || !val || (!p.texcoords.empty() && !tex)) throw std::runtime_error("Draco dropped an attribute it encoded");
   out.position_id = static_cast<int>(pos->unique_id());
   out.value_id = static_cast<int>(val->unique_id());
   out.texcoord_id = tex ? static_cast<int>(tex->unique_id()) : -1;
+  if (no_data_id >= 0) {
+    // Unique ids survive decoding; the attribute is looked up by the one it was given.
+    const uint32_t id = dm.attribute(no_data_id)->unique_id();
+    if (!back->GetAttributeByUniqueId(id)) throw std::runtime_error("Draco dropped an attribute it encoded");
+    out.no_data_id = static_cast<int>(id);
+  }
   out.decoded_points = back->num_points();
   out.decoded_faces = back->num_faces();
 
@@ -448,6 +463,10 @@ std::vector<uint8_t> encode_draco(const ScalarMesh& mesh, const DracoEncodeOptio
   p.triangles = mesh.triangles;
   p.values = values;
   if (int_values) p.int_values = *int_values;
+  if (options.no_data) {
+    if (options.no_data->size() != n) throw std::invalid_argument("encode_draco: no_data and positions differ in size");
+    p.no_data = *options.no_data;
+  }
   p.domain = mesh.domain;
   p.radius = mesh.domain == Domain::sphere ? mesh.radius : 1.0;
   detail::DracoEncoded e = detail::encode_draco_payload(p, options, decoded_order != nullptr, false);

@@ -19,6 +19,7 @@ struct DracoPayload {
   std::span<const float> values;                  // the value attribute, when int_values is empty
   std::span<const int32_t> int_values;            // the value attribute as INT32 when not empty
   std::span<const std::array<float, 2>> texcoords;  // optional TEX_COORD attribute (glb: the colour ramp's)
+  std::span<const uint8_t> no_data;               // optional GENERIC UINT8 attribute: 1 where the source had no data
   int texcoord_bits = 12;  // its quantization: u to 1/4095 of the value range, 4 steps per texel of the glb's ramp
   bool lodglobe_metadata = true;                  // domain, radius, value name and units
   Domain domain = Domain::sphere;
@@ -28,7 +29,7 @@ struct DracoPayload {
 struct DracoEncoded {
   std::vector<uint8_t> bytes;
   // Draco's unique attribute ids (what KHR_draco_mesh_compression's "attributes" refer to); -1: none.
-  int position_id = -1, value_id = -1, texcoord_id = -1;
+  int position_id = -1, value_id = -1, texcoord_id = -1, no_data_id = -1;
   uint32_t decoded_points = 0, decoded_faces = 0;
   std::array<float, 3> position_min{}, position_max{};  // of the decoded positions
   std::vector<uint32_t> decoded_order;                 // filled when asked for

@@ -19,7 +19,7 @@ namespace lodglobe::detail {
 namespace {
 
 // glTF constants (the spec's numeric enums).
-constexpr int kFloat = 5126, kUnsignedShort = 5123, kUnsignedInt = 5125;
+constexpr int kFloat = 5126, kUnsignedByte = 5121, kUnsignedShort = 5123, kUnsignedInt = 5125;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963, kTriangles = 4;
 
 struct Stop {
@@ -221,6 +221,12 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   }
   const auto [lo, hi] = std::minmax_element(m.values.begin(), m.values.end());
   const double vmin = *lo, vmax = *hi;
+  // _NO_DATA (UNSIGNED_BYTE, 1 where the source grid had no data) when the options' mask fits the
+  // mesh: the flags of the JSON list and the PLY property (no_data_flags).
+  const std::vector<uint8_t> no_data = o.no_data ? no_data_flags(m, *o.no_data) : std::vector<uint8_t>{};
+  const bool with_no_data = !no_data.empty();
+  // Accessors per primitive: POSITION, TEXCOORD_0, _VALUE, indices and maybe _NO_DATA, in this order.
+  const size_t per_primitive = with_no_data ? 5 : 4;
   // TEXCOORD_0: u runs over the values' range (v is the texture's one row); a constant field sits
   // in the middle of the ramp.
   const double span = vmax - vmin;
@@ -238,6 +244,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   struct View {
     size_t offset, length;
     int target;  // 0: none (the Draco data is no vertex or index buffer)
+    size_t stride = 0;  // byteStride when not 0
   };
   struct Accessor {
     int view;  // -1: none (Draco: filled by the decoder)
@@ -249,10 +256,10 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     std::array<float, 3> min, max;
   };
   std::vector<View> views;
-  std::vector<Accessor> acc;  // POSITION, TEXCOORD_0, _VALUE, indices, in this order
+  std::vector<Accessor> acc;  // per primitive: POSITION, TEXCOORD_0, _VALUE, indices[, _NO_DATA]
   std::vector<uint8_t> bin;
   struct DracoIds {
-    int position, texcoord, value;  // Draco's unique attribute ids, per primitive
+    int position, texcoord, value, no_data;  // Draco's unique attribute ids, per primitive
   };
   std::vector<DracoIds> draco_ids;
 
@@ -287,6 +294,14 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
     }
     acc.push_back({view(at, kElementArrayBuffer), small ? kUnsignedShort : kUnsignedInt, false, 3 * m.triangles.size(), "SCALAR", false, {}, {}});
     pad4(bin, 0);
+    if (with_no_data) {
+      // glTF aligns each vertex attribute element to 4 bytes: one flag byte in each 4-byte stride.
+      at = bin.size();
+      for (uint8_t f : no_data) bin.insert(bin.end(), {f, 0, 0, 0});
+      const int v = view(at, kArrayBuffer);
+      views[size_t(v)].stride = 4;
+      acc.push_back({v, kUnsignedByte, false, n, "SCALAR", false, {}, {}});
+    }
   } else {
     // Large meshes are split into parts encoded at the same time, one primitive each (Draco's
     // encoder is single-threaded, and it is most of a /mesh request's time). All parts share one
@@ -309,6 +324,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
       const GlbPart part = whole ? GlbPart{} : split.part(i, n, m.triangles);
       std::vector<std::array<float, 3>> ppos;
       std::vector<float> pval;
+      std::vector<uint8_t> pnodata;
       std::vector<std::array<float, 2>> ptex(whole ? n : part.vertices.size());
       if (whole) {
         for (size_t v = 0; v < n; ++v) ptex[v] = texcoord(v);
@@ -317,6 +333,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
         for (size_t j = 0; j < part.vertices.size(); ++j) {
           const uint32_t v = part.vertices[j];
           ppos.push_back(pos[v]), pval.push_back(val[v]), ptex[j] = texcoord(v);
+          if (with_no_data) pnodata.push_back(no_data[v]);
         }
       }
       DracoPayload p;
@@ -324,6 +341,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
       p.triangles = whole ? m.triangles : std::span<const Triangle>(part.triangles);
       p.values = whole ? std::span<const float>(val) : std::span<const float>(pval);
       p.texcoords = ptex;
+      if (with_no_data) p.no_data = whole ? std::span<const uint8_t>(no_data) : std::span<const uint8_t>(pnodata);
       p.lodglobe_metadata = false;  // glTF carries it in extras
       enc[i] = encode_draco_payload(p, d, false, true);
     };
@@ -344,7 +362,8 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
       acc.push_back({-1, kFloat, false, count, "VEC2", false, {}, {}});
       acc.push_back({-1, kFloat, false, count, "SCALAR", false, {}, {}});
       acc.push_back({-1, count <= 65535 ? kUnsignedShort : kUnsignedInt, false, 3 * size_t{e.decoded_faces}, "SCALAR", false, {}, {}});
-      draco_ids.push_back({e.position_id, e.texcoord_id, e.value_id});
+      if (with_no_data) acc.push_back({-1, kUnsignedByte, false, count, "SCALAR", false, {}, {}});
+      draco_ids.push_back({e.position_id, e.texcoord_id, e.value_id, e.no_data_id});
     }
   }
 
@@ -388,15 +407,19 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
 
   w.key("meshes").begin_array().begin_object().field("name", o.value_name);
   w.key("primitives").begin_array();
-  for (size_t i = 0; i < acc.size() / 4; ++i) {  // four accessors per primitive
-    const int a = static_cast<int>(4 * i);
+  for (size_t i = 0; i < acc.size() / per_primitive; ++i) {
+    const int a = static_cast<int>(per_primitive * i);
     w.begin_object();
-    w.key("attributes").begin_object().field("POSITION", a).field("TEXCOORD_0", a + 1).field("_VALUE", a + 2).end_object();
+    w.key("attributes").begin_object().field("POSITION", a).field("TEXCOORD_0", a + 1).field("_VALUE", a + 2);
+    if (with_no_data) w.field("_NO_DATA", a + 4);
+    w.end_object();
     w.field("indices", a + 3).field("mode", kTriangles).field("material", 0);
     if (draco) {
       const DracoIds& e = draco_ids[i];
       w.key("extensions").begin_object().key(kDraco).begin_object().field("bufferView", static_cast<int>(i));
-      w.key("attributes").begin_object().field("POSITION", e.position).field("TEXCOORD_0", e.texcoord).field("_VALUE", e.value).end_object();
+      w.key("attributes").begin_object().field("POSITION", e.position).field("TEXCOORD_0", e.texcoord).field("_VALUE", e.value);
+      if (with_no_data) w.field("_NO_DATA", e.no_data);
+      w.end_object();
       w.end_object().end_object();
     }
     w.end_object();
@@ -407,6 +430,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   w.field("value_name", o.value_name).field("units", o.units).field("value_min", vmin).field("value_max", vmax);
   w.field("frame", "glTF +Y up: lodglobe (x, y, z) is written (x, z, -y)");
   w.field("position_units", m.domain == Domain::sphere && m.radius != 1 ? "m" : "as the mesh");
+  if (with_no_data) w.field("no_data", "_NO_DATA is 1 where the source grid had no data: _VALUE was filled in there");
   w.end_object();
   w.end_object().end_array();
 
@@ -428,6 +452,7 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   w.key("bufferViews").begin_array();
   for (const View& v : views) {
     w.begin_object().field("buffer", 0).field("byteOffset", uint64_t{v.offset}).field("byteLength", uint64_t{v.length});
+    if (v.stride) w.field("byteStride", uint64_t{v.stride});
     if (v.target) w.field("target", v.target);
     w.end_object();
   }

@@ -100,6 +100,8 @@ std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const Mes
       d.speed = o.draco_speed;
       d.value_name = o.value_name;
       d.units = o.units;
+      const std::vector<uint8_t> flags = o.no_data ? no_data_flags(mesh, *o.no_data) : std::vector<uint8_t>{};
+      if (!flags.empty()) d.no_data = &flags;
       return encode_draco(mesh, d);
     }
     case MeshFormat::glb: return detail::encode_glb(mesh, o, true);

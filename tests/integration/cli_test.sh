@@ -48,6 +48,9 @@ check "ETOPO has no mask" bash -c "! '$LODGLOBE' info '$WORK/a.lod' | grep -q 'n
 check "extract json lists the no-data vertices" python3 -c "import json; j=json.load(open('$WORK/sst.json')); assert 0 < len(j['no_data']) < j['vertex_count'], len(j['no_data'])"
 "$LODGLOBE" extract "$WORK/sst.lod" --vertices 300 --ascii --out "$WORK/sst.ply" >/dev/null 2>&1
 check "extract ply carries a no_data property" grep -q "property uchar no_data" "$WORK/sst.ply"
+"$LODGLOBE" extract "$WORK/sst.lod" --vertices 300 --out "$WORK/sst.glb" >/dev/null 2>&1
+check "extract glb carries a _NO_DATA attribute" grep -qa '"_NO_DATA"' "$WORK/sst.glb"
+check "an ETOPO glb has none" bash -c "'$LODGLOBE' extract '$WORK/a.lod' --vertices 300 --out '$WORK/a.glb' >/dev/null 2>&1 && ! grep -qa _NO_DATA '$WORK/a.glb'"
 check "its vertices are removed first by default" bash -c "'$LODGLOBE' info '$WORK/sst.lod' | grep -q 'its vertices removed first'"
 "$LODGLOBE" build --grid "$DATA/coads_climatology.cdf:SST:6" --icosphere 3 --max-error 0.01 --no-data-first off --out "$WORK/sst-off.lod" >/dev/null 2>&1
 check "--no-data-first off: a mask, an ordinary order" bash -c "'$LODGLOBE' info '$WORK/sst-off.lod' | grep 'no data' | grep -vq 'removed first'"

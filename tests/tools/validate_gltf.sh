@@ -14,6 +14,6 @@ bash "$here/../../deploy/install-npm.sh"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 "$writer" "$work"
-node "$here/validate-gltf.js" --strict "$work/sphere-raw.glb" "$work/plane-raw.glb" "$work/sphere-l7-raw.glb"
-node "$here/validate-gltf.js" "$work/sphere.glb" "$work/plane.glb" "$work/sphere-l7.glb"
+node "$here/validate-gltf.js" --strict "$work/sphere-raw.glb" "$work/plane-raw.glb" "$work/sphere-l7-raw.glb" "$work/sst-nodata-raw.glb"
+node "$here/validate-gltf.js" "$work/sphere.glb" "$work/plane.glb" "$work/sphere-l7.glb" "$work/sst-nodata.glb" "$work/sst-nodata-l7.glb"
 echo "gltf_validator: all files valid"

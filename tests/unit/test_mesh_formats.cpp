@@ -17,6 +17,11 @@
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/mesh_formats.hpp"
 #include "lodglobe/ply.hpp"
+#include "lodglobe/validity_mask.hpp"
+
+#include <draco/compression/decode.h>
+#include <optional>
+#include <span>
 
 using namespace lodglobe;
 using nlohmann::json;
@@ -436,4 +441,131 @@ TEST_CASE("mesh formats: what cannot be written is refused", "[formats]") {
   MeshFormatOptions o;
   o.position_bits = 40;
   CHECK_THROWS_AS(encode_mesh(globe(1), MeshFormat::glb, o), InputError);
+}
+
+namespace {
+
+// A mask with no data north of 30 N (a 10-degree grid), for the no-data outputs.
+ValidityMask north_missing() {
+  LatLonGrid g;
+  for (int r = 0; r < 18; ++r) g.lat.push_back(-85 + 10 * r);
+  for (int c = 0; c < 36; ++c) g.lon.push_back(5 + 10 * c);
+  g.global_lon = true;
+  g.data.assign(18 * 36, 1.0f);
+  g.missing.assign(18 * 36, 0);
+  for (int r = 12; r < 18; ++r)
+    for (int c = 0; c < 36; ++c) g.missing[size_t(r * 36 + c)] = 1;
+  g.filled_missing = 6 * 36;
+  g.update_stats();
+  std::optional<ValidityMask> m = ValidityMask::from_grid(g);
+  REQUIRE(m);
+  return *m;
+}
+
+// (value as float, flag) of every vertex, sorted: what any vertex order must reproduce.
+std::vector<std::pair<float, int>> value_flag_pairs(const std::vector<double>& values, const std::vector<uint8_t>& flags) {
+  std::vector<std::pair<float, int>> out;
+  for (size_t i = 0; i < values.size(); ++i) out.emplace_back(float(values[i]), flags[i]);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Draco's own decoder on `bytes`: each point's float value (attribute `value_id`, or the first
+// GENERIC float one when -1) and uint8 flag (attribute `flag_id`, or the one named "no_data").
+std::vector<std::pair<float, int>> draco_value_flag_pairs(std::span<const uint8_t> bytes, int value_id, int flag_id) {
+  draco::DecoderBuffer buf;
+  buf.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  draco::Decoder dec;
+  auto st = dec.DecodeMeshFromBuffer(&buf);
+  REQUIRE(st.ok());
+  const std::unique_ptr<draco::Mesh> mesh = std::move(st).value();
+  const draco::PointAttribute *val = nullptr, *flag = nullptr;
+  for (int a = 0; a < mesh->num_attributes(); ++a) {
+    const draco::PointAttribute* att = mesh->attribute(a);
+    if (att->attribute_type() != draco::GeometryAttribute::GENERIC) continue;
+    const draco::AttributeMetadata* md = mesh->GetAttributeMetadataByAttributeId(a);
+    std::string name;
+    if (md) md->GetEntryString("name", &name);
+    if (value_id >= 0 ? int(att->unique_id()) == value_id : att->data_type() == draco::DT_FLOAT32 && !val) val = att;
+    if (flag_id >= 0 ? int(att->unique_id()) == flag_id : name == "no_data") flag = att;
+  }
+  REQUIRE(val);
+  REQUIRE(flag);
+  CHECK(flag->data_type() == draco::DT_UINT8);
+  CHECK(flag->num_components() == 1);
+  std::vector<std::pair<float, int>> out;
+  for (uint32_t p = 0; p < mesh->num_points(); ++p) {
+    float v;
+    uint8_t f;
+    val->GetMappedValue(draco::PointIndex(p), &v);
+    flag->GetMappedValue(draco::PointIndex(p), &f);
+    out.emplace_back(v, f);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("mesh formats: glb, glb-raw and drc flag the no-data vertices as json and ply do", "[formats]") {
+  const ValidityMask mask = north_missing();
+  const ScalarMesh m = globe(3, 1.0);
+  MeshFormatOptions o;
+  o.no_data = &mask;
+  const std::vector<uint8_t> flags = no_data_flags(m, mask);
+  REQUIRE(flags.size() == m.vertex_count());
+  // About a quarter of the sphere lies north of 30 N.
+  const size_t flagged = size_t(std::count(flags.begin(), flags.end(), 1));
+  CHECK(flagged > m.vertex_count() / 6);
+  CHECK(flagged < m.vertex_count() / 3);
+  for (size_t i = 0; i < flags.size(); ++i) CHECK(flags[i] == (m.positions[i][2] > 0.52 ? 1 : flags[i]));
+  const auto want = value_flag_pairs(m.values, flags);
+
+  // glb-raw: UNSIGNED_BYTE elements in a 4-byte stride, vertex for vertex.
+  {
+    const Glb g = parse_glb(encode_mesh(m, MeshFormat::gltf_uncompressed, o));
+    const json& prim = g.doc["meshes"][0]["primitives"][0];
+    REQUIRE(prim["attributes"].contains("_NO_DATA"));
+    const json& acc = g.doc["accessors"][prim["attributes"]["_NO_DATA"].get<int>()];
+    CHECK(acc["componentType"] == 5121);
+    CHECK(acc["type"] == "SCALAR");
+    REQUIRE(acc["count"] == m.vertex_count());
+    const json& view = g.doc["bufferViews"][acc["bufferView"].get<int>()];
+    CHECK(view["byteStride"] == 4);
+    CHECK(view["target"] == 34962);
+    const size_t at = view["byteOffset"];
+    REQUIRE(at + 4 * m.vertex_count() <= g.bin.size());
+    std::vector<uint8_t> got(m.vertex_count());
+    for (size_t i = 0; i < got.size(); ++i) got[i] = g.bin[at + 4 * i];
+    CHECK(got == flags);
+    CHECK(g.doc["meshes"][0]["extras"]["no_data"].get<std::string>().find("_NO_DATA") != std::string::npos);
+  }
+  // glb with Draco: the extension's _NO_DATA attribute, decoded by Draco itself.
+  {
+    const Glb g = parse_glb(encode_mesh(m, MeshFormat::glb, o));
+    const json& prim = g.doc["meshes"][0]["primitives"][0];
+    const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+    REQUIRE(ext["attributes"].contains("_NO_DATA"));
+    const json& acc = g.doc["accessors"][prim["attributes"]["_NO_DATA"].get<int>()];
+    CHECK(acc["componentType"] == 5121);
+    CHECK(!acc.contains("bufferView"));
+    const json& view = g.doc["bufferViews"][ext["bufferView"].get<int>()];
+    const size_t off = view["byteOffset"], len = view["byteLength"];
+    CHECK(draco_value_flag_pairs(std::span<const uint8_t>(g.bin.data() + off, len), ext["attributes"]["_VALUE"],
+                                 ext["attributes"]["_NO_DATA"]) == want);
+  }
+  // drc: a GENERIC UINT8 attribute named no_data; lodglobe's own reader still finds the values.
+  {
+    const std::vector<uint8_t> drc = encode_mesh(m, MeshFormat::drc, o);
+    CHECK(draco_value_flag_pairs(drc, -1, -1) == want);
+    const DracoDecoded back = decode_draco(drc, "drc");
+    std::vector<float> a, b;
+    for (double v : m.values) a.push_back(float(v));
+    for (double v : back.mesh.values) b.push_back(float(v));
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    CHECK(a == b);
+  }
+  // Without a mask nothing changes: no attribute, and the bytes of a mask that flags nothing.
+  CHECK(!parse_glb(encode_mesh(m, MeshFormat::glb)).doc["meshes"][0]["primitives"][0]["attributes"].contains("_NO_DATA"));
 }

@@ -22,6 +22,9 @@ struct DracoEncodeOptions {
   int speed = 3;                     // Draco encoder speed 0..10 (encode and decode)
   std::string value_name = "value";  // stored as attribute metadata "name"
   std::string units;                 // stored as attribute metadata "units" when not empty
+  // Optional, one per vertex: a second GENERIC attribute, UINT8 with 1 component and attribute
+  // metadata name "no_data", 1 where the source grid had no data (mesh_formats.hpp). Not owned.
+  const std::vector<uint8_t>* no_data = nullptr;
 };
 
 // Encodes positions (as stored: unit vectors on a sphere, (x, y, 0) on a plane), triangles and values

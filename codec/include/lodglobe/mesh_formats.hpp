@@ -35,10 +35,11 @@ struct MeshFormatOptions {
   bool ascii_ply = false;      // ply: ascii instead of binary little-endian
   std::string value_name = "value";  // ply property, Draco attribute name, glTF/JSON metadata
   std::string units;           // of the value, e.g. "m": Draco metadata, glTF extras, JSON
-  // json: also "no_data", the (ascending) vertices that lie where the source grid had no data by
-  // the mask's rule (ValidityMask::valid_at_point; their values were filled in for the
-  // hierarchy); ply: the uchar vertex property no_data (1 there); when the mask fits the mesh's
-  // domain. Not owned.
+  // Where the source grid had no data by the mask's rule (ValidityMask::valid_at_point; the values
+  // there were filled in for the hierarchy), when the mask fits the mesh's domain: json lists the
+  // (ascending) vertices as "no_data"; ply has the uchar vertex property no_data (1 there); glb and
+  // glb-raw the UNSIGNED_BYTE SCALAR attribute _NO_DATA (raw: in a 4-byte stride, glTF's alignment
+  // of attributes); drc a second GENERIC UINT8 attribute with metadata name "no_data". Not owned.
   const ValidityMask* no_data = nullptr;
 };
 
