@@ -30,7 +30,7 @@ paths:
         - {name: vertices, in: query, schema: {type: integer}, description: "m (base) to n (full)"}
         - {name: error, in: query, schema: {type: number, minimum: 0}, description: "relative L2 error; the smallest count of the error curve meeting it"}
         - {name: fraction, in: query, schema: {type: number, minimum: 0, maximum: 1}, description: "of n, at least m"}
-        - {name: format, in: query, schema: {type: string, enum: [glb, glb-raw, drc, ply, json, gltf, values], default: glb}, description: "glb: glTF binary with KHR_draco_mesh_compression; glb-raw (= gltf): uncompressed glTF binary; values: only the values, float64 little-endian in stream order"}
+        - {name: format, in: query, schema: {type: string, enum: [glb, glb-raw, drc, ply, json, gltf, values], default: glb}, description: "glb: glTF binary with KHR_draco_mesh_compression; glb-raw (= gltf): uncompressed glTF binary; values: only the values, float64 little-endian in stream order. For a data set with a no-data mask (metadata.mask), every mesh format flags the vertices where the source had no data: json `no_data` (vertex list), ply uchar property `no_data`, glb/glb-raw attribute `_NO_DATA` (UNSIGNED_BYTE), drc a GENERIC UINT8 attribute named no_data"}
         - {name: If-None-Match, in: header, schema: {type: string}}
         - {name: Accept-Encoding, in: header, schema: {type: string}, description: "gzip is applied to ply and json"}
       responses:

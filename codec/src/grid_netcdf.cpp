@@ -158,7 +158,7 @@ class NcFile {
     const int st = nc_open(path.c_str(), NC_NOWRITE, &id_);
     if (st != NC_NOERR)
       throw InputError("cannot open '" + path + "' as netCDF: " + nc_strerror(st) +
-                       "; check that it is a complete netCDF-3 or netCDF-4 file");
+                       "; check that it is a complete netCDF-3 or netCDF-4 file (a GTX grid is read as such when its name ends in .gtx)");
   }
   ~NcFile() { nc_close(id_); }
   NcFile(const NcFile&) = delete;

@@ -80,6 +80,8 @@ check "ETOPO names no colour map (the viewer chooses)" bash -c "! '$LODGLOBE' in
 expect_exit2 "a GTX grid with a variable" "GTX grid, which holds one field" build --grid "$EGM96:N" --icosphere 3 --out "$WORK/x.lod"
 head -c 100000 "$EGM96" >"$WORK/cut.gtx"
 expect_exit2 "a truncated GTX grid" "cut.gtx.*truncated" build --grid "$WORK/cut.gtx" --icosphere 3 --out "$WORK/x.lod"
+cp "$EGM96" "$WORK/egm96.bin"
+expect_exit2 "a GTX grid under another name" "as netCDF.*ends in .gtx" build --grid "$WORK/egm96.bin" --icosphere 3 --out "$WORK/x.lod"
 expect_exit2 "--colormap unknown" "colormap must be topography, sequential or diverging" build --grid "$EGM96" --icosphere 3 --colormap jet --out "$WORK/x.lod"
 
 # --unlock-below: the coastline locks hold down to 1,000 vertices, then every vertex competes.
