@@ -62,6 +62,7 @@ if(TARGET refiner_wasm AND EXISTS ${_npm}/three/package.json AND EXISTS ${_npm}/
   # The colour maps' ramp texture against the legend's gradient (plain node, no browser).
   add_test(NAME web_colormaps COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_colormaps.mjs)
   add_test(NAME web_colour_range COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_colour_range.mjs)
+  add_test(NAME web_relief_range COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_relief_range.mjs)
   # The no-data rule of the page and the shader against hand-worked cases (plain node).
   add_test(NAME web_no_data COMMAND ${LODGLOBE_NODE} ${PROJECT_SOURCE_DIR}/tests/unit/web_no_data.mjs)
   # The page's count formatter against Intl.NumberFormat (plain node).

@@ -385,6 +385,16 @@ await checks.step('geoid heights (EGM96, a GTX grid) open on the diverging map',
   await page.goto(`${base}/?dataset=geoid&range=,10`);
   const shared = await waitFor('the shared range', async () => { const st = await state(); return st.colourRange && st; }, 30000);
   checks.ok(shared.colourRange.max === 10 && shared.colourRange.min < -100, 'a link\'s range=,10 opens with the maximum at 10', JSON.stringify(shared.colourRange));
+  // Relief: the slider reaches x10,000 for heights of a hundred metres (ETOPO's stops at 100), and a
+  // link's relief=8000 is kept, not clamped to 100; the silhouette changes.
+  await page.goto(`${base}/?dataset=geoid&relief=8000`);
+  await waitFor('the lifted geoid', isComplete, 30000);
+  await page.waitForTimeout(300);
+  const lifted = await page.evaluate(() => ({ max: document.getElementById('relief').max, value: document.getElementById('relief').value,
+    px: window.lodglobe.countColouredPixels() }));
+  checks.ok(lifted.max === '10000' && lifted.value === '8000' && Math.abs(lifted.px.coloured - px.coloured) > 0.005 * px.coloured,
+    'the geoid\'s relief goes to x10,000 and a link\'s x8,000 lifts it', `${JSON.stringify({ max: lifted.max, value: lifted.value })}, ${lifted.px.coloured} px against ${px.coloured}`);
+  await page.screenshot({ path: path.join(shots, 'geoid-relief.png') });
 });
 
 await checks.step('unknown data set', async () => {

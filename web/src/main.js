@@ -6,6 +6,7 @@ import { StreamClient } from './stream_client.js';
 import { ProgressPanel } from './ui/progress_panel.js';
 import { drawLegend } from './ui/legend.js';
 import { parseColourRange, formatRangeParam, parseRangeParam } from './ui/colour_range.js';
+import { reliefMaximum } from './ui/relief_range.js';
 import { Messages } from './ui/messages.js';
 import { formatCount, formatValue } from './ui/format.js';
 import { parseTargetInput } from './ui/target_input.js';
@@ -351,6 +352,9 @@ async function start() {
   if (!url.cmap) $('colormap').value = app.defaultColormap;
   const bounds = app.sphere ? null : planeBounds(stream);
   app.liftPerUnit = liftPerUnit(meta, app.sphere, bounds);
+  const extreme = Math.max(Math.abs(meta.values?.min ?? 0), Math.abs(meta.values?.max ?? 0));
+  $('relief').max = String(reliefMaximum({ sphere: app.sphere, extreme, liftPerUnit: app.liftPerUnit }));
+  if (url.relief) $('relief').value = url.relief;  // again: under the default maximum it was clamped to 100
   app.view = await viewCreated;
   app.view.allocate({ n: app.detail.n, m: app.detail.m, sphere: app.sphere, bounds, valueRange: [meta.values?.min, meta.values?.max] });
   app.marks.viewAllocatedMs = performance.now();
