@@ -30,8 +30,6 @@ namespace {
 using namespace grid_detail;
 
 constexpr size_t kHeaderBytes = 40;
-// The same bound as the netCDF reader's: beyond, the float grid alone would pass 8 GB.
-constexpr uint64_t kMaxCells = uint64_t{1} << 31;
 // Rows are read in blocks of about this many values.
 constexpr size_t kBlockValues = size_t{1} << 22;
 // VDatum's no-data value, as the float32 the file stores.

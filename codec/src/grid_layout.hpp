@@ -10,6 +10,10 @@
 
 namespace lodglobe::grid_detail {
 
+// The most cells a reader takes: beyond, the float grid alone would pass 8 GB; such data should be
+// coarsened first.
+constexpr size_t kMaxCells = size_t{1} << 31;
+
 std::string fmt(double v);  // %.10g, for messages
 double mod360(double a);    // in [0, 360)
 

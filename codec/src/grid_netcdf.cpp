@@ -29,8 +29,6 @@ namespace {
 
 using namespace grid_detail;
 
-// A slice larger than this would need > 8 GB as float; such data should be coarsened first.
-constexpr size_t kMaxCells = size_t{1} << 31;
 // Rows are read in blocks of about this many values to bound the double-precision staging buffer.
 constexpr size_t kBlockValues = size_t{1} << 22;
 constexpr size_t kMaxAttrLen = size_t{1} << 20;
