@@ -41,7 +41,7 @@ add_executable(write_gltf_samples tools/write_gltf_samples.cpp)
 target_link_libraries(write_gltf_samples PRIVATE lodglobe_codec lodglobe_warnings)
 add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.sh $<TARGET_FILE:write_gltf_samples>)
 set_tests_properties(gltf_validator PROPERTIES TIMEOUT 600)
-# libFuzzer targets (clang-14, ASan + UBSan) on the .lod container and the stream decoder, for a
+# libFuzzer targets (clang-14, ASan + UBSan) on the .lod container, the stream decoder and the GTX reader, for a
 # bounded time; tests/fuzz/run.sh builds them itself because the main build uses GCC. Seconds per
 # target: 60, or LODGLOBE_FUZZ_SECONDS from the environment (run.sh reads it, so that the time can
 # change without re-running cmake).
