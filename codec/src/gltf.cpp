@@ -196,7 +196,7 @@ std::array<double, 3> topo_srgb(double value, double vmin, double vmax) {
   return value <= 0 ? ramp(kSea, vmin < 0 ? value / vmin : 0.0) : ramp(kLand, value / vmax);
 }
 
-std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o, bool draco) {
+std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o, bool draco, std::span<const uint8_t> no_data) {
   const size_t n = m.positions.size();
   if (m.values.size() != n) throw std::invalid_argument("encode_glb: values and positions differ in size");
   for (const Triangle& t : m.triangles)
@@ -221,9 +221,9 @@ std::vector<uint8_t> encode_glb(const ScalarMesh& m, const MeshFormatOptions& o,
   }
   const auto [lo, hi] = std::minmax_element(m.values.begin(), m.values.end());
   const double vmin = *lo, vmax = *hi;
-  // _NO_DATA (UNSIGNED_BYTE, 1 where the source grid had no data) when the options' mask fits the
-  // mesh: the flags of the JSON list and the PLY property (no_data_flags).
-  const std::vector<uint8_t> no_data = o.no_data ? no_data_flags(m, *o.no_data) : std::vector<uint8_t>{};
+  // _NO_DATA (UNSIGNED_BYTE, 1 where the source grid had no data): the flags of the JSON list and
+  // the PLY property (no_data_flags, from encode_mesh).
+  if (!no_data.empty() && no_data.size() != n) throw std::invalid_argument("encode_glb: no_data and positions differ in size");
   const bool with_no_data = !no_data.empty();
   // Accessors per primitive: POSITION, TEXCOORD_0, _VALUE, indices and maybe _NO_DATA, in this order.
   const size_t per_primitive = with_no_data ? 5 : 4;

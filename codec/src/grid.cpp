@@ -27,6 +27,14 @@ std::string fmt(double v) {
   return buf;
 }
 
+size_t nearest_index(const std::vector<double>& axis, double x) {
+  const auto it = std::lower_bound(axis.begin(), axis.end(), x);
+  if (it == axis.begin()) return 0;
+  if (it == axis.end()) return axis.size() - 1;
+  const size_t i = size_t(it - axis.begin());
+  return (x - axis[i - 1] <= axis[i] - x) ? i - 1 : i;
+}
+
 double mod360(double a) {
   double d = std::fmod(a, 360.0);
   if (d < 0) d += 360.0;
@@ -311,13 +319,7 @@ double LatLonGrid::sample_nearest(double lat_deg, double lon_deg) const {
   const size_t nr = rows(), nc = cols();
   if (nr == 0 || nc == 0 || data.size() != nr * nc) return std::numeric_limits<double>::quiet_NaN();
   if (!std::isfinite(lat_deg) || !std::isfinite(lon_deg)) return std::numeric_limits<double>::quiet_NaN();
-  auto nearest = [](const std::vector<double>& axis, double x) {
-    const auto it = std::lower_bound(axis.begin(), axis.end(), x);
-    if (it == axis.begin()) return size_t(0);
-    if (it == axis.end()) return axis.size() - 1;
-    const size_t i = size_t(it - axis.begin());
-    return (x - axis[i - 1] <= axis[i] - x) ? i - 1 : i;
-  };
+  const auto nearest = grid_detail::nearest_index;
   const size_t row = nearest(lat, lat_deg);
   double x = lon_deg;
   if (global_lon) {

@@ -1,4 +1,5 @@
-// Internal to the grid readers (grid.cpp defines these; grid_netcdf.cpp and grid_gtx.cpp use them):
+// Internal to the grid readers (grid.cpp defines these; grid_netcdf.cpp, grid_gtx.cpp and the
+// no-data mask, validity_mask.cpp, use them):
 // one layout for every source, so that LatLonGrid's sampling and the no-data mask see one kind of
 // grid whatever the file format.
 #pragma once
@@ -16,6 +17,8 @@ constexpr size_t kMaxCells = size_t{1} << 31;
 
 std::string fmt(double v);  // %.10g, for messages
 double mod360(double a);    // in [0, 360)
+// The index of the value of `axis` (ascending, not empty) nearest to x; the lower one on a tie.
+size_t nearest_index(const std::vector<double>& axis, double x);
 
 // The source order that makes v ascending (v may be descending); throws InputError naming `where`
 // when the values are not strictly monotonic.

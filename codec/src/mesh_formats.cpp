@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <span>
 #include <string>
 
 #include "gltf.hpp"
@@ -34,7 +35,8 @@ const FormatInfo& info(MeshFormat f) {
   throw std::invalid_argument("unknown MeshFormat");
 }
 
-std::vector<uint8_t> encode_json(const ScalarMesh& m, const MeshFormatOptions& o) {
+// no_data: the flags of no_data_flags (empty: none).
+std::vector<uint8_t> encode_json(const ScalarMesh& m, const MeshFormatOptions& o, std::span<const uint8_t> no_data) {
   const size_t n = m.positions.size();
   if (m.values.size() != n) throw std::invalid_argument("encode_mesh: values and positions differ in size");
   for (const Triangle& t : m.triangles)
@@ -56,10 +58,10 @@ std::vector<uint8_t> encode_json(const ScalarMesh& m, const MeshFormatOptions& o
   w.end_array().key("values").begin_array();
   for (double v : m.values) w.value(v);
   w.end_array();
-  if (const std::vector<uint8_t> flags = o.no_data ? no_data_flags(m, *o.no_data) : std::vector<uint8_t>{}; !flags.empty()) {
+  if (!no_data.empty()) {
     w.key("no_data").begin_array();
     for (size_t i = 0; i < n; ++i)
-      if (flags[i]) w.value(uint64_t{i});
+      if (no_data[i]) w.value(uint64_t{i});
     w.end_array();
   }
   w.end_object();
@@ -85,12 +87,14 @@ const char* content_type(MeshFormat f) { return info(f).content_type; }
 const char* file_extension(MeshFormat f) { return info(f).extension; }
 
 std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const MeshFormatOptions& o) {
+  // Every format flags the same vertices: computed here once, handed to each writer.
+  const std::vector<uint8_t> no_data = o.no_data ? no_data_flags(mesh, *o.no_data) : std::vector<uint8_t>{};
   switch (f) {
     case MeshFormat::ply: {
       PlyWriteOptions p;
       p.binary = !o.ascii_ply;
       p.property = o.value_name;
-      if (o.no_data) p.no_data = no_data_flags(mesh, *o.no_data);
+      p.no_data = no_data;
       return write_ply_bytes(mesh, p);
     }
     case MeshFormat::drc: {
@@ -100,13 +104,12 @@ std::vector<uint8_t> encode_mesh(const ScalarMesh& mesh, MeshFormat f, const Mes
       d.speed = o.draco_speed;
       d.value_name = o.value_name;
       d.units = o.units;
-      const std::vector<uint8_t> flags = o.no_data ? no_data_flags(mesh, *o.no_data) : std::vector<uint8_t>{};
-      if (!flags.empty()) d.no_data = &flags;
+      if (!no_data.empty()) d.no_data = &no_data;
       return encode_draco(mesh, d);
     }
-    case MeshFormat::glb: return detail::encode_glb(mesh, o, true);
-    case MeshFormat::gltf_uncompressed: return detail::encode_glb(mesh, o, false);
-    case MeshFormat::json: return encode_json(mesh, o);
+    case MeshFormat::glb: return detail::encode_glb(mesh, o, true, no_data);
+    case MeshFormat::gltf_uncompressed: return detail::encode_glb(mesh, o, false, no_data);
+    case MeshFormat::json: return encode_json(mesh, o, no_data);
   }
   throw std::invalid_argument("unknown MeshFormat");
 }

@@ -3,18 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "grid_layout.hpp"
+
 namespace lodglobe {
 
 namespace {
 
-// The index of the value in `axis` (ascending) nearest to x.
-size_t nearest_index(const std::vector<double>& axis, double x) {
-  const auto it = std::lower_bound(axis.begin(), axis.end(), x);
-  if (it == axis.begin()) return 0;
-  if (it == axis.end()) return axis.size() - 1;
-  const size_t i = size_t(it - axis.begin());
-  return (x - axis[i - 1] <= axis[i] - x) ? i - 1 : i;
-}
+using grid_detail::nearest_index;
 
 // Whether the rows reach within a row spacing of the pole beyond `edge_lat` (a global grid's polar
 // cap, which LatLonGrid::sample fills toward the pole) — the same 1 % slack as the sampling.

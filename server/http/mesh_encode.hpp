@@ -21,7 +21,7 @@ struct MeshFormatInfo {
 // nullopt for an unknown name (→ 400 listing mesh_format_names()).
 std::optional<MeshFormatInfo> find_mesh_format(std::string_view name);
 std::string mesh_format_names();  // "glb, drc, ply, json, gltf"
-// `no_data`: the data set's mask, for json's "no_data" list (MeshFormatOptions::no_data), or null.
+// `no_data`: the data set's mask, whose vertices every format flags (MeshFormatOptions::no_data), or null.
 std::string encode_mesh_for_http(const ScalarMesh& mesh, const MeshFormatInfo& format, const ValidityMask* no_data = nullptr);
 
 }  // namespace lodglobe::serve

@@ -95,6 +95,14 @@ const isComplete = async () => {
   const s = await state();
   return s.worker?.complete && s;
 };
+// Opens `query` (a data set and what else the URL says), waits until its stream is complete and
+// gives the page 300 ms to draw the last update; the page's state then.
+const openComplete = async (query, what) => {
+  await page.goto(`${base}/?${query}`);
+  const s = await waitFor(what, isComplete, 30000);
+  await page.waitForTimeout(300);
+  return s;
+};
 // The vertex count the panel shows ("2,562 / 2,562" → 2562).
 const shownCount = (s) => Number(s.shownVertices.split('/')[0].replace(/[^0-9]/g, ''));
 
@@ -302,18 +310,14 @@ await checks.step('error target and relief', async () => {
 });
 
 await checks.step('flat view (planar data set)', async () => {
-  await page.goto(`${base}/?dataset=plane`);
-  const s = await waitFor('the planar stream', isComplete, 30000);
-  await page.waitForTimeout(300);
+  const s = await openComplete('dataset=plane', 'the planar stream');
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(s.worker.vertices === s.n && px.coloured > 0.05 * px.total, 'planar data set drawn flat and complete', `${px.coloured} px`);
   await page.screenshot({ path: path.join(shots, 'plane.png') });
 });
 
 await checks.step('no data where the grid had none (COADS SST)', async () => {
-  await page.goto(`${base}/?dataset=sst`);
-  await waitFor('the SST stream', isComplete, 30000);
-  await page.waitForTimeout(300);
+  await openComplete('dataset=sst', 'the SST stream');
   const px = await page.evaluate(() => window.lodglobe.findNoDataPixels());
   checks.ok(px.grey > 0.15 * px.coloured && px.greyAt && px.colourAt, 'the missing cells (land) are drawn grey',
     `${px.grey} of ${px.coloured} px`);
@@ -333,9 +337,7 @@ await checks.step('no data where the grid had none (COADS SST)', async () => {
   const without = await page.evaluate(() => { window.lodglobe.app.view.setNoData(null); return window.lodglobe.findNoDataPixels(); });
   checks.ok(without.grey < 0.01 * without.coloured, 'no grey without the mask', `${without.grey} px`);
   // The same on the plane: a window over the Atlantic and Africa, flat, its land grey.
-  await page.goto(`${base}/?dataset=sst-plane`);
-  await waitFor('the planar SST stream', isComplete, 30000);
-  await page.waitForTimeout(300);
+  await openComplete('dataset=sst-plane', 'the planar SST stream');
   const flat = await page.evaluate(() => window.lodglobe.findNoDataPixels());
   checks.ok(flat.grey > 0.15 * flat.coloured && flat.greyAt, 'the planar set\'s land is grey too', `${flat.grey} of ${flat.coloured} px`);
   await page.screenshot({ path: path.join(shots, 'sst-plane-no-data.png') });
@@ -346,9 +348,7 @@ await checks.step('no data where the grid had none (COADS SST)', async () => {
 });
 
 await checks.step('geoid heights (EGM96, a GTX grid) open on the diverging map', async () => {
-  await page.goto(`${base}/?dataset=geoid`);
-  const s = await waitFor('the geoid stream', isComplete, 30000);
-  await page.waitForTimeout(300);
+  const s = await openComplete('dataset=geoid', 'the geoid stream');
   const px = await page.evaluate(() => window.lodglobe.countColouredPixels());
   checks.ok(s.worker.vertices === s.n && px.coloured > 0.05 * px.total, 'the geoid globe is drawn and complete', `${px.coloured} px`);
   const ui = await page.evaluate(() => ({ cmap: document.getElementById('colormap').value, legend: document.getElementById('legend').textContent }));
@@ -387,9 +387,7 @@ await checks.step('geoid heights (EGM96, a GTX grid) open on the diverging map',
   checks.ok(shared.colourRange.max === 10 && shared.colourRange.min < -100, 'a link\'s range=,10 opens with the maximum at 10', JSON.stringify(shared.colourRange));
   // Relief: the slider reaches x10,000 for heights of a hundred metres (ETOPO's stops at 100), and a
   // link's relief=8000 is kept, not clamped to 100; the silhouette changes.
-  await page.goto(`${base}/?dataset=geoid&relief=8000`);
-  await waitFor('the lifted geoid', isComplete, 30000);
-  await page.waitForTimeout(300);
+  await openComplete('dataset=geoid&relief=8000', 'the lifted geoid');
   const lifted = await page.evaluate(() => ({ max: document.getElementById('relief').max, value: document.getElementById('relief').value,
     px: window.lodglobe.countColouredPixels() }));
   checks.ok(lifted.max === '10000' && lifted.value === '8000' && Math.abs(lifted.px.coloured - px.coloured) > 0.005 * px.coloured,

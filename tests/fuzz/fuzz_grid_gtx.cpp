@@ -12,7 +12,6 @@
 // truncated one) into DIR and exits.
 #include <unistd.h>
 
-#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -21,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/gtx_file.hpp"
 #include "lodglobe/grid.hpp"
 #include "lodglobe/validity_mask.hpp"
 
@@ -41,24 +41,12 @@ struct Scratch {
   }
 };
 
-template <class T>
-void put_be(std::string& out, T value) {
-  using U = std::conditional_t<sizeof(T) == 8, uint64_t, uint32_t>;
-  const U u = std::bit_cast<U>(value);
-  for (int shift = int(8 * sizeof(T)) - 8; shift >= 0; shift -= 8) out.push_back(char((u >> shift) & 0xFF));
-}
-
-std::string gtx(double lat0, double lon0, double dlat, double dlon, int32_t rows, int32_t cols, float no_data_every) {
-  std::string b;
-  put_be(b, lat0);
-  put_be(b, lon0);
-  put_be(b, dlat);
-  put_be(b, dlon);
-  put_be(b, rows);
-  put_be(b, cols);
+// A grid of sin values, every `no_data_every`-th node (from the 4th) VDatum's no-data value.
+std::string gtx(double lat0, double lon0, double dlat, double dlon, int32_t rows, int32_t cols, int no_data_every) {
+  lodglobe::testing::GtxGrid g{lat0, lon0, dlat, dlon, rows, cols, {}};
   for (int32_t i = 0; i < rows * cols; ++i)
-    put_be(b, no_data_every > 0 && i % int(no_data_every) == 3 ? -88.8888f : float(std::sin(0.7 * i) * 50));
-  return b;
+    g.values.push_back(no_data_every > 0 && i % no_data_every == 3 ? -88.8888f : float(std::sin(0.7 * i) * 50));
+  return lodglobe::testing::gtx_bytes(g);
 }
 
 void write_file(const std::string& path, const uint8_t* data, size_t size) {

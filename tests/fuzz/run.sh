@@ -79,7 +79,8 @@ for s in "${CORE[@]}"; do
 done
 TARGETS=(fuzz_lod_container fuzz_stream_decode fuzz_grid_gtx)
 for t in "${TARGETS[@]}"; do
-  needs "$OUT/obj/$t.o" "$HERE/$t.cpp" "$HERE/run.sh" && compile "$HERE/$t.cpp" "$OUT/obj/$t.o" "$LINK_SAN"
+  # The harnesses also include tests/support/ headers (fuzz_grid_gtx: gtx_file.hpp).
+  needs "$OUT/obj/$t.o" "$HERE/$t.cpp" "$HERE/run.sh" "$SRC"/tests/support/*.hpp && compile "$HERE/$t.cpp" "$OUT/obj/$t.o" "$LINK_SAN"
 done
 for p in "${pids[@]}"; do wait "$p" || exit 1; done
 for t in "${TARGETS[@]}"; do

@@ -6,68 +6,28 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
-#include <filesystem>
 #include <fstream>
-#include <random>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "../support/gtx_file.hpp"
+#include "../support/temp_dir.hpp"
 #include "lodglobe/grid.hpp"
 #include "lodglobe/icosphere.hpp"
 #include "lodglobe/validity_mask.hpp"
 
 using namespace lodglobe;
-namespace fs = std::filesystem;
 
 namespace {
 
 const std::string kEgm96 = "/usr/share/proj/egm96_15.gtx";
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::random_device rd;
-    path = fs::temp_directory_path() / ("lodglobe-test-gtx-" + std::to_string(rd()) + std::to_string(rd()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
+using Gtx = testing::GtxGrid;
+using testing::gtx_bytes;
 
-// Big-endian bytes of a value, most significant first.
-template <class T>
-void put_be(std::string& out, T value) {
-  using U = std::conditional_t<sizeof(T) == 8, uint64_t, uint32_t>;
-  const U u = std::bit_cast<U>(value);
-  for (int shift = int(8 * sizeof(T)) - 8; shift >= 0; shift -= 8) out.push_back(char((u >> shift) & 0xFF));
-}
-
-struct Gtx {
-  double lat0, lon0, dlat, dlon;
-  int32_t rows, cols;
-  std::vector<float> values;  // row-major from the south-west node
-};
-
-std::string gtx_bytes(const Gtx& g) {
-  std::string b;
-  put_be(b, g.lat0);
-  put_be(b, g.lon0);
-  put_be(b, g.dlat);
-  put_be(b, g.dlon);
-  put_be(b, g.rows);
-  put_be(b, g.cols);
-  for (float v : g.values) put_be(b, v);
-  return b;
-}
-
-std::string write(const TempDir& dir, const std::string& name, const std::string& bytes) {
-  const std::string path = dir.file(name);
-  std::ofstream(path, std::ios::binary) << bytes;
-  return path;
+std::string write(const testing::TempDir& dir, const std::string& name, const std::string& bytes) {
+  return dir.write(name, std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
 }
 
 LatLonGrid read(const std::string& path) { return read_gtx_grid(parse_grid_spec(path)); }
@@ -84,7 +44,7 @@ float file_value(const std::string& path, int cols, int row, int col) {
 }  // namespace
 
 TEST_CASE("a GTX grid from -180: rows from the south, columns rotated to start at 0", "[grid][gtx]") {
-  TempDir dir;
+  const testing::TempDir dir("gtx");
   // 5 rows (-90..90 every 45), 8 columns from -180 every 45; value = 1000 row + column, in the file's order.
   Gtx g{-90, -180, 45, 45, 5, 8, {}};
   for (int r = 0; r < 5; ++r)
@@ -120,7 +80,7 @@ TEST_CASE("a GTX grid from -180: rows from the south, columns rotated to start a
 }
 
 TEST_CASE("GTX no-data nodes are missing and filled, and a regional GTX grid is masked outside", "[grid][gtx]") {
-  TempDir dir;
+  const testing::TempDir dir("gtx");
   Gtx g{-90, 0, 30, 30, 7, 12, {}};
   for (int r = 0; r < 7; ++r)
     for (int c = 0; c < 12; ++c) g.values.push_back(float(r + c));
@@ -167,7 +127,7 @@ TEST_CASE("GTX no-data nodes are missing and filled, and a regional GTX grid is 
 }
 
 TEST_CASE("damaged GTX files give one clear InputError before anything is allocated", "[grid][gtx]") {
-  TempDir dir;
+  const testing::TempDir dir("gtx");
   Gtx ok{-90, 0, 45, 90, 5, 4, std::vector<float>(20, 1.0f)};
   const std::string good = gtx_bytes(ok);
   auto fails = [&](const std::string& name, const std::string& bytes) {
